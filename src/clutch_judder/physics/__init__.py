@@ -1,0 +1,1 @@
+"""Pure physics: friction laws, driveline, damper, actuation chain, engine, linear analysis."""
