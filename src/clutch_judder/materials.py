@@ -1,0 +1,555 @@
+"""Friction-material files: load, validate, resolve ids and globs, import CSV, write.
+
+A material file (``materials/<id>.toml``, format in docs/architecture.md) holds one lining's
+kinetic mu-v curve, tabulated at slip speeds ``v`` [m/s] at the mean friction radius, with
+metadata saying where the numbers come from. The loader treats every file as untrusted: any
+content either becomes a valid :class:`Material` or raises one
+:class:`~clutch_judder.errors.InputError` naming the file, the field and the reason.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import fnmatch
+import hashlib
+import io
+import math
+import os
+import re
+import tempfile
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import NoReturn
+
+import tomli_w
+
+from clutch_judder.errors import InputError
+from clutch_judder.physics.friction import FrictionCurve
+
+SCHEMA_VERSION = 1
+ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
+SPEED_UNIT = "m/s"
+MU_UNIT = "1"
+
+# Physical range of a dry clutch lining's friction coefficient [-]. Organic and ceramic
+# linings run at about 0.25-0.5; the bounds are deliberately wider so that steep synthetic
+# sweeps still fit, yet they catch the usual data mistakes: mu in percent (43), a sign
+# error, a column mix-up with the speed, or a lining so slippery it is not a dry clutch.
+MU_MIN = 0.05
+MU_MAX = 1.0
+
+MAX_FILE_BYTES = 1024 * 1024  # refuse larger files before reading them: a curve is ~1 kB
+MIN_POINTS = 2
+GLOB_CHARS = "*?["
+
+TOP_REQUIRED = ("schema", "id", "name", "supplier", "grade", "revision", "source",
+                "test_conditions", "curve")
+TOP_OPTIONAL = ("notes", "mu_static")
+CURVE_REQUIRED = ("slip_speed_unit", "mu_unit", "slip_speed_m_s", "mu")
+# Text fields shown on one line in tables and reports; the others may span lines.
+ONE_LINE_FIELDS = ("id", "name", "supplier", "grade", "revision", "source")
+NON_EMPTY_FIELDS = ("name", "revision", "source")
+
+
+@dataclass(frozen=True)
+class Material:
+    """One friction lining: its mu-v curve and where it comes from.
+
+    Attributes:
+        id: identifier, ``[a-z0-9][a-z0-9._-]{0,63}``, equal to the file stem.
+        name, supplier, grade, revision, source, test_conditions, notes: metadata (text).
+        mu_static: static friction coefficient at v = 0 [-], or None (use mu at v = 0).
+        speed_m_s: slip speeds, strictly increasing, >= 0 [m/s].
+        mu: kinetic friction coefficient at each speed [-].
+        path: the file it was loaded from, or None when built in memory.
+        sha256: hex digest of the file bytes, or of the canonical TOML text in memory.
+    """
+
+    id: str
+    name: str
+    supplier: str
+    grade: str
+    revision: str
+    source: str
+    test_conditions: str
+    notes: str
+    mu_static: float | None
+    speed_m_s: tuple[float, ...]
+    mu: tuple[float, ...]
+    path: Path | None = None
+    sha256: str = ""
+
+    def curve(self) -> FrictionCurve:
+        """The PCHIP mu(v) curve of this material (speeds in m/s)."""
+        return FrictionCurve(self.speed_m_s, self.mu, self.mu_static)
+
+
+# --------------------------------------------------------------------------- reading bytes
+
+def _read_limited(path: Path, limit_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """Read a regular file of at most ``limit_bytes``; refuse larger ones before reading."""
+    try:
+        if not path.exists():
+            raise InputError(path, None, "file not found")
+        if not path.is_file():
+            raise InputError(path, None, "not a regular file")
+        size = path.stat().st_size
+        if size > limit_bytes:
+            raise InputError(path, None, f"file is {size} bytes; the limit is {limit_bytes}")
+        with path.open("rb") as fh:
+            data = fh.read(limit_bytes + 1)
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
+    if len(data) > limit_bytes:
+        raise InputError(path, None, f"file is larger than the limit of {limit_bytes} bytes")
+    return data
+
+
+def _line_of_offset(data: bytes | str, offset: int) -> int:
+    """1-based line number of a byte or character offset."""
+    newline = b"\n" if isinstance(data, bytes) else "\n"
+    return data.count(newline, 0, offset) + 1
+
+
+_CONTROL_CHARS = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
+
+
+def _decode_text(data: bytes, source: Path | str) -> str:
+    """UTF-8 text of a file (a leading BOM is allowed), refusing binary content."""
+    if not data.strip():
+        raise InputError(source, None, "file is empty")
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        raise InputError(source, None, f"binary content (NUL byte at offset {nul})",
+                         line=_line_of_offset(data, nul))
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(source, None,
+                         f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+                         line=_line_of_offset(data, exc.start)) from None
+    control = _CONTROL_CHARS.search(text)
+    if control:
+        raise InputError(source, None,
+                         f"binary content (control character U+{ord(control.group()):04X})",
+                         line=_line_of_offset(text, control.start()))
+    return text
+
+
+_TOML_WHERE = re.compile(r"\s*\((?:at line (\d+), column \d+|at end of document)\)\s*$")
+
+
+def _parse_toml(text: str, source: Path | str) -> dict:
+    """Parse TOML text; a syntax error becomes one InputError carrying tomllib's line."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        message = str(exc)
+        match = _TOML_WHERE.search(message)
+        line = None
+        if match:
+            line = int(match.group(1)) if match.group(1) else text.count("\n") + 1
+            message = message[:match.start()]
+        raise InputError(source, None, f"TOML syntax error: {message}", line=line) from None
+    except (ValueError, RecursionError) as exc:  # e.g. 5000-digit integers, deep nesting
+        raise InputError(source, None, f"TOML cannot be read: {exc}") from None
+
+
+# --------------------------------------------------------------------------- validation
+
+def _key_line(text: str | None, table: str | None, key: str) -> int | None:
+    """Best-effort 1-based line of ``key = ...`` inside ``[table]`` (None: top level)."""
+    if text is None:
+        return None
+    current = None
+    key_re = re.compile(rf"""\s*(?:{re.escape(key)}|"{re.escape(key)}"|'{re.escape(key)}')\s*=""")
+    for number, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if stripped.startswith("[") and not stripped.startswith("[["):
+            current = stripped[1:].split("]", 1)[0].strip()
+            continue
+        if current == table and key_re.match(line):
+            return number
+    return None
+
+
+class _Checker:
+    """Validation context: raises InputError naming the source, field and line."""
+
+    def __init__(self, source: Path | str, text: str | None):
+        self.source = source
+        self.text = text
+
+    def fail(self, field: str, reason: str, table: str | None = None,
+             key: str | None = None) -> NoReturn:
+        line = _key_line(self.text, table, key) if key else None
+        raise InputError(self.source, field, reason, line=line)
+
+    def keys(self, mapping: Mapping, required: tuple, optional: tuple,
+             prefix: str, table: str | None) -> None:
+        """Reject unknown keys (suggesting the closest known one), then missing ones."""
+        known = required + optional
+        for key in mapping:
+            if key not in known:
+                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
+                hint = f"; did you mean '{close[0]}'?" if close else \
+                    f"; known keys: {', '.join(known)}"
+                self.fail(prefix + str(key), f"unknown key '{key}'{hint}", table, str(key))
+        for key in required:
+            if key not in mapping:
+                self.fail(prefix + key, "missing required key")
+
+    def text_field(self, doc: Mapping, key: str) -> str:
+        value = doc.get(key, "")
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, got {_type_name(value)}", None, key)
+        if key in NON_EMPTY_FIELDS and not value.strip():
+            self.fail(key, "must not be empty", None, key)
+        if key in ONE_LINE_FIELDS and any(c in value for c in "\n\r\t"):
+            self.fail(key, "must be a single line", None, key)
+        return value
+
+    def number(self, value: object, field: str, table: str | None, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(field, f"must be a number, got {_type_name(value)}", table, key)
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            self.fail(field, f"must be finite, got {value!r}"[:120], table, key)
+        return number
+
+    def mu_value(self, value: object, field: str, table: str | None, key: str) -> float:
+        mu = self.number(value, field, table, key)
+        if not MU_MIN <= mu <= MU_MAX:
+            self.fail(field, f"friction coefficient {mu:g} is outside the physical range "
+                             f"[{MU_MIN:g}, {MU_MAX:g}] of a dry clutch lining", table, key)
+        return mu
+
+    def array(self, curve: Mapping, key: str) -> list:
+        value = curve[key]
+        if not isinstance(value, list):
+            self.fail(f"curve.{key}", f"must be an array of numbers, got {_type_name(value)}",
+                      "curve", key)
+        return value
+
+
+def _type_name(value: object) -> str:
+    names = {bool: "a boolean", str: "a string", int: "an integer", float: "a float",
+             list: "an array", dict: "a table"}
+    return names.get(type(value), f"a {type(value).__name__}")
+
+
+def _check_schema(check: _Checker, doc: Mapping) -> None:
+    schema = doc["schema"]
+    if isinstance(schema, bool) or not isinstance(schema, int):
+        check.fail("schema", f"must be the integer {SCHEMA_VERSION}, got {_type_name(schema)}",
+                   None, "schema")
+    if schema != SCHEMA_VERSION:
+        check.fail("schema", f"unsupported schema {schema}; this tool reads schema "
+                             f"{SCHEMA_VERSION}", None, "schema")
+
+
+def _check_id(check: _Checker, doc: Mapping, stem: str | None) -> str:
+    material_id = check.text_field(doc, "id")
+    if not ID_PATTERN.fullmatch(material_id):
+        check.fail("id", f"'{material_id[:80]}' is not a valid id (1-64 characters of "
+                         "a-z 0-9 . _ -, starting with a letter or digit)", None, "id")
+    if stem is not None and material_id != stem:
+        check.fail("id", f"'{material_id}' does not match the file name '{stem}.toml'",
+                   None, "id")
+    return material_id
+
+
+def _check_speeds(check: _Checker, values: list) -> tuple[float, ...]:
+    speeds = []
+    for index, value in enumerate(values):
+        field = f"curve.slip_speed_m_s[{index}]"
+        speed = check.number(value, field, "curve", "slip_speed_m_s")
+        if speed < 0:
+            check.fail(field, f"slip speed {speed:g} m/s is negative", "curve", "slip_speed_m_s")
+        if speeds and speed == speeds[-1]:
+            check.fail(field, f"duplicate slip speed {speed:g} m/s", "curve", "slip_speed_m_s")
+        if speeds and speed < speeds[-1]:
+            check.fail(field, f"slip speeds must be increasing: {speed:g} follows "
+                              f"{speeds[-1]:g} m/s", "curve", "slip_speed_m_s")
+        speeds.append(speed)
+    return tuple(speeds)
+
+
+def _check_curve(check: _Checker, doc: Mapping) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    curve = doc["curve"]
+    if not isinstance(curve, dict):
+        check.fail("curve", f"must be a table, got {_type_name(curve)}", None, "curve")
+    check.keys(curve, CURVE_REQUIRED, (), "curve.", "curve")
+    for key, unit in (("slip_speed_unit", SPEED_UNIT), ("mu_unit", MU_UNIT)):
+        if curve[key] != unit:
+            check.fail(f"curve.{key}", f"unit must be \"{unit}\", got {curve[key]!r}"[:160],
+                       "curve", key)
+    raw_speeds = check.array(curve, "slip_speed_m_s")
+    raw_mu = check.array(curve, "mu")
+    speeds = _check_speeds(check, raw_speeds)
+    mu = tuple(check.mu_value(value, f"curve.mu[{index}]", "curve", "mu")
+               for index, value in enumerate(raw_mu))
+    if len(speeds) < MIN_POINTS:
+        check.fail("curve.slip_speed_m_s", f"needs at least {MIN_POINTS} points, got "
+                                           f"{len(speeds)}", "curve", "slip_speed_m_s")
+    if len(mu) != len(speeds):
+        check.fail("curve.mu", f"has {len(mu)} values but curve.slip_speed_m_s has "
+                               f"{len(speeds)}", "curve", "mu")
+    return speeds, mu
+
+
+def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = None,
+                          stem: str | None = None, path: Path | None = None,
+                          sha256: str | None = None) -> Material:
+    """Validate a parsed material document and build the :class:`Material`.
+
+    Args:
+        doc: the parsed TOML document.
+        source: what errors name (a path, or a label such as a CSV path).
+        text: the TOML text, used only to find line numbers for errors.
+        stem: the file stem the id must equal, or None (built in memory).
+        path, sha256: recorded on the material; sha256 defaults to that of the canonical TOML.
+    """
+    check = _Checker(source, text)
+    if not isinstance(doc, Mapping):
+        check.fail("", "a material must be a TOML table")
+    if not doc:
+        check.fail("", "no material in the file (no keys)")
+    check.keys(doc, TOP_REQUIRED, TOP_OPTIONAL, "", None)
+    _check_schema(check, doc)
+    material_id = _check_id(check, doc, stem)
+    texts = {key: check.text_field(doc, key) for key in
+             ("name", "supplier", "grade", "revision", "source", "test_conditions", "notes")}
+    mu_static = None
+    if "mu_static" in doc:
+        mu_static = check.mu_value(doc["mu_static"], "mu_static", None, "mu_static")
+    speeds, mu = _check_curve(check, doc)
+    material = Material(id=material_id, mu_static=mu_static, speed_m_s=speeds, mu=mu,
+                        path=path, sha256="", **texts)
+    if sha256 is None:
+        sha256 = hashlib.sha256(material_to_toml(material).encode("utf-8")).hexdigest()
+    return replace(material, sha256=sha256)
+
+
+def load_material(path: str | Path) -> Material:
+    """Load and validate one material file; any fault raises one InputError."""
+    path = Path(path)
+    data = _read_limited(path)
+    text = _decode_text(data, path)
+    doc = _parse_toml(text, path)
+    return material_from_mapping(doc, path, text=text, stem=path.stem, path=path,
+                                 sha256=hashlib.sha256(data).hexdigest())
+
+
+def index_by_id(materials: list[Material], source: Path | str) -> dict[str, Material]:
+    """Materials keyed by id, sorted by id; a repeated id raises InputError naming both files."""
+    by_id: dict[str, Material] = {}
+    for material in materials:
+        if material.id in by_id:
+            raise InputError(source, "id", f"duplicate material id '{material.id}' in "
+                                            f"{by_id[material.id].path} and {material.path}")
+        by_id[material.id] = material
+    return dict(sorted(by_id.items()))
+
+
+def load_database(directory: str | Path) -> dict[str, Material]:
+    """Load every ``*.toml`` in a directory (not recursive) into a dict sorted by id."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise InputError(directory, None, "materials database directory not found")
+    files = sorted(p for p in directory.glob("*.toml") if p.is_file())
+    return index_by_id([load_material(p) for p in files], directory)
+
+
+def resolve_materials(patterns: list[str], database: Mapping[str, Material],
+                      source: Path | str | None, field: str) -> list[Material]:
+    """Select materials by exact id, fnmatch glob, or ``"all"``; sorted by id, no repeats.
+
+    An unknown id, or a glob that matches nothing, raises InputError on ``field[i]``.
+    """
+    if isinstance(patterns, str) or not isinstance(patterns, (list, tuple)):
+        raise InputError(source, field, "must be a list of material ids or globs")
+    if not patterns:
+        raise InputError(source, field, "is empty: give material ids, globs, or \"all\"")
+    chosen: dict[str, Material] = {}
+    for index, pattern in enumerate(patterns):
+        where = f"{field}[{index}]"
+        if not isinstance(pattern, str):
+            raise InputError(source, where, f"must be a string, got {_type_name(pattern)}")
+        chosen.update(_match_pattern(pattern, database, source, where))
+    return [chosen[key] for key in sorted(chosen)]
+
+
+def _match_pattern(pattern: str, database: Mapping[str, Material], source, where: str) -> dict:
+    if pattern == "all":
+        if not database:
+            raise InputError(source, where, "\"all\" selects nothing: the database is empty")
+        return dict(database)
+    if pattern in database:
+        return {pattern: database[pattern]}
+    if any(char in pattern for char in GLOB_CHARS):
+        hits = {key: database[key] for key in database if fnmatch.fnmatchcase(key, pattern)}
+        if not hits:
+            raise InputError(source, where, f"glob '{pattern}' matches no material in the "
+                                            f"database ({len(database)} materials)")
+        return hits
+    close = difflib.get_close_matches(pattern, list(database), n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise InputError(source, where, f"unknown material id '{pattern}'{hint}")
+
+
+# --------------------------------------------------------------------------- writing
+
+def material_to_toml(material: Material) -> str:
+    """The canonical TOML text of a material (the format of docs/architecture.md)."""
+    doc: dict = {"schema": SCHEMA_VERSION, "id": material.id, "name": material.name,
+                 "supplier": material.supplier, "grade": material.grade,
+                 "revision": material.revision, "source": material.source,
+                 "test_conditions": material.test_conditions, "notes": material.notes}
+    if material.mu_static is not None:
+        doc["mu_static"] = float(material.mu_static)
+    doc["curve"] = {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
+                    "slip_speed_m_s": [float(v) for v in material.speed_m_s],
+                    "mu": [float(m) for m in material.mu]}
+    return tomli_w.dumps(doc)
+
+
+def write_material(material: Material, path: str | Path, overwrite: bool = False) -> Path:
+    """Write a material atomically (temp file in the same directory, then os.replace).
+
+    The material is validated as a file would be (nothing invalid is written); an existing
+    file is replaced only with ``overwrite``; the file stem must be the id. Returns the path.
+    """
+    path = Path(path)
+    if path.suffix != ".toml" or path.stem != material.id:
+        raise InputError(path, "id", f"a material with id '{material.id}' must be written to "
+                                     f"'{material.id}.toml'")
+    if not path.parent.is_dir():
+        raise InputError(path, None, "directory does not exist")
+    if path.exists() and not overwrite:
+        raise InputError(path, None, "file exists; refusing to overwrite it")
+    text = material_to_toml(material)
+    material_from_mapping(tomllib.loads(text), path, text=text, stem=path.stem)  # validate
+    data = text.encode("utf-8")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+    return path
+
+
+# --------------------------------------------------------------------------- CSV import
+
+def _pick_column(header: list[str], choice: str | int | None, default: int,
+                 source: Path, what: str) -> int:
+    """0-based column index chosen by header name or index (given as int or digits)."""
+    if choice is None:
+        choice = default
+    if isinstance(choice, str) and choice.strip().isdigit():
+        choice = int(choice.strip())
+    if isinstance(choice, int):
+        if not 0 <= choice < len(header):
+            raise InputError(source, what, f"column {choice} does not exist; the header has "
+                                           f"{len(header)} columns")
+        return choice
+    names = [name.strip() for name in header]
+    if choice.strip() in names:
+        return names.index(choice.strip())
+    lowered = [name.lower() for name in names]
+    if choice.strip().lower() in lowered:
+        return lowered.index(choice.strip().lower())
+    raise InputError(source, what, f"no column named '{choice}'; the header has "
+                                   f"{', '.join(repr(n) for n in names)}")
+
+
+def _csv_rows(text: str) -> list[tuple[int, list[str]]]:
+    """(line number, cells) of each non-blank, non-comment CSV line."""
+    rows = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        rows.append((number, next(csv.reader(io.StringIO(line)))))
+    return rows
+
+
+def _csv_number(cells: list[str], column: int, source: Path, line: int, what: str) -> float:
+    if column >= len(cells) or not cells[column].strip():
+        raise InputError(source, what, "missing value", line=line)
+    try:
+        return float(cells[column])
+    except ValueError:
+        raise InputError(source, what, f"'{cells[column].strip()[:40]}' is not a number",
+                         line=line) from None
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_csv_points(csv_path: Path, speed_column, mu_column):
+    """Speeds [m/s], mu [-] and the CSV line of each point."""
+    rows = _csv_rows(_decode_text(_read_limited(csv_path), csv_path))
+    if not rows:
+        raise InputError(csv_path, None, "no header row")
+    header_line, header = rows[0]
+    if all(_is_number(cell) for cell in header):
+        raise InputError(csv_path, None, "the first row holds numbers; a header row naming "
+                                         "the columns is required", line=header_line)
+    speed_col = _pick_column(header, speed_column, 0, csv_path, "speed_column")
+    mu_col = _pick_column(header, mu_column, 1, csv_path, "mu_column")
+    if speed_col == mu_col:
+        raise InputError(csv_path, "mu_column", "is the same column as the speed")
+    speeds, mu, lines = [], [], []
+    for line, cells in rows[1:]:
+        speeds.append(_csv_number(cells, speed_col, csv_path, line, f"column '{header[speed_col]}'"))
+        mu.append(_csv_number(cells, mu_col, csv_path, line, f"column '{header[mu_col]}'"))
+        lines.append(line)
+    return speeds, mu, lines
+
+
+_POINT_FIELD = re.compile(r"curve\.(?:slip_speed_m_s|mu)\[(\d+)\]")
+
+
+def import_csv(csv_path: str | Path, material_id: str, name: str, supplier: str = "",
+               grade: str = "", source: str | None = None, test_conditions: str = "",
+               notes: str = "", speed_column: str | int | None = None,
+               mu_column: str | int | None = None, revision: str = "1") -> Material:
+    """Build a material from a CSV of slip speed [m/s] and mu [-] (nothing is written).
+
+    The first non-comment line is the header; lines starting with '#' and blank lines are
+    skipped. Columns are chosen by header name or 0-based index (default: the first two).
+    The points are validated like a material file; errors name the CSV line of the point.
+    ``source`` defaults to ``"imported from <csv file name>"``.
+    """
+    csv_path = Path(csv_path)
+    speeds, mu, lines = _read_csv_points(csv_path, speed_column, mu_column)
+    doc = {"schema": SCHEMA_VERSION, "id": material_id, "name": name, "supplier": supplier,
+           "grade": grade, "revision": revision,
+           "source": source if source is not None else f"imported from {csv_path.name}",
+           "test_conditions": test_conditions, "notes": notes,
+           "curve": {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
+                     "slip_speed_m_s": speeds, "mu": mu}}
+    try:
+        return material_from_mapping(doc, csv_path)
+    except InputError as exc:
+        match = _POINT_FIELD.fullmatch(exc.field or "")
+        if match and int(match.group(1)) < len(lines):
+            raise InputError(csv_path, exc.field, exc.reason,
+                             line=lines[int(match.group(1))]) from None
+        raise
