@@ -1,0 +1,170 @@
+"""``clutch-judder materials``: list, show, validate and import friction-material files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors
+from clutch_judder.errors import InputError
+from clutch_judder.materials import (Material, import_csv, load_database, load_material,
+                                     resolve_materials, write_material)
+
+app = typer.Typer(help="The friction-material database: list, show, validate, import.",
+                  no_args_is_help=True)
+
+DEFAULT_DATABASE = Path("materials")
+PLOT_POINTS = 400
+
+DatabaseOption = typer.Option(DEFAULT_DATABASE, "--database",
+                              help="Directory of <id>.toml material files.")
+
+
+def _table(rows: list[list[str]]) -> str:
+    """Left-aligned plain-text columns (no wrapping: one row per line)."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
+                     for row in rows)
+
+
+def _summary_row(material: Material) -> list[str]:
+    curve = material.curve()
+    lo_m_s, hi_m_s = curve.v_min_m_s, curve.v_max_m_s
+    steepest = float(np.min(curve.dmu_dv_at(np.linspace(lo_m_s, hi_m_s, PLOT_POINTS))))
+    return [material.id, material.name, material.supplier,
+            f"{curve.mean_gradient(lo_m_s, hi_m_s):+.4f}", f"{steepest:+.4f}",
+            f"{lo_m_s:g}-{hi_m_s:g}"]
+
+
+@app.command("list")
+@handle_errors
+def list_materials(database: Path = DatabaseOption) -> None:
+    """List the materials: id, name, supplier, mean and steepest dmu/dv, slip-speed range."""
+    materials = load_database(database)
+    if not materials:
+        typer.echo(f"no material files in {database}")
+        return
+    header = ["id", "name", "supplier", "mean dmu/dv [s/m]", "min dmu/dv [s/m]", "range [m/s]"]
+    typer.echo(_table([header] + [_summary_row(m) for m in materials.values()]))
+
+
+def _describe(material: Material) -> str:
+    curve = material.curve()
+    meta = [("id", material.id), ("name", material.name), ("supplier", material.supplier),
+            ("grade", material.grade), ("revision", material.revision),
+            ("source", material.source), ("test conditions", material.test_conditions),
+            ("notes", material.notes), ("mu static", f"{curve.static_mu:g}"
+                                        + ("" if material.mu_static is not None else
+                                           " (mu at v = 0)")),
+            ("file", str(material.path)), ("sha256", material.sha256)]
+    lines = [f"{key + ':':17}{value}" for key, value in meta]
+    points = [["slip speed [m/s]", "mu [-]", "dmu/dv [s/m]"]]
+    points += [[f"{v:g}", f"{mu:.4f}", f"{curve.dmu_dv_at(v):+.5f}"]
+               for v, mu in zip(material.speed_m_s, material.mu)]
+    return "\n".join(lines) + "\n\n" + _table(points)
+
+
+def _plot(materials: list[Material], plot_path: Path) -> None:
+    """Write a PNG of the mu-v curves (matplotlib Agg, no global pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not plot_path.parent.is_dir():
+        raise InputError(plot_path, "--plot", "directory does not exist")
+    figure = Figure(figsize=(7.0, 4.5), dpi=100)
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    for material in materials:
+        curve = material.curve()
+        v_m_s = np.linspace(curve.v_min_m_s, curve.v_max_m_s, PLOT_POINTS)
+        (line,) = axes.plot(v_m_s, curve.mu_at(v_m_s), label=material.id)
+        axes.plot(material.speed_m_s, material.mu, "o", color=line.get_color(), markersize=3)
+    axes.set_xlabel("slip speed v [m/s]")
+    axes.set_ylabel("friction coefficient mu [-]")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize="small")
+    try:
+        figure.savefig(plot_path, format="png")
+    except OSError as exc:
+        raise InputError(plot_path, "--plot", f"cannot write: {exc.strerror or exc}") from None
+
+
+@app.command("show")
+@handle_errors
+def show(material_id: str = typer.Argument(..., metavar="ID",
+                                           help="Material id (or a glob such as 'paper-*')."),
+         plot: Path | None = typer.Option(None, "--plot", help="Write a PNG of the curve here."),
+         database: Path = DatabaseOption) -> None:
+    """Show a material's metadata and its curve table; optionally plot it."""
+    try:
+        materials = resolve_materials([material_id], load_database(database), database, "ID")
+    except InputError as exc:
+        raise InputError(exc.source, "ID" if exc.field == "ID[0]" else exc.field, exc.reason,
+                         line=exc.line) from None
+    typer.echo("\n\n".join(_describe(m) for m in materials))
+    if plot is not None:
+        _plot(materials, plot)
+        typer.echo(f"wrote {plot}")
+
+
+def _validation_targets(paths: list[Path]) -> list[Path]:
+    """Files to validate: each path as given, a directory expanded to its *.toml files."""
+    targets: list[Path] = []
+    for path in paths:
+        targets += sorted(path.glob("*.toml")) if path.is_dir() else [path]
+    return targets
+
+
+@app.command("validate")
+@handle_errors
+def validate(paths: list[Path] | None = typer.Argument(
+        None, help="Material files or directories (default: the whole database)."),
+        database: Path = DatabaseOption) -> None:
+    """Check material files: 'ok <path>' per good file, one error line per bad one."""
+    if not paths and not database.is_dir():
+        raise InputError(database, None, "materials database directory not found")
+    targets = _validation_targets(list(paths) if paths else [database])
+    if not targets:
+        raise InputError(None, None, "no material files to validate")
+    bad = 0
+    for target in targets:
+        try:
+            load_material(target)
+        except InputError as exc:
+            bad += 1
+            typer.echo(f"error: {exc}", err=True)
+        else:
+            typer.echo(f"ok {target}")
+    if bad:
+        raise typer.Exit(EXIT_BAD_INPUT)
+
+
+@app.command("import")
+@handle_errors
+def import_material(
+        csv_path: Path = typer.Argument(..., metavar="CSV", help="CSV of slip speed [m/s], mu."),
+        material_id: str = typer.Option(..., "--id", help="Material id (the file stem)."),
+        name: str = typer.Option(..., "--name", help="Human-readable name."),
+        supplier: str = typer.Option("", "--supplier"),
+        grade: str = typer.Option("", "--grade"),
+        source: str | None = typer.Option(None, "--source",
+                                          help="Where the data come from (default: the CSV)."),
+        test_conditions: str = typer.Option("", "--test-conditions"),
+        notes: str = typer.Option("", "--notes"),
+        speed_column: str | None = typer.Option(None, "--speed-column",
+                                                help="Header name or 0-based index (default 0)."),
+        mu_column: str | None = typer.Option(None, "--mu-column",
+                                             help="Header name or 0-based index (default 1)."),
+        out: Path | None = typer.Option(None, "--out", help="Default: <database>/<id>.toml."),
+        database: Path = DatabaseOption,
+        force: bool = typer.Option(False, "--force", help="Replace an existing file.")) -> None:
+    """Import a measured mu-v curve from CSV into a validated material file."""
+    material = import_csv(csv_path, material_id, name, supplier=supplier, grade=grade,
+                          source=source, test_conditions=test_conditions, notes=notes,
+                          speed_column=speed_column, mu_column=mu_column)
+    target = out if out is not None else database / f"{material.id}.toml"
+    if target.exists() and not force:
+        raise InputError(target, None, "file exists; use --force to replace it")
+    typer.echo(str(write_material(material, target, overwrite=force)))
