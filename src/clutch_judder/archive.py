@@ -1,0 +1,589 @@
+"""Campaign archives: atomic Parquet files, incremental results, provenance, checked reading.
+
+Layout of an archive directory (docs/architecture.md "Archive")::
+
+    plan.json                          planned run ids + provenance (written at creation)
+    results.parquet                    one row per completed run, in planned order
+    timeseries.parquet                 run_id + engagement columns (written by ``finalize``)
+    materials.parquet                  material, slip_speed_m_s, mu
+    runs/<run_id>.timeseries.parquet   written as each run completes ...
+    runs/<run_id>.result.parquet       ... and then its result row: the run's commit marker
+
+Every file is written to a temporary file in the same directory, fsync'ed and moved into
+place with ``os.replace``, so a reader (or a resume after Ctrl-C / SIGKILL) only ever sees
+complete files. Rows are ordered by the planned run order, never by completion order, so the
+same inputs give the same data whatever the number of jobs and however often interrupted;
+``wall_time_s`` is the only column that is not deterministic. Parquet is read and written
+with pyarrow only; nothing is pickled.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import re
+import secrets
+import subprocess
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import clutch_judder
+from clutch_judder.errors import ArchiveError
+
+ARCHIVE_SCHEMA_VERSION = 1
+PROVENANCE_KEY = "clutch_judder"
+PLAN_NAME = "plan.json"
+RESULTS_NAME = "results.parquet"
+TIMESERIES_NAME = "timeseries.parquet"
+MATERIALS_NAME = "materials.parquet"
+RUNS_DIR = "runs"
+RUN_ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+MAX_RUN_ID_CHARS = 200  # leaves room for ".timeseries.parquet" + temp suffix in a 255-byte name
+PARQUET_COMPRESSION = "zstd"
+
+_STR, _F64, _I64, _I8 = pa.string(), pa.float64(), pa.int64(), pa.int8()
+
+# column -> (pyarrow type, unit, description); the order is the column order on disk.
+RESULT_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
+    "run_id": (_STR, "", "run identifier <material>__<driver>__<variant>"),
+    "campaign": (_STR, "", "campaign name"),
+    "material": (_STR, "", "material id"),
+    "material_name": (_STR, "", "material display name"),
+    "material_revision": (_STR, "", "material file revision"),
+    "material_sha256": (_STR, "", "SHA-256 of the material file"),
+    "driver": (_STR, "", "driver profile name"),
+    "driver_shape": (_STR, "", "pedal release shape"),
+    "variant": (_STR, "", "vehicle variant name"),
+    "pedal_release_s": (_F64, "s", "pedal release duration"),
+    "throttle": (_F64, "1", "throttle position held during take-up"),
+    "status": (_STR, "", "'ok' or 'failed'"),
+    "error": (_STR, "", "one-line failure reason, '' when ok"),
+    "dmu_dv_s_m": (_F64, "s/m", "friction gradient dmu/dv over the slip range"),
+    "slip_speed_max_m_s": (_F64, "m/s", "largest slip speed of the take-up"),
+    "dominant_frequency_hz": (_F64, "Hz", "dominant judder-band frequency of the primary signal"),
+    "amplitude_m_s2": (_F64, "m/s^2", "judder amplitude of the vehicle acceleration"),
+    "gearbox_frequency_hz": (_F64, "Hz", "dominant judder-band frequency of the gearbox speed"),
+    "gearbox_amplitude_rpm": (_F64, "rpm", "judder amplitude of the gearbox input speed"),
+    "growth_rate_1_s": (_F64, "1/s", "growth rate of the oscillation envelope during slip"),
+    "transient_amplitude_m_s2": (_F64, "m/s^2", "post-lock-up transient amplitude"),
+    "takeup_start_s": (_F64, "s", "time of first transmitted torque"),
+    "lockup_time_s": (_F64, "s", "time of lock-up, NaN if never"),
+    "peak_clamp_load_n": (_F64, "N", "largest clamp load"),
+    "min_clamp_load_n": (_F64, "N", "smallest clamp load during slip"),
+    "slip_energy_j": (_F64, "J", "energy dissipated by slip"),
+    "linear_frequency_hz": (_F64, "Hz", "judder-mode frequency of the linearised model"),
+    "damping_ratio": (_F64, "1", "judder-mode damping ratio of the linearised model"),
+    "critical_dmu_dv_s_m": (_F64, "s/m", "friction gradient at which the judder mode is undamped"),
+    "critical_margin_s_m": (_F64, "s/m", "dmu_dv_s_m - critical_dmu_dv_s_m"),
+    "verdict": (_STR, "", "'pass', 'fail', or '' when not scored"),
+    "n_steps": (_I64, "1", "solver steps"),
+    "n_rhs": (_I64, "1", "right-hand-side evaluations"),
+    "n_events": (_I64, "1", "stick/slip events located"),
+    "wall_time_s": (_F64, "s", "wall-clock time of the run (not deterministic)"),
+}
+
+_TS_FLOATS = {
+    "time_s": ("s", "time from the start of the run"),
+    "pedal_travel": ("1", "pedal travel, 1 = fully pressed"),
+    "throttle": ("1", "throttle position"),
+    "plate_lift_mm": ("mm", "pressure plate lift"),
+    "clamp_load_n": ("N", "clamp load"),
+    "engine_speed_rpm": ("rpm", "engine speed"),
+    "disc_speed_rpm": ("rpm", "clutch disc speed"),
+    "gearbox_speed_rpm": ("rpm", "gearbox input speed"),
+    "wheel_speed_rpm": ("rpm", "wheel speed"),
+    "vehicle_speed_m_s": ("m/s", "vehicle speed"),
+    "vehicle_accel_m_s2": ("m/s^2", "vehicle acceleration"),
+    "slip_speed_m_s": ("m/s", "slip speed at the mean friction radius"),
+    "friction_torque_nm": ("N m", "clutch friction torque"),
+    "engine_torque_nm": ("N m", "engine torque"),
+    "damper_torque_nm": ("N m", "torsional damper torque"),
+}
+TIMESERIES_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
+    "run_id": (_STR, "", "run identifier"),
+    **{name: (_F64, unit, text) for name, (unit, text) in _TS_FLOATS.items()},
+    "stuck": (_I8, "1", "1 while the clutch is locked up, else 0"),
+}
+
+MATERIAL_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
+    "material": (_STR, "", "material id"),
+    "slip_speed_m_s": (_F64, "m/s", "slip speed of a tabulated point"),
+    "mu": (_F64, "1", "friction coefficient at that slip speed"),
+}
+
+
+def _schema(columns: Mapping[str, tuple[pa.DataType, str, str]]) -> pa.Schema:
+    return pa.schema([
+        pa.field(name, typ, nullable=True, metadata={"unit": unit, "description": text})
+        for name, (typ, unit, text) in columns.items()
+    ])
+
+
+RESULT_SCHEMA = _schema(RESULT_COLUMNS)
+TIMESERIES_SCHEMA = _schema(TIMESERIES_COLUMNS)
+MATERIAL_SCHEMA = _schema(MATERIAL_COLUMNS)
+
+
+# ---------------------------------------------------------------------------------- provenance
+
+def _git(source_dir: Path, *args: str) -> str | None:
+    try:
+        done = subprocess.run(["git", "-C", str(source_dir), *args], capture_output=True,
+                              text=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout if done.returncode == 0 else None
+
+
+def git_revision(source_dir: str | Path | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the source tree (+ ``-dirty`` if it has changes); None if no git."""
+    where = Path(source_dir) if source_dir is not None else Path(clutch_judder.__file__).parent
+    head = _git(where, "rev-parse", "HEAD")
+    if not head:
+        return None
+    status = _git(where, "status", "--porcelain")
+    return head.strip() + ("-dirty" if status and status.strip() else "")
+
+
+def provenance(*, campaign: str, campaign_toml: str = "", campaign_sha256: str | None = None,
+               vehicle_sha256: str = "", material_sha256: Mapping[str, str] | None = None,
+               source_dir: str | Path | None = None) -> dict[str, Any]:
+    """The provenance record stored in every archive file (key ``clutch_judder``).
+
+    ``campaign_sha256`` defaults to the SHA-256 of ``campaign_toml`` (UTF-8).
+    """
+    if campaign_sha256 is None:
+        campaign_sha256 = hashlib.sha256(campaign_toml.encode("utf-8")).hexdigest()
+    return {
+        "tool_version": clutch_judder.__version__,
+        "git_revision": git_revision(source_dir),
+        "campaign": campaign,
+        "campaign_sha256": campaign_sha256,
+        "campaign_toml": campaign_toml,
+        "vehicle_sha256": vehicle_sha256,
+        "material_sha256": dict(sorted((material_sha256 or {}).items())),
+        "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "schema_version": ARCHIVE_SCHEMA_VERSION,
+    }
+
+
+def _metadata_bytes(metadata: Mapping[str, Any] | None) -> dict[bytes, bytes]:
+    if metadata is None:
+        return {}
+    try:
+        text = json.dumps(dict(metadata), sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ArchiveError(f"provenance is not plain JSON data: {exc}") from None
+    return {PROVENANCE_KEY.encode(): text.encode("utf-8")}
+
+
+# ------------------------------------------------------------------------------ atomic writing
+
+def _fsync_dir(directory: Path) -> None:
+    with contextlib.suppress(OSError):  # not supported on every platform / file system
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+@contextlib.contextmanager
+def _atomic_file(path: str | Path) -> Iterator[Any]:
+    """Yield a binary file; on success it is fsync'ed and atomically replaces ``path``.
+
+    On any exception (including KeyboardInterrupt) the temporary file is removed and the
+    previous ``path``, if any, is left untouched.
+    """
+    path = Path(path)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _as_table(table_or_df: pa.Table | pd.DataFrame) -> pa.Table:
+    if isinstance(table_or_df, pd.DataFrame):
+        return pa.Table.from_pandas(table_or_df, preserve_index=False)
+    return table_or_df
+
+
+def _with_metadata(table: pa.Table, metadata: Mapping[str, Any] | None) -> pa.Table:
+    # replaces pandas' own metadata too, so the bytes do not depend on how a table was built
+    return table.replace_schema_metadata(_metadata_bytes(metadata))
+
+
+def atomic_write_parquet(table_or_df: pa.Table | pd.DataFrame, path: str | Path,
+                         metadata: Mapping[str, Any] | None = None) -> Path:
+    """Write a table (or DataFrame, index dropped) to ``path`` atomically.
+
+    ``metadata`` (plain JSON data) is stored as the ``clutch_judder`` key-value metadata.
+    """
+    table = _with_metadata(_as_table(table_or_df), metadata)
+    with _atomic_file(path) as handle:
+        pq.write_table(table, handle, compression=PARQUET_COMPRESSION)
+    return Path(path)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    with _atomic_file(path) as handle:
+        handle.write(text.encode("utf-8"))
+    return Path(path)
+
+
+def remove_stale_temp_files(directory: str | Path) -> list[Path]:
+    """Delete temporary files left by writes that were killed before ``os.replace``."""
+    removed = []
+    for tmp in Path(directory).glob(".*.tmp"):
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+            removed.append(tmp)
+    return removed
+
+
+# ------------------------------------------------------------------------------- paths and rows
+
+def validate_run_id(run_id: Any) -> str:
+    """Return ``run_id`` if it is safe to use in a file name, else raise ArchiveError."""
+    if not isinstance(run_id, str) or not RUN_ID_PATTERN.match(run_id):
+        raise ArchiveError(f"run id {run_id!r} is not a safe file name "
+                           f"(expected {RUN_ID_PATTERN.pattern})")
+    if len(run_id) > MAX_RUN_ID_CHARS:
+        raise ArchiveError(f"run id {run_id[:40]!r}... is longer than {MAX_RUN_ID_CHARS} characters")
+    return run_id
+
+
+def safe_child(directory: str | Path, name: str) -> Path:
+    """``directory / name``, refusing any result that resolves outside ``directory``."""
+    root = Path(directory).resolve()
+    target = (root / name).resolve()
+    if target == root or not target.is_relative_to(root):
+        raise ArchiveError(f"path {name!r} escapes the output folder {root}")
+    return target
+
+
+def run_file(directory: str | Path, run_id: str, kind: str) -> Path:
+    """``<directory>/runs/<run_id>.<kind>.parquet`` (kind: 'result' or 'timeseries'), checked."""
+    if kind not in ("result", "timeseries"):
+        raise ValueError(f"unknown run file kind {kind!r}")
+    runs = safe_child(directory, RUNS_DIR)
+    return safe_child(runs, f"{validate_run_id(run_id)}.{kind}.parquet")
+
+
+def _coerce(column: str, value: Any) -> Any:
+    typ = RESULT_COLUMNS[column][0]
+    if typ == _STR:
+        if not isinstance(value, str):
+            raise ArchiveError(f"result column {column!r}: expected text, got {value!r}")
+        return value
+    if typ == _I64:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ArchiveError(f"result column {column!r}: expected an integer, got {value!r}")
+        return int(value)
+    if value is None:
+        return math.nan
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ArchiveError(f"result column {column!r}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ArchiveError(f"result column {column!r}: expected a number, got {value!r}") from None
+
+
+def _check_record(record: Mapping[str, Any]) -> dict[str, Any]:
+    missing = [c for c in RESULT_COLUMNS if c not in record]
+    unknown = [c for c in record if c not in RESULT_COLUMNS]
+    if missing or unknown:
+        raise ArchiveError(f"result record {record.get('run_id')!r}: missing columns {missing}, "
+                           f"unknown columns {unknown}")
+    row = {c: _coerce(c, record[c]) for c in RESULT_COLUMNS}
+    validate_run_id(row["run_id"])
+    if row["status"] not in ("ok", "failed"):
+        raise ArchiveError(f"result {row['run_id']}: status {row['status']!r} is not ok/failed")
+    if row["verdict"] not in ("pass", "fail", ""):
+        raise ArchiveError(f"result {row['run_id']}: verdict {row['verdict']!r} is not pass/fail/''")
+    return row
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def failed_record(run_id: str, base_fields: Mapping[str, Any], error: str) -> dict[str, Any]:
+    """A result row of a run that failed: NaN / 0 / '' for everything it could not compute.
+
+    ``base_fields`` supplies what is known anyway (campaign, material, driver, wall_time_s...).
+    """
+    unknown = [c for c in base_fields if c not in RESULT_COLUMNS]
+    if unknown:
+        raise ArchiveError(f"failed record {run_id!r}: unknown columns {unknown}")
+    empty = {_STR: "", _F64: math.nan, _I64: 0}
+    record = {c: empty[typ] for c, (typ, _, _) in RESULT_COLUMNS.items()}
+    record.update(base_fields)
+    record.update(run_id=run_id, status="failed", error=_one_line(error) or "unknown error",
+                  verdict="")
+    return record
+
+
+def _results_table(rows: list[dict[str, Any]]) -> pa.Table:
+    return pa.Table.from_pylist(rows, schema=RESULT_SCHEMA)
+
+
+def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
+    expected = [c for c in TIMESERIES_COLUMNS if c != "run_id"]
+    missing = [c for c in expected if c not in frame.columns]
+    unknown = [c for c in frame.columns if c not in TIMESERIES_COLUMNS or c == "run_id"]
+    if missing or unknown:
+        raise ArchiveError(f"time series of {run_id}: missing columns {missing}, "
+                           f"unknown columns {unknown}")
+    stuck = np.asarray(frame["stuck"])
+    if not np.isin(stuck, (0, 1)).all():
+        raise ArchiveError(f"time series of {run_id}: 'stuck' holds values other than 0/1")
+    arrays = [pa.array([run_id] * len(frame), _STR)]
+    arrays += [pa.array(np.asarray(frame[c], dtype=np.float64), _F64) for c in _TS_FLOATS]
+    arrays.append(pa.array(stuck.astype(np.int8), _I8))
+    return pa.Table.from_arrays(arrays, schema=TIMESERIES_SCHEMA)
+
+
+# ---------------------------------------------------------------------------------- reading
+
+def _read_checked(path: Path, schema: pa.Schema, **kwargs) -> pa.Table:
+    """Read a Parquet file and check it has every column of ``schema`` with the right type."""
+    try:
+        actual = pq.read_schema(path)
+    except FileNotFoundError:
+        raise ArchiveError(f"{path}: file not found") from None
+    except (OSError, pa.ArrowException) as exc:
+        raise ArchiveError(f"{path}: not a readable Parquet file ({_one_line(exc)})") from None
+    _check_schema(path, actual, schema)
+    try:
+        return pq.read_table(path, columns=schema.names, **kwargs)
+    except (OSError, pa.ArrowException) as exc:
+        raise ArchiveError(f"{path}: not a readable Parquet file ({_one_line(exc)})") from None
+
+
+def _check_schema(path: Path, actual: pa.Schema, expected: pa.Schema) -> None:
+    missing = [f.name for f in expected if f.name not in actual.names]
+    if missing:
+        raise ArchiveError(f"{path}: missing columns {missing}")
+    wrong = [f"{f.name} is {actual.field(f.name).type}, expected {f.type}"
+             for f in expected if actual.field(f.name).type != f.type]
+    if wrong:
+        raise ArchiveError(f"{path}: wrong column types: {'; '.join(wrong)}")
+
+
+def read_provenance(path: str | Path) -> dict[str, Any]:
+    """The ``clutch_judder`` provenance JSON of one Parquet file."""
+    path = Path(path)
+    try:
+        meta = pq.read_schema(path).metadata or {}
+        return json.loads(meta[PROVENANCE_KEY.encode()])
+    except KeyError:
+        raise ArchiveError(f"{path}: no '{PROVENANCE_KEY}' provenance metadata") from None
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise ArchiveError(f"{path}: unreadable provenance ({_one_line(exc)})") from None
+
+
+@dataclass
+class Archive:
+    """A campaign archive read back: the results table, its provenance and its location."""
+
+    results: pd.DataFrame
+    provenance: dict[str, Any]
+    path: Path
+
+    def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
+        """Time histories of one run (or all runs), read lazily.
+
+        Uses the consolidated ``timeseries.parquet`` (row-group filter on run_id) when the
+        campaign finished, else the per-run files of an interrupted campaign.
+        """
+        if run_id is not None:
+            validate_run_id(run_id)
+            if run_id not in set(self.results["run_id"]):
+                raise ArchiveError(f"{self.path}: no run {run_id!r} in the results")
+        consolidated = self.path / TIMESERIES_NAME
+        if consolidated.exists():
+            filters = None if run_id is None else [("run_id", "==", run_id)]
+            return _read_checked(consolidated, TIMESERIES_SCHEMA, filters=filters).to_pandas()
+        ids = list(self.results["run_id"]) if run_id is None else [run_id]
+        tables = [_read_checked(p, TIMESERIES_SCHEMA) for p in
+                  (run_file(self.path, i, "timeseries") for i in ids) if p.exists()]
+        return pa.concat_tables([TIMESERIES_SCHEMA.empty_table(), *tables]).to_pandas()
+
+    def materials(self) -> pd.DataFrame:
+        """The mu-v tables of the materials used (empty if none were stored)."""
+        path = self.path / MATERIALS_NAME
+        if not path.exists():
+            return MATERIAL_SCHEMA.empty_table().to_pandas()
+        return _read_checked(path, MATERIAL_SCHEMA).to_pandas()
+
+
+def read_archive(directory: str | Path) -> Archive:
+    """Open an archive directory, checking ``results.parquet`` against the expected schema."""
+    root = Path(directory)
+    if not root.is_dir():
+        raise ArchiveError(f"{root}: archive directory not found")
+    path = root / RESULTS_NAME
+    table = _read_checked(path, RESULT_SCHEMA)
+    return Archive(results=table.to_pandas(), provenance=read_provenance(path), path=root)
+
+
+# ---------------------------------------------------------------------------------- writing
+
+class ArchiveWriter:
+    """Writes a campaign archive incrementally, one completed run at a time.
+
+    ``add`` makes the run durable (``runs/<id>.timeseries.parquet`` then ``runs/<id>.result
+    .parquet``, the latter being the commit marker) and then rewrites ``results.parquet``
+    with every completed run in planned order. ``resume`` reopens the archive from
+    ``plan.json`` and ``runs/``; the finished archive is then the same as that of an
+    uninterrupted campaign. One writer per directory at a time.
+    """
+
+    def __init__(self, directory: str | Path, planned_run_ids: list[str],
+                 provenance: Mapping[str, Any]):
+        directory = Path(directory)
+        if (directory / PLAN_NAME).exists():
+            raise ArchiveError(f"{directory}: already holds an archive; resume it instead")
+        ids = [validate_run_id(r) for r in planned_run_ids]
+        if len(set(ids)) != len(ids):
+            raise ArchiveError(f"{directory}: planned run ids are not unique")
+        prov = {**dict(provenance), "schema_version": ARCHIVE_SCHEMA_VERSION}
+        _metadata_bytes(prov)  # fail now, before anything is written, if not plain JSON
+        (directory / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+        plan = {"format": "clutch_judder.plan", "schema_version": ARCHIVE_SCHEMA_VERSION,
+                "planned_run_ids": ids, "provenance": prov}
+        atomic_write_text(directory / PLAN_NAME, json.dumps(plan, indent=1, sort_keys=True))
+        self._attach(directory, ids, prov)
+        self._write_results()
+
+    def _attach(self, directory: Path, ids: list[str], prov: dict[str, Any]) -> None:
+        self.directory = directory
+        self.planned_run_ids = list(ids)
+        self.provenance = prov
+        self._order = {run_id: i for i, run_id in enumerate(ids)}
+        self._rows: dict[str, dict[str, Any]] = {}
+        self._materials = MATERIAL_SCHEMA.empty_table()
+        self.discarded: list[str] = []  # run files found unreadable on resume (redone)
+
+    @classmethod
+    def resume(cls, directory: str | Path) -> ArchiveWriter:
+        """Reopen an archive written by an interrupted campaign; refuse if it holds no plan."""
+        directory = Path(directory)
+        ids, prov = _read_plan(directory / PLAN_NAME)
+        writer = cls.__new__(cls)
+        writer._attach(directory, ids, prov)
+        (directory / RUNS_DIR).mkdir(exist_ok=True)
+        for folder in (directory, directory / RUNS_DIR):
+            remove_stale_temp_files(folder)
+        for run_id in ids:
+            writer._load_run(run_id)
+        if (directory / MATERIALS_NAME).exists():
+            writer._materials = _read_checked(directory / MATERIALS_NAME, MATERIAL_SCHEMA)
+        writer._write_results()
+        return writer
+
+    def _load_run(self, run_id: str) -> None:
+        path = run_file(self.directory, run_id, "result")
+        if not path.exists():
+            return
+        try:
+            rows = _read_checked(path, RESULT_SCHEMA).to_pylist()
+            if len(rows) != 1 or rows[0]["run_id"] != run_id:
+                raise ArchiveError(f"{path}: does not hold exactly the row of {run_id}")
+        except ArchiveError as exc:
+            self.discarded.append(str(exc))
+            return
+        self._rows[run_id] = rows[0]
+
+    def completed(self) -> set[str]:
+        """Run ids whose result row is in the archive (ok or failed)."""
+        return set(self._rows)
+
+    def add(self, record: Mapping[str, Any], timeseries: pd.DataFrame | None = None) -> None:
+        """Make one completed run durable and rewrite ``results.parquet``."""
+        row = _check_record(record)
+        run_id = row["run_id"]
+        if run_id not in self._order:
+            raise ArchiveError(f"{self.directory}: run {run_id!r} is not in the plan")
+        ts_path = run_file(self.directory, run_id, "timeseries")
+        if timeseries is not None:
+            atomic_write_parquet(_timeseries_table(run_id, timeseries), ts_path, self.provenance)
+        elif ts_path.exists():
+            ts_path.unlink()  # a re-run without time series must not keep a stale one
+        atomic_write_parquet(_results_table([row]), run_file(self.directory, run_id, "result"),
+                             self.provenance)
+        self._rows[run_id] = row
+        self._write_results()
+
+    def add_materials(self, frame: pd.DataFrame) -> None:
+        """Store mu-v tables (columns material, slip_speed_m_s, mu); replaces same materials."""
+        missing = [c for c in MATERIAL_COLUMNS if c not in frame.columns]
+        if missing:
+            raise ArchiveError(f"materials table: missing columns {missing}")
+        new = pa.Table.from_arrays(
+            [pa.array([str(m) for m in frame["material"]], _STR),
+             pa.array(np.asarray(frame["slip_speed_m_s"], dtype=np.float64), _F64),
+             pa.array(np.asarray(frame["mu"], dtype=np.float64), _F64)], schema=MATERIAL_SCHEMA)
+        replaced = set(new.column("material").to_pylist())
+        kept = [i for i, m in enumerate(self._materials.column("material").to_pylist())
+                if m not in replaced]
+        merged = pa.concat_tables([self._materials.take(pa.array(kept, pa.int64())), new])
+        names = merged.column("material").to_pylist()
+        order = sorted(range(len(names)), key=lambda i: (names[i], i))  # stable per material
+        self._materials = merged.take(pa.array(order, pa.int64()))
+        atomic_write_parquet(self._materials, self.directory / MATERIALS_NAME, self.provenance)
+
+    def _write_results(self) -> None:
+        rows = sorted(self._rows.values(), key=lambda r: self._order[r["run_id"]])
+        atomic_write_parquet(_results_table(rows), self.directory / RESULTS_NAME, self.provenance)
+
+    def finalize(self) -> Path:
+        """Write the consolidated ``timeseries.parquet`` (one row group per run, planned order),
+        ``materials.parquet`` and ``results.parquet``; returns the archive directory."""
+        schema = TIMESERIES_SCHEMA.with_metadata(_metadata_bytes(self.provenance))
+        with _atomic_file(self.directory / TIMESERIES_NAME) as handle:
+            with pq.ParquetWriter(handle, schema, compression=PARQUET_COMPRESSION) as out:
+                for run_id in self.planned_run_ids:
+                    path = run_file(self.directory, run_id, "timeseries")
+                    if run_id in self._rows and path.exists():
+                        out.write_table(_read_checked(path, TIMESERIES_SCHEMA)
+                                        .replace_schema_metadata(schema.metadata))
+        atomic_write_parquet(self._materials, self.directory / MATERIALS_NAME, self.provenance)
+        self._write_results()
+        return self.directory
+
+
+def _read_plan(path: Path) -> tuple[list[str], dict[str, Any]]:
+    try:
+        plan = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ArchiveError(f"{path.parent}: no {PLAN_NAME}; not an archive that can be resumed") from None
+    except (OSError, ValueError) as exc:
+        raise ArchiveError(f"{path}: unreadable plan ({_one_line(exc)})") from None
+    ids = plan.get("planned_run_ids") if isinstance(plan, dict) else None
+    prov = plan.get("provenance") if isinstance(plan, dict) else None
+    if not isinstance(ids, list) or not isinstance(prov, dict):
+        raise ArchiveError(f"{path}: plan lacks planned_run_ids / provenance")
+    return [validate_run_id(r) for r in ids], prov

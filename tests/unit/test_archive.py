@@ -1,0 +1,326 @@
+"""Archive: atomic files, incremental results in planned order, resume, checked reading."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import random
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from clutch_judder import archive as arc
+from clutch_judder.archive import (
+    RESULT_COLUMNS, TIMESERIES_COLUMNS, ArchiveWriter, atomic_write_parquet, atomic_write_text,
+    failed_record, provenance, read_archive, read_provenance, run_file, validate_run_id,
+)
+from clutch_judder.errors import ArchiveError
+
+RUN_IDS = [f"mat-{i:02d}__normal__base" for i in range(6)]
+PROVENANCE = {"campaign": "unit", "campaign_sha256": "ab" * 32, "campaign_toml": "[campaign]",
+              "vehicle_sha256": "cd" * 32, "material_sha256": {"mat-00": "ef" * 32},
+              "created_utc": "2024-01-01T00:00:00Z", "tool_version": "0.1.0",
+              "git_revision": None}
+
+
+def _record(run_id: str, wall_time_s: float = 1.0) -> dict:
+    """A complete ok result row whose numbers depend on the run id only."""
+    seed = RUN_IDS.index(run_id) if run_id in RUN_IDS else 99
+    record = {}
+    for name, (typ, _, _) in RESULT_COLUMNS.items():
+        if typ == pa.string():
+            record[name] = f"{name}-{seed}"
+        elif typ == pa.int64():
+            record[name] = 100 + seed
+        else:
+            record[name] = 0.5 + seed
+    record.update(run_id=run_id, status="ok", error="", verdict="pass", lockup_time_s=math.nan,
+                  wall_time_s=wall_time_s)
+    return record
+
+
+def _timeseries(run_id: str, n: int = 50) -> pd.DataFrame:
+    seed = RUN_IDS.index(run_id)
+    t = np.arange(n) / 1000.0
+    frame = {name: np.sin(t * (k + 1)) + seed for k, name in enumerate(TIMESERIES_COLUMNS)
+             if name not in ("run_id", "stuck")}
+    frame["time_s"] = t
+    frame["stuck"] = (t > t[n // 2]).astype(int)
+    return pd.DataFrame(frame)
+
+
+def _materials() -> pd.DataFrame:
+    return pd.DataFrame({"material": ["mat-01", "mat-01", "mat-00", "mat-00"],
+                         "slip_speed_m_s": [0.0, 10.0, 0.0, 10.0], "mu": [0.4, 0.38, 0.43, 0.41]})
+
+
+def _add(writer: ArchiveWriter, run_id: str, wall_time_s: float = 1.0) -> None:
+    if run_id == RUN_IDS[3]:  # one failed run, without time series
+        writer.add(failed_record(run_id, {"campaign": "unit", "wall_time_s": wall_time_s},
+                                 "SimulationError: step\nsize underflow"), None)
+    else:
+        writer.add(_record(run_id, wall_time_s), _timeseries(run_id))
+
+
+def _temp_files(directory: Path) -> list[Path]:
+    return [p for p in directory.rglob("*") if p.name.endswith(".tmp")]
+
+
+# --- atomic writing ------------------------------------------------------------------------
+
+def test_failed_parquet_write_keeps_previous_file_and_leaves_no_temp(tmp_path, monkeypatch):
+    path = tmp_path / "t.parquet"
+    atomic_write_parquet(pa.table({"x": [1.0, 2.0]}), path, {"a": 1})
+    before = path.read_bytes()
+
+    def torn_write(table, sink, **kwargs):
+        sink.write(b"PAR1 half a file")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(arc.pq, "write_table", torn_write)
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write_parquet(pa.table({"x": [3.0]}), path)
+    assert path.read_bytes() == before
+    assert _temp_files(tmp_path) == []
+    assert pq.read_table(path).column("x").to_pylist() == [1.0, 2.0]
+
+
+def test_interrupted_text_write_keeps_previous_file_and_leaves_no_temp(tmp_path, monkeypatch):
+    path = tmp_path / "plan.json"
+    atomic_write_text(path, "old")
+
+    def interrupted_fsync(fd):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(arc.os, "fsync", interrupted_fsync)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write_text(path, "new")
+    assert path.read_text() == "old"
+    assert _temp_files(tmp_path) == []
+
+
+def test_dataframe_write_carries_only_our_metadata(tmp_path):
+    path = atomic_write_parquet(pd.DataFrame({"x": [1.0]}), tmp_path / "d.parquet", {"k": "v"})
+    assert set(pq.read_schema(path).metadata) == {b"clutch_judder"}
+    assert read_provenance(path) == {"k": "v"}
+
+
+# --- writer: order, resume, determinism ----------------------------------------------------
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_results_rows_follow_the_plan_whatever_the_completion_order(tmp_path, seed):
+    order = RUN_IDS.copy()
+    random.Random(seed).shuffle(order)
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    for i, run_id in enumerate(order):
+        _add(writer, run_id)
+        done = read_archive(tmp_path / "a").results
+        assert list(done["run_id"]) == [r for r in RUN_IDS if r in order[: i + 1]]
+    assert writer.completed() == set(RUN_IDS)
+
+
+def _uninterrupted(directory: Path) -> Path:
+    writer = ArchiveWriter(directory, RUN_IDS, PROVENANCE)
+    writer.add_materials(_materials())
+    for run_id in RUN_IDS:
+        _add(writer, run_id, wall_time_s=1.0)
+    return writer.finalize()
+
+
+def test_resume_completes_only_missing_runs_and_equals_uninterrupted(tmp_path):
+    reference = read_archive(_uninterrupted(tmp_path / "ref"))
+
+    first = ArchiveWriter(tmp_path / "cut", RUN_IDS, PROVENANCE)
+    first.add_materials(_materials())
+    for run_id in (RUN_IDS[4], RUN_IDS[0], RUN_IDS[3]):
+        _add(first, run_id, wall_time_s=2.0)
+    del first  # "killed": no finalize; a write in progress left its temp file behind
+    (tmp_path / "cut" / "runs" / f".{RUN_IDS[1]}.result.parquet.0123.tmp").write_bytes(b"PAR1")
+
+    resumed = ArchiveWriter.resume(tmp_path / "cut")
+    assert resumed.completed() == {RUN_IDS[0], RUN_IDS[3], RUN_IDS[4]}
+    assert _temp_files(tmp_path / "cut") == []
+    for run_id in RUN_IDS:
+        if run_id not in resumed.completed():
+            _add(resumed, run_id, wall_time_s=3.0)
+    again = read_archive(resumed.finalize())
+
+    pd.testing.assert_frame_equal(again.results.drop(columns="wall_time_s"),
+                                  reference.results.drop(columns="wall_time_s"))
+    pd.testing.assert_frame_equal(again.timeseries(), reference.timeseries())
+    pd.testing.assert_frame_equal(again.materials(), reference.materials())
+    assert again.provenance == reference.provenance
+    for name in ("timeseries.parquet", "materials.parquet"):  # same bytes, not just values
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes()
+
+
+def test_every_file_carries_the_provenance(tmp_path):
+    directory = _uninterrupted(tmp_path / "a")
+    expected = {**PROVENANCE, "schema_version": arc.ARCHIVE_SCHEMA_VERSION}
+    files = sorted(directory.rglob("*.parquet"))
+    assert len(files) == 3 + len(RUN_IDS) + len(RUN_IDS) - 1  # failed run: no time series
+    assert all(read_provenance(p) == expected for p in files)
+
+
+def test_failed_record_is_a_row_with_its_reason(tmp_path):
+    archive = read_archive(_uninterrupted(tmp_path / "a"))
+    row = archive.results.set_index("run_id").loc[RUN_IDS[3]]
+    assert (row["status"], row["error"], row["verdict"]) == (
+        "failed", "SimulationError: step size underflow", "")
+    assert math.isnan(row["amplitude_m_s2"]) and row["n_steps"] == 0 and row["material"] == ""
+    assert row["wall_time_s"] == 1.0
+    assert archive.timeseries(RUN_IDS[3]).empty
+
+
+def test_timeseries_reads_one_run_before_and_after_finalize(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    for run_id in RUN_IDS[:3]:
+        _add(writer, run_id)
+    partial = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # from runs/
+    writer.finalize()
+    final = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # filtered consolidated file
+    pd.testing.assert_frame_equal(partial, final)
+    assert set(final["run_id"]) == {RUN_IDS[1]} and len(final) == 50
+    assert final["stuck"].dtype == np.int8 and final["time_s"].dtype == np.float64
+    np.testing.assert_array_equal(final["clamp_load_n"], _timeseries(RUN_IDS[1])["clamp_load_n"])
+    with pytest.raises(ArchiveError, match="no run"):
+        read_archive(tmp_path / "a").timeseries(RUN_IDS[5])
+
+
+def test_materials_are_sorted_and_replaced_per_material(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    writer.add_materials(_materials())
+    writer.add_materials(pd.DataFrame({"material": ["mat-00"], "slip_speed_m_s": [0.0],
+                                       "mu": [0.5]}))
+    got = read_archive(tmp_path / "a").materials()
+    assert got.to_dict("list") == {"material": ["mat-00", "mat-01", "mat-01"],
+                                   "slip_speed_m_s": [0.0, 0.0, 10.0], "mu": [0.5, 0.4, 0.38]}
+
+
+def test_new_archive_is_readable_before_any_run(tmp_path):
+    ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    archive = read_archive(tmp_path / "a")
+    assert archive.results.empty and list(archive.results.columns) == list(RESULT_COLUMNS)
+    assert json.loads((tmp_path / "a" / "plan.json").read_text())["planned_run_ids"] == RUN_IDS
+
+
+def test_writer_refuses_existing_archive_and_resume_refuses_missing_plan(tmp_path):
+    ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    with pytest.raises(ArchiveError, match="resume it instead"):
+        ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ArchiveError, match="no plan.json"):
+        ArchiveWriter.resume(tmp_path / "empty")
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda r: r.pop("amplitude_m_s2"), "missing columns \\['amplitude_m_s2'\\]"),
+    (lambda r: r.update(colour="red"), "unknown columns \\['colour'\\]"),
+    (lambda r: r.update(status="maybe"), "status 'maybe'"),
+    (lambda r: r.update(n_steps=1.5), "expected an integer"),
+    (lambda r: r.update(amplitude_m_s2="big"), "expected a number"),
+    (lambda r: r.update(run_id="not-planned"), "not in the plan"),
+])
+def test_add_rejects_malformed_records(tmp_path, change, message):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    record = _record(RUN_IDS[0])
+    change(record)
+    with pytest.raises(ArchiveError, match=message):
+        writer.add(record, None)
+    assert writer.completed() == set()
+
+
+# --- checked reading -----------------------------------------------------------------------
+
+def test_read_archive_rejects_a_truncated_results_file(tmp_path):
+    directory = _uninterrupted(tmp_path / "a")
+    results = directory / "results.parquet"
+    results.write_bytes(results.read_bytes()[: results.stat().st_size // 2])
+    with pytest.raises(ArchiveError, match="not a readable Parquet file") as info:
+        read_archive(directory)
+    assert "\n" not in str(info.value)
+
+
+def test_read_archive_rejects_a_missing_column_and_a_wrong_type(tmp_path):
+    directory = _uninterrupted(tmp_path / "a")
+    results = directory / "results.parquet"
+    table = pq.read_table(results)
+    atomic_write_parquet(table.drop_columns(["verdict"]), results, PROVENANCE)
+    with pytest.raises(ArchiveError, match=r"missing columns \['verdict'\]"):
+        read_archive(directory)
+    index = table.schema.get_field_index("n_steps")
+    retyped = table.set_column(index, "n_steps", table.column("n_steps").cast(pa.float64()))
+    atomic_write_parquet(retyped, results, PROVENANCE)
+    with pytest.raises(ArchiveError, match="n_steps is double, expected int64"):
+        read_archive(directory)
+
+
+def test_read_archive_requires_provenance_and_a_directory(tmp_path):
+    directory = _uninterrupted(tmp_path / "a")
+    atomic_write_parquet(pq.read_table(directory / "results.parquet"),
+                         directory / "results.parquet", None)
+    with pytest.raises(ArchiveError, match="provenance"):
+        read_archive(directory)
+    with pytest.raises(ArchiveError, match="not found"):
+        read_archive(tmp_path / "nowhere")
+
+
+def test_resume_redoes_a_run_whose_file_is_damaged(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    _add(writer, RUN_IDS[0])
+    _add(writer, RUN_IDS[1])
+    run_file(tmp_path / "a", RUN_IDS[1], "result").write_bytes(b"not parquet")
+    resumed = ArchiveWriter.resume(tmp_path / "a")
+    assert resumed.completed() == {RUN_IDS[0]} and len(resumed.discarded) == 1
+    assert list(read_archive(tmp_path / "a").results["run_id"]) == [RUN_IDS[0]]
+
+
+# --- paths never escape the output folder --------------------------------------------------
+
+@pytest.mark.parametrize("bad", ["../x", "/etc/passwd", "", ".hidden", "a/b", "a\\b", "x" * 201,
+                                 None])
+def test_unsafe_run_ids_are_refused(tmp_path, bad):
+    with pytest.raises(ArchiveError):
+        validate_run_id(bad)
+    with pytest.raises(ArchiveError):
+        ArchiveWriter(tmp_path / "a", [bad], PROVENANCE)
+    assert not (tmp_path / "a").exists()
+
+
+def test_add_refuses_an_escaping_run_id(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    with pytest.raises(ArchiveError, match="not a safe file name"):
+        writer.add(_record("../x"), None)
+    with pytest.raises(ArchiveError, match="not a safe file name"):
+        read_archive(tmp_path / "a").timeseries("../../x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+
+
+def test_a_runs_folder_linked_outside_is_refused(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
+    (tmp_path / "a" / "runs").rmdir()
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "a" / "runs").symlink_to(tmp_path / "outside")
+    with pytest.raises(ArchiveError, match="escapes the output folder"):
+        _add(writer, RUN_IDS[0])
+    assert list((tmp_path / "outside").iterdir()) == []
+
+
+# --- provenance helper ---------------------------------------------------------------------
+
+def test_provenance_helper_fields(tmp_path):
+    prov = provenance(campaign="c", campaign_toml="x = 1\n", vehicle_sha256="v",
+                      material_sha256={"b": "2", "a": "1"})
+    assert set(prov) == {"tool_version", "git_revision", "campaign", "campaign_sha256",
+                         "campaign_toml", "vehicle_sha256", "material_sha256", "created_utc",
+                         "schema_version"}
+    assert prov["campaign_sha256"] == hashlib.sha256(b"x = 1\n").hexdigest()
+    assert list(prov["material_sha256"]) == ["a", "b"]
+    assert prov["created_utc"].endswith("Z")
+    no_git = provenance(campaign="c", source_dir=tmp_path)
+    assert no_git["git_revision"] is None
