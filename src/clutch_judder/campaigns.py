@@ -1,0 +1,799 @@
+"""Campaign files: load, validate, and expand into ``RunSpec``s with stable run ids.
+
+A campaign file (docs/architecture.md, "Campaign file") names a vehicle, a material
+database, driver profiles, an optional variant axis of vehicle overrides, one or more
+``[[matrix]]`` blocks (materials x drivers x variants, unioned) and the simulation, scoring
+and threshold settings. Every fault in a file becomes one ``InputError`` naming the file,
+the dotted field (``drivers.hasty.pedal_release_s``, ``matrix[1].materials``; matrix
+blocks count from 0), the line where it can be found, and the reason. The loader raises
+nothing but ``InputError`` for any file content.
+
+Extension over the architecture's example: a ``[[matrix]]`` block may carry a
+``simulation`` table of ``SimulationSettings`` keys that replace the campaign-wide ones for
+that block's runs (the paper's half-speed runs need a longer simulated time than its
+normal-speed ones).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import math
+import re
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import tomllib
+
+from clutch_judder.engagement import SimulationSettings
+from clutch_judder.errors import InputError
+from clutch_judder.physics.driver import SHAPES, DriverProfile
+from clutch_judder.scoring import ScoringSettings, Thresholds
+
+if TYPE_CHECKING:  # pragma: no cover
+    from clutch_judder.materials import Material
+
+MAX_FILE_BYTES = 1 << 20
+NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
+RUN_ID_SEPARATOR = "__"
+REFERENCE_VEHICLE = "reference"
+DEFAULT_DATABASE = "../materials"
+DEFAULT_VARIANT = "base"
+
+TOP_LEVEL_KEYS = ("campaign", "vehicle", "materials", "drivers", "variants", "matrix",
+                  "simulation", "scoring", "thresholds")
+CAMPAIGN_KEYS = ("name", "description")
+VEHICLE_KEYS = ("file", "overrides")
+MATERIALS_KEYS = ("database",)
+MATRIX_KEYS = ("materials", "drivers", "variants", "simulation")
+
+# Value rules of known settings fields; any other number only has to be finite.
+POSITIVE_FIELDS = frozenset({"pedal_release_s", "throttle_ramp_s", "duration_s",
+                             "output_rate_hz", "rtol", "atol", "max_amplitude_m_s2"})
+NON_NEGATIVE_FIELDS = frozenset({"start_s", "throttle_start_s", "dwell_s"})
+UNIT_INTERVAL_FIELDS = frozenset({"throttle", "dwell_travel"})
+DWELL_ONLY_FIELDS = ("dwell_s", "dwell_travel")
+TABLE_ONLY_FIELDS = ("table_time_s", "table_travel")
+
+Field = tuple  # dotted field as parts: str keys, int array indices
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One engagement to simulate: everything a worker needs, small and picklable.
+
+    ``vehicle_source`` is ``"reference"`` or an absolute path to a vehicle file;
+    ``vehicle_overrides`` are (dotted key, value) pairs: the campaign's, then the variant's.
+    """
+
+    run_id: str
+    campaign: str
+    material: Material
+    driver: DriverProfile
+    variant: str
+    vehicle_source: str
+    vehicle_overrides: tuple[tuple[str, Any], ...]
+    simulation: SimulationSettings
+    scoring: ScoringSettings
+    thresholds: Thresholds
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A loaded, validated campaign file and its expanded runs.
+
+    ``sha256`` is the digest of the file's bytes, ``toml_text`` its text (for provenance).
+    ``variants`` holds each variant's own overrides (without the campaign-wide ones).
+    ``materials`` are the distinct materials the runs use, sorted by id.
+    """
+
+    name: str
+    description: str
+    path: Path
+    sha256: str
+    toml_text: str
+    vehicle_source: str
+    vehicle_overrides: tuple[tuple[str, Any], ...]
+    drivers: dict[str, DriverProfile]
+    variants: dict[str, tuple[tuple[str, Any], ...]]
+    simulation: SimulationSettings
+    scoring: ScoringSettings
+    thresholds: Thresholds
+    runs: tuple[RunSpec, ...]
+    materials: tuple[Material, ...]
+
+
+@dataclass(frozen=True)
+class _Block:
+    """One ``[[matrix]]`` block, validated but not yet expanded."""
+
+    index: int
+    patterns: tuple[str, ...]
+    drivers: tuple[str, ...]
+    variants: tuple[str, ...]
+    simulation: SimulationSettings
+
+
+# --------------------------------------------------------------------------- errors
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+_KEY_PART = r'(?:[A-Za-z0-9_-]+|"[^"\\]*"|\'[^\']*\')'
+_HEADER = re.compile(rf"^\s*(\[\[?)\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*\]\]?\s*(?:#.*)?$")
+_KEY_LINE = re.compile(rf"^\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*=")
+_TOML_POSITION = re.compile(r"\s*\(at line (\d+), column \d+\)\s*$")
+
+
+def _render_field(parts: Field) -> str:
+    """``("drivers", "hasty", "x")`` -> ``drivers.hasty.x``; ints become ``[i]``."""
+    out = ""
+    for part in parts:
+        if isinstance(part, int):
+            out += f"[{part}]"
+            continue
+        key = part if _BARE_KEY.fullmatch(part) else '"' + part.replace('"', '\\"') + '"'
+        out += f".{key}" if out else key
+    return out
+
+
+def _split_key(text: str) -> tuple[str, ...]:
+    """Split a TOML dotted key (bare or quoted parts) into its parts."""
+    parts = re.findall(_KEY_PART, text)
+    return tuple(p[1:-1] if p[:1] in "\"'" else p for p in parts)
+
+
+def _index_sections(text: str) -> dict[Field, tuple[int, dict[Field, int]]]:
+    """Map each table header path to (its line, {key path: line}) -- a best-effort scan."""
+    sections: dict[Field, tuple[int, dict[Field, int]]] = {(): (0, {})}
+    counts: dict[Field, int] = {}
+    current: Field = ()
+    for number, line in enumerate(text.splitlines(), start=1):
+        header = _HEADER.match(line)
+        if header:
+            keys = _split_key(header.group(2))
+            if header.group(1) == "[[":
+                counts[keys] = counts.get(keys, -1) + 1
+                current = keys + (counts[keys],)
+            else:
+                current = keys
+            sections.setdefault(current, (number, {}))
+            continue
+        key = _KEY_LINE.match(line)
+        if key:
+            sections.setdefault(current, (0, {}))[1].setdefault(_split_key(key.group(1)), number)
+    return sections
+
+
+def _locate_line(text: str, parts: Field) -> int | None:
+    """Line of the deepest table header / key that ``parts`` points at, if found."""
+    sections = _index_sections(text)
+    for cut in range(len(parts), -1, -1):
+        section = sections.get(tuple(parts[:cut]))
+        if section is None:
+            continue
+        header_line, keys = section
+        rest = tuple(parts[cut:])
+        for depth in range(len(rest), 0, -1):
+            if rest[:depth] in keys:
+                return keys[rest[:depth]]
+        return header_line or None
+    return None
+
+
+@dataclass(frozen=True)
+class _Context:
+    """The file being read, for error messages."""
+
+    path: Path
+    text: str = ""
+
+    def error(self, parts: Field, reason: str) -> InputError:
+        line = _locate_line(self.text, parts) if parts and self.text else None
+        return InputError(self.path, _render_field(parts) or None, reason, line=line)
+
+
+def _toml_type(value: Any) -> str:
+    """Name of a parsed TOML value's type, as a user would write it."""
+    for kind, name in ((bool, "boolean"), (int, "integer"), (float, "float"),
+                       (str, "string"), (list, "array"), (dict, "table")):
+        if isinstance(value, kind):
+            return name
+    return type(value).__name__  # datetimes
+
+
+def _unknown_key_reason(key: str, allowed: typing.Iterable[str], what: str,
+                        listing: str = "known keys") -> str:
+    """``unknown key 'x'; did you mean 'y'?`` -- or the list of what is allowed."""
+    allowed = sorted(allowed)
+    close = difflib.get_close_matches(key, allowed, n=1)
+    hint = f"did you mean {close[0]!r}?" if close else f"{listing}: {', '.join(allowed)}"
+    return f"unknown {what} {key!r}; {hint}"
+
+
+def _check_keys(ctx: _Context, table: Any, where: Field, allowed: typing.Iterable[str],
+                required: typing.Iterable[str] = ()) -> dict:
+    """Require ``table`` to be a table holding only ``allowed`` keys and all ``required``."""
+    if not isinstance(table, dict):
+        raise ctx.error(where, f"expected a table, got {_toml_type(table)}")
+    allowed = tuple(allowed)
+    for key in table:
+        if key not in allowed:
+            raise ctx.error(where + (key,), _unknown_key_reason(key, allowed, "key"))
+    for key in required:
+        if key not in table:
+            raise ctx.error(where, f"missing required key {key!r}")
+    return table
+
+
+# --------------------------------------------------------------------------- values
+
+def _number(ctx: _Context, value: Any, where: Field) -> float:
+    """A finite float; ints are accepted, booleans are not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.error(where, f"expected a number, got {_toml_type(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ctx.error(where, "number out of range") from None
+    if not math.isfinite(number):
+        raise ctx.error(where, f"must be a finite number, got {value}")
+    return number
+
+
+def _string(ctx: _Context, value: Any, where: Field) -> str:
+    if not isinstance(value, str):
+        raise ctx.error(where, f"expected a string, got {_toml_type(value)}")
+    return value
+
+
+def _name(ctx: _Context, value: Any, where: Field, what: str) -> str:
+    """A filename-safe name: ``[a-z0-9][a-z0-9._-]{0,63}`` without the run-id separator."""
+    name = _string(ctx, value, where)
+    if not NAME_PATTERN.fullmatch(name):
+        raise ctx.error(where, f"{what} {name!r} must match ^{NAME_PATTERN.pattern}$")
+    if RUN_ID_SEPARATOR in name:
+        raise ctx.error(where, f"{what} {name!r} must not contain {RUN_ID_SEPARATOR!r} "
+                               "(it separates the parts of a run id)")
+    return name
+
+
+def _coerce(ctx: _Context, value: Any, hint: Any, where: Field) -> Any:
+    """Check ``value`` against a dataclass field's type hint and convert it."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint is float:
+        return _number(ctx, value, where)
+    if hint is str:
+        return _string(ctx, value, where)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ctx.error(where, f"expected true or false, got {_toml_type(value)}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ctx.error(where, f"expected an integer, got {_toml_type(value)}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list):
+            raise ctx.error(where, f"expected an array, got {_toml_type(value)}")
+        variadic = len(args) == 2 and args[1] is Ellipsis
+        if not variadic and len(value) != len(args):
+            raise ctx.error(where, f"expected an array of {len(args)} values, got {len(value)}")
+        item_hints = [args[0]] * len(value) if variadic else list(args)
+        return tuple(_coerce(ctx, item, h, where + (i,))
+                     for i, (item, h) in enumerate(zip(value, item_hints)))
+    return _plain_value(ctx, value, where)
+
+
+def _plain_value(ctx: _Context, value: Any, where: Field) -> Any:
+    """A scalar or array of scalars, arrays as tuples (hashable, picklable)."""
+    if isinstance(value, list):
+        return tuple(_plain_value(ctx, item, where + (i,)) for i, item in enumerate(value))
+    if isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, (int, float)):
+        _number(ctx, value, where)
+        return value
+    raise ctx.error(where, f"expected a number, string, boolean or array, got {_toml_type(value)}")
+
+
+def _check_range(ctx: _Context, name: str, value: Any, where: Field) -> None:
+    """Apply the value rules of the known settings fields."""
+    if not isinstance(value, float):
+        return
+    if name in POSITIVE_FIELDS and value <= 0:
+        raise ctx.error(where, f"must be positive, got {value:g}")
+    if name in NON_NEGATIVE_FIELDS and value < 0:
+        raise ctx.error(where, f"must not be negative, got {value:g}")
+    if name in UNIT_INTERVAL_FIELDS and not 0.0 <= value <= 1.0:
+        raise ctx.error(where, f"must lie in [0, 1], got {value:g}")
+
+
+def _dataclass_kwargs(ctx: _Context, cls: type, table: Any, where: Field,
+                      exclude: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Validate ``table`` against the fields of ``cls`` (new fields are picked up)."""
+    hints = typing.get_type_hints(cls)
+    allowed = [f.name for f in dataclasses.fields(cls) if f.name not in exclude]
+    _check_keys(ctx, table, where, allowed)
+    kwargs = {}
+    for key, value in table.items():
+        kwargs[key] = _coerce(ctx, value, hints[key], where + (key,))
+        _check_range(ctx, key, kwargs[key], where + (key,))
+    return kwargs
+
+
+# --------------------------------------------------------------------------- reading
+
+def _read_bytes(path: Path) -> bytes:
+    """The file's bytes, refusing anything over ``MAX_FILE_BYTES`` before reading it all."""
+    try:
+        if not path.exists():
+            raise InputError(path, None, "no such campaign file")
+        if not path.is_file():
+            raise InputError(path, None, "not a regular file")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise InputError(path, None, f"file is larger than {MAX_FILE_BYTES} bytes")
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(path, None, f"file is larger than {MAX_FILE_BYTES} bytes")
+    return data
+
+
+def _decode(path: Path, data: bytes) -> str:
+    """UTF-8 text of a campaign file, refusing binary content."""
+    if b"\x00" in data:
+        line = data[:data.index(b"\x00")].count(b"\n") + 1
+        raise InputError(path, None, "binary content (NUL byte); expected a TOML text file",
+                         line=line)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise InputError(path, None, "not UTF-8 text", line=line) from None
+    if not text.strip():
+        raise InputError(path, None, "empty campaign file")
+    return text
+
+
+def _parse_toml(path: Path, text: str) -> dict:
+    """Parse TOML, mapping every parser failure to an ``InputError`` with its line."""
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        message = str(exc)
+        position = _TOML_POSITION.search(message)
+        line = int(position.group(1)) if position else None
+        reason = _TOML_POSITION.sub("", message) if position else message
+        raise InputError(path, None, f"invalid TOML: {reason}", line=line) from None
+    except (ValueError, RecursionError, MemoryError) as exc:
+        raise InputError(path, None, f"invalid TOML: {type(exc).__name__}") from None
+    if not document:
+        raise InputError(path, None, "empty campaign file (no keys or tables)")
+    return document
+
+
+# --------------------------------------------------------------------------- sections
+
+def _parse_header(ctx: _Context, doc: dict) -> tuple[str, str]:
+    if "campaign" not in doc:
+        raise ctx.error((), "missing required table [campaign]")
+    table = _check_keys(ctx, doc["campaign"], ("campaign",), CAMPAIGN_KEYS, ("name",))
+    name = _name(ctx, table["name"], ("campaign", "name"), "campaign name")
+    description = _string(ctx, table.get("description", ""), ("campaign", "description"))
+    return name, description
+
+
+def _flatten_overrides(ctx: _Context, table: Any, where: Field, prefix: str = ""
+                       ) -> list[tuple[str, Any]]:
+    """Overrides as (dotted key, value); unquoted dotted keys (nested tables) are joined."""
+    if not isinstance(table, dict):
+        raise ctx.error(where, f"expected a table of overrides, got {_toml_type(table)}")
+    items: list[tuple[str, Any]] = []
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if not key or any(not part for part in dotted.split(".")):
+            raise ctx.error(where + (key,), "override keys must be dotted names like "
+                                            "'driveline.gear_ratio'")
+        if isinstance(value, dict):
+            items += _flatten_overrides(ctx, value, where + (key,), dotted + ".")
+        else:
+            items.append((dotted, _plain_value(ctx, value, where + (key,))))
+    return items
+
+
+def _parse_vehicle(ctx: _Context, doc: dict) -> tuple[str, tuple[tuple[str, Any], ...]]:
+    """(vehicle source, campaign-wide overrides); a path is resolved against the file."""
+    table = _check_keys(ctx, doc.get("vehicle", {}), ("vehicle",), VEHICLE_KEYS)
+    source = _string(ctx, table.get("file", REFERENCE_VEHICLE), ("vehicle", "file"))
+    if source != REFERENCE_VEHICLE:
+        if not source or "\x00" in source:
+            raise ctx.error(("vehicle", "file"), "expected 'reference' or a path")
+        resolved = (ctx.path.parent / source).resolve()
+        if not resolved.is_file():
+            raise ctx.error(("vehicle", "file"), f"vehicle file {source!r} not found "
+                                                 f"(looked for {resolved})")
+        source = str(resolved)
+    overrides = _flatten_overrides(ctx, table.get("overrides", {}), ("vehicle", "overrides"))
+    return source, tuple(overrides)
+
+
+def _parse_variants(ctx: _Context, doc: dict) -> dict[str, tuple[tuple[str, Any], ...]]:
+    """Variant name -> its vehicle overrides; ``{"base": ()}`` when there is no axis."""
+    if "variants" not in doc:
+        return {DEFAULT_VARIANT: ()}
+    table = doc["variants"]
+    if not isinstance(table, dict):
+        raise ctx.error(("variants",), f"expected a table of variants, got {_toml_type(table)}")
+    if not table:
+        raise ctx.error(("variants",), "no variants defined; define one or leave out [variants]")
+    variants = {}
+    for name, overrides in table.items():
+        _name(ctx, name, ("variants", name), "variant name")
+        variants[name] = tuple(_flatten_overrides(ctx, overrides, ("variants", name)))
+    return variants
+
+
+def _check_driver_rules(ctx: _Context, kwargs: dict, where: Field) -> None:
+    """Rules between a driver's fields that the field types cannot express."""
+    shape = kwargs.get("shape", DriverProfile.shape)
+    if shape not in SHAPES:
+        raise ctx.error(where + ("shape",), f"unknown pedal shape {shape!r}; "
+                                            f"known shapes: {', '.join(SHAPES)}")
+    for key in DWELL_ONLY_FIELDS if shape != "dwell" else ():
+        if key in kwargs:
+            raise ctx.error(where + (key,), f"only used with shape = 'dwell', not {shape!r}")
+    for key in TABLE_ONLY_FIELDS if shape != "table" else ():
+        if key in kwargs:
+            raise ctx.error(where + (key,), f"only used with shape = 'table', not {shape!r}")
+    if shape == "dwell" and kwargs.get("dwell_s", 0.0) <= 0.0:
+        raise ctx.error(where + ("dwell_s",), "a 'dwell' driver needs a positive dwell_s")
+    if shape == "table":
+        _check_table_profile(ctx, kwargs, where)
+
+
+def _check_table_profile(ctx: _Context, kwargs: dict, where: Field) -> None:
+    times = kwargs.get("table_time_s", ())
+    travel = kwargs.get("table_travel", ())
+    if len(times) < 2:
+        raise ctx.error(where + ("table_time_s",), "a 'table' driver needs at least two points")
+    if len(travel) != len(times):
+        raise ctx.error(where + ("table_travel",), f"has {len(travel)} values for "
+                                                   f"{len(times)} times in table_time_s")
+    if times[0] < 0 or any(b <= a for a, b in zip(times, times[1:])):
+        raise ctx.error(where + ("table_time_s",), "times must start at >= 0 s and increase "
+                                                   "strictly")
+    if any(not 0.0 <= x <= 1.0 for x in travel):
+        raise ctx.error(where + ("table_travel",), "pedal travel must lie in [0, 1]")
+
+
+def _parse_driver(ctx: _Context, name: str, table: Any) -> DriverProfile:
+    where = ("drivers", name)
+    _name(ctx, name, where, "driver name")
+    kwargs = _dataclass_kwargs(ctx, DriverProfile, table, where, exclude=("name",))
+    _check_driver_rules(ctx, kwargs, where)
+    try:
+        return DriverProfile(name=name, **kwargs)
+    except (ValueError, TypeError) as exc:
+        culprit = next((k for k in sorted(kwargs, key=len, reverse=True) if k in str(exc)), None)
+        raise ctx.error(where + ((culprit,) if culprit else ()), str(exc)) from None
+
+
+def _parse_drivers(ctx: _Context, doc: dict) -> dict[str, DriverProfile]:
+    table = doc.get("drivers")
+    if table is None:
+        raise ctx.error((), "missing required table [drivers]")
+    if not isinstance(table, dict):
+        raise ctx.error(("drivers",), f"expected a table of drivers, got {_toml_type(table)}")
+    if not table:
+        raise ctx.error(("drivers",), "no drivers defined")
+    return {name: _parse_driver(ctx, name, value) for name, value in table.items()}
+
+
+def _parse_simulation(ctx: _Context, table: Any, where: Field,
+                      base: SimulationSettings) -> SimulationSettings:
+    settings = dataclasses.replace(base, **_dataclass_kwargs(ctx, SimulationSettings, table,
+                                                              where))
+    if settings.rtol >= 1.0:
+        raise ctx.error(where + ("rtol",), f"must be below 1, got {settings.rtol:g}")
+    return settings
+
+
+def _parse_scoring(ctx: _Context, doc: dict) -> ScoringSettings:
+    kwargs = _dataclass_kwargs(ctx, ScoringSettings, doc.get("scoring", {}), ("scoring",))
+    for key, value in kwargs.items():
+        if isinstance(value, str) and not value:
+            raise ctx.error(("scoring", key), "must not be empty")
+    return ScoringSettings(**kwargs)
+
+
+def _check_band(ctx: _Context, scoring: ScoringSettings, simulation: SimulationSettings,
+                where: Field) -> None:
+    """The judder band must be ordered and resolvable at the output rate (no aliasing)."""
+    low_hz, high_hz = scoring.band_hz
+    nyquist_hz = simulation.output_rate_hz / 2.0
+    if low_hz <= 0.0 or low_hz >= high_hz:
+        raise ctx.error(("scoring", "band_hz"), f"need 0 < low < high, got [{low_hz:g}, "
+                                                f"{high_hz:g}] Hz")
+    if high_hz >= nyquist_hz:
+        raise ctx.error(where + ("output_rate_hz",),
+                        f"{simulation.output_rate_hz:g} Hz does not exceed 2 x the judder "
+                        f"band's upper edge ({high_hz:g} Hz): the band would alias; "
+                        "band_hz must lie in (0, output_rate_hz/2)")
+
+
+def _parse_thresholds(ctx: _Context, doc: dict) -> Thresholds:
+    kwargs = _dataclass_kwargs(ctx, Thresholds, doc.get("thresholds", {}), ("thresholds",))
+    thresholds = Thresholds(**kwargs)
+    ratio = getattr(thresholds, "min_damping_ratio", None)
+    if ratio is not None and not -1.0 < ratio < 1.0:
+        raise ctx.error(("thresholds", "min_damping_ratio"),
+                        f"must lie in (-1, 1): a ratio of {ratio:g} admits no judder mode")
+    _check_min_max_pairs(ctx, thresholds)
+    return thresholds
+
+
+def _check_min_max_pairs(ctx: _Context, thresholds: Thresholds) -> None:
+    """Any ``min_X`` must not exceed its ``max_X`` (the limits would contradict)."""
+    values = dataclasses.asdict(thresholds)
+    for key, low in values.items():
+        high = values.get("max_" + key[4:]) if key.startswith("min_") else None
+        if isinstance(low, float) and isinstance(high, float) and low > high:
+            raise ctx.error(("thresholds", key), f"{low:g} exceeds max_{key[4:]} = {high:g}")
+
+
+def _name_list(ctx: _Context, value: Any, where: Field, known: dict, what: str
+               ) -> tuple[str, ...]:
+    """A non-empty array of names, each defined in ``known``."""
+    if not isinstance(value, list) or not value:
+        raise ctx.error(where, f"expected a non-empty array of {what} names")
+    for i, item in enumerate(value):
+        name = _string(ctx, item, where + (i,))
+        if name not in known:
+            raise ctx.error(where, _unknown_key_reason(name, known, what, f"defined {what}s"))
+    return tuple(dict.fromkeys(value))
+
+
+def _parse_block(ctx: _Context, index: int, table: Any, drivers: dict, variants: dict,
+                 simulation: SimulationSettings) -> _Block:
+    where = ("matrix", index)
+    _check_keys(ctx, table, where, MATRIX_KEYS, ("materials", "drivers"))
+    patterns = table["materials"]
+    if not isinstance(patterns, list) or not patterns:
+        raise ctx.error(where + ("materials",), "expected a non-empty array of material ids, "
+                                                "globs or \"all\"")
+    for i, pattern in enumerate(patterns):
+        if not _string(ctx, pattern, where + ("materials", i)):
+            raise ctx.error(where + ("materials", i), "empty material pattern")
+    block_drivers = _name_list(ctx, table["drivers"], where + ("drivers",), drivers, "driver")
+    block_variants = _name_list(ctx, table.get("variants", sorted(variants)),
+                                where + ("variants",), variants, "variant")
+    block_simulation = _parse_simulation(ctx, table.get("simulation", {}),
+                                         where + ("simulation",), simulation)
+    return _Block(index, tuple(patterns), block_drivers, block_variants, block_simulation)
+
+
+def _parse_matrix(ctx: _Context, doc: dict, drivers: dict, variants: dict,
+                  simulation: SimulationSettings) -> list[_Block]:
+    blocks = doc.get("matrix")
+    if blocks is None:
+        raise ctx.error((), "no [[matrix]] blocks: the campaign has zero runs")
+    if not isinstance(blocks, list):
+        raise ctx.error(("matrix",), "expected [[matrix]] blocks (an array of tables), "
+                                     f"got {_toml_type(blocks)}")
+    if not blocks:
+        raise ctx.error(("matrix",), "no [[matrix]] blocks: the campaign has zero runs")
+    return [_parse_block(ctx, i, block, drivers, variants, simulation)
+            for i, block in enumerate(blocks)]
+
+
+def _check_durations(ctx: _Context, blocks: list[_Block], drivers: dict,
+                     simulation_in_file: dict) -> None:
+    """Every run must simulate past the end of its driver's pedal release."""
+    for block in blocks:
+        latest = max((drivers[name] for name in block.drivers), key=lambda d: d.release_end_s)
+        if block.simulation.duration_s < latest.release_end_s:
+            where = (("matrix", block.index, "simulation", "duration_s")
+                     if "duration_s" in simulation_in_file.get(block.index, {})
+                     else ("simulation", "duration_s"))
+            raise ctx.error(where, f"{block.simulation.duration_s:g} s ends before driver "
+                                   f"{latest.name!r} releases the pedal at "
+                                   f"{latest.release_end_s:g} s (matrix[{block.index}])")
+
+
+# --------------------------------------------------------------------------- vehicle
+
+def _validate_vehicle(ctx: _Context, source: str, base: tuple, variants: dict) -> None:
+    """Load the vehicle with the campaign's overrides, then with each variant's on top.
+
+    Skipped while the vehicle loader does not exist yet (the runs would then fail).
+    """
+    try:
+        from clutch_judder.physics.vehicle import load_vehicle
+    except ImportError:
+        return
+    checks = [(("vehicle", "overrides") if base else ("vehicle",), base, base)]
+    checks += [(("variants", name), base + own, own) for name, own in variants.items() if own]
+    for where, overrides, own in checks:
+        try:
+            load_vehicle(source, dict(overrides) or None)
+        except InputError as exc:
+            culprit = _override_key(exc.field, own)
+            detail = f"{exc.field}: {exc.reason}" if exc.field else exc.reason
+            raise ctx.error(where + culprit, f"vehicle {source!r}: {detail}") from None
+        except (ValueError, TypeError, KeyError, OSError) as exc:
+            raise ctx.error(where, f"vehicle {source!r}: {exc}") from None
+
+
+def _override_key(field: str | None, overrides: tuple) -> tuple[str, ...]:
+    """The override key a vehicle-loader error names, as a one-part field, if any."""
+    for key, _ in overrides:
+        if field and (field == key or field.endswith("." + key)):
+            return (key,)
+    return ()
+
+
+# --------------------------------------------------------------------------- materials
+
+def _database_dir(ctx: _Context, doc: dict, database_dir: str | Path | None) -> Path:
+    table = _check_keys(ctx, doc.get("materials", {}), ("materials",), MATERIALS_KEYS)
+    if database_dir is not None:
+        directory = Path(database_dir)
+    else:
+        relative = _string(ctx, table.get("database", DEFAULT_DATABASE),
+                           ("materials", "database"))
+        if not relative or "\x00" in relative:
+            raise ctx.error(("materials", "database"), "expected a directory path")
+        directory = ctx.path.parent / relative
+    if not directory.is_dir():
+        raise ctx.error(("materials", "database"), f"material database {directory} is not a "
+                                                   "directory")
+    return directory
+
+
+def _resolve_block_materials(ctx: _Context, block: _Block, database: dict) -> list:
+    """The block's materials sorted by id (the materials module resolves ids and globs)."""
+    from clutch_judder.materials import resolve_materials
+
+    where = ("matrix", block.index, "materials")
+    try:
+        found = resolve_materials(list(block.patterns), database, ctx.path, _render_field(where))
+    except InputError as exc:
+        line = exc.line if exc.line is not None else _locate_line(ctx.text, where)
+        raise InputError(exc.source, exc.field, exc.reason, line=line) from None
+    for material in found:
+        if RUN_ID_SEPARATOR in material.id:
+            raise ctx.error(where, f"material id {material.id!r} contains "
+                                   f"{RUN_ID_SEPARATOR!r}, which separates run-id parts")
+    return sorted({m.id: m for m in found}.values(), key=lambda m: m.id)
+
+
+# --------------------------------------------------------------------------- expansion
+
+def run_id(material_id: str, driver_name: str, variant: str) -> str:
+    """``<material>__<driver>__<variant>``."""
+    return RUN_ID_SEPARATOR.join((material_id, driver_name, variant))
+
+
+def _expand(name: str, blocks: list[_Block], materials: dict[int, list], drivers: dict,
+            variants: dict, vehicle_source: str, base_overrides: tuple,
+            scoring: ScoringSettings, thresholds: Thresholds) -> tuple[RunSpec, ...]:
+    """Runs in block order, then material id, driver name, variant name; no duplicates."""
+    runs: dict[str, RunSpec] = {}
+    for block in blocks:
+        for material in materials[block.index]:
+            for driver_name in sorted(block.drivers):
+                for variant in sorted(block.variants):
+                    rid = run_id(material.id, driver_name, variant)
+                    if rid in runs:
+                        continue
+                    overrides = tuple(dict(base_overrides + variants[variant]).items())
+                    runs[rid] = RunSpec(rid, name, material, drivers[driver_name], variant,
+                                        vehicle_source, overrides, block.simulation,
+                                        scoring, thresholds)
+    return tuple(runs.values())
+
+
+def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> Campaign:
+    """Load, validate and expand a campaign file.
+
+    ``database_dir`` replaces the file's ``[materials] database`` (default ``../materials``
+    relative to the campaign file). Raises ``InputError`` (and nothing else) for any fault
+    in the file, naming the file, the dotted field, the line where known, and the reason.
+    """
+    path = Path(path)
+    data = _read_bytes(path)
+    text = _decode(path, data)
+    doc = _parse_toml(path, text)
+    ctx = _Context(path, text)
+    _check_keys(ctx, doc, (), TOP_LEVEL_KEYS)
+    name, description = _parse_header(ctx, doc)
+    vehicle_source, base_overrides = _parse_vehicle(ctx, doc)
+    drivers = _parse_drivers(ctx, doc)
+    variants = _parse_variants(ctx, doc)
+    simulation = _parse_simulation(ctx, doc.get("simulation", {}), ("simulation",),
+                                   SimulationSettings())
+    scoring = _parse_scoring(ctx, doc)
+    thresholds = _parse_thresholds(ctx, doc)
+    blocks = _parse_matrix(ctx, doc, drivers, variants, simulation)
+    _check_band(ctx, scoring, simulation, ("simulation",))
+    for block in blocks:
+        _check_band(ctx, scoring, block.simulation, ("matrix", block.index, "simulation"))
+    _check_durations(ctx, blocks, drivers, {i: b.get("simulation", {})
+                                            for i, b in enumerate(doc["matrix"])})
+    _validate_vehicle(ctx, vehicle_source, base_overrides, variants)
+    database = _load_database(ctx, _database_dir(ctx, doc, database_dir))
+    materials = {b.index: _resolve_block_materials(ctx, b, database) for b in blocks}
+    runs = _expand(name, blocks, materials, drivers, variants, vehicle_source,
+                   base_overrides, scoring, thresholds)
+    used = sorted({r.material.id: r.material for r in runs}.values(), key=lambda m: m.id)
+    return Campaign(name, description, path, hashlib.sha256(data).hexdigest(), text,
+                    vehicle_source, base_overrides, drivers, variants, simulation, scoring,
+                    thresholds, runs, tuple(used))
+
+
+def _load_database(ctx: _Context, directory: Path) -> dict:
+    from clutch_judder.materials import load_database
+
+    try:
+        return load_database(directory)
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, OSError) as exc:
+        raise ctx.error(("materials", "database"), f"cannot load {directory}: {exc}") from None
+
+
+def with_material(campaign: Campaign, material: Material) -> Campaign:
+    """The campaign with ``material`` added across every driver and variant (sign-off).
+
+    Its runs come first, in driver then variant order, using the campaign-wide simulation
+    settings; runs already in the campaign are kept and not repeated.
+    """
+    existing = {run.run_id for run in campaign.runs}
+    added = []
+    for driver_name in sorted(campaign.drivers):
+        for variant in sorted(campaign.variants):
+            rid = run_id(material.id, driver_name, variant)
+            if rid in existing:
+                continue
+            overrides = tuple(dict(campaign.vehicle_overrides
+                                   + campaign.variants[variant]).items())
+            added.append(RunSpec(rid, campaign.name, material, campaign.drivers[driver_name],
+                                 variant, campaign.vehicle_source, overrides,
+                                 campaign.simulation, campaign.scoring, campaign.thresholds))
+    runs = tuple(added) + campaign.runs
+    used = {m.id: m for m in campaign.materials}
+    used.setdefault(material.id, material)
+    return dataclasses.replace(campaign, runs=runs,
+                               materials=tuple(sorted(used.values(), key=lambda m: m.id)))
+
+
+# --------------------------------------------------------------------------- records
+
+def campaign_dry_run_table(campaign: Campaign) -> list[dict]:
+    """One row per run for ``run --dry-run``: what would be simulated, in run order."""
+    return [{"run_id": r.run_id, "material": r.material.id, "driver": r.driver.name,
+             "shape": r.driver.shape, "pedal_release_s": r.driver.pedal_release_s,
+             "throttle": r.driver.throttle, "variant": r.variant} for r in campaign.runs]
+
+
+def _plain(value: Any) -> Any:
+    """Tuples to lists, recursively (JSON-ready)."""
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def driver_to_dict(driver: DriverProfile) -> dict[str, Any]:
+    """A driver profile as a JSON-ready dict of its fields (times [s], travel [-])."""
+    return settings_to_dict(driver)
+
+
+def settings_to_dict(settings: Any) -> dict[str, Any]:
+    """Any settings dataclass (simulation, scoring, thresholds, driver) as a JSON-ready dict."""
+    return {f.name: _plain(getattr(settings, f.name)) for f in dataclasses.fields(settings)}
