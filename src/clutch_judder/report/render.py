@@ -1,0 +1,323 @@
+"""The campaign report: one self-contained HTML file written into the archive directory.
+
+``render_campaign_report`` reads an archive (docs/architecture.md "Archive"), draws the
+figures of ``report.figures`` and fills ``templates/campaign.html.j2``. Everything is inline
+(CSS, PNGs as data URIs), nothing is fetched. All text from the archive is escaped by jinja2's
+autoescape; the template never marks it safe. The output depends only on the archive, so the
+same archive renders to the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+from scipy.signal import detrend
+
+from clutch_judder.errors import ArchiveError
+from clutch_judder.report import figures
+from clutch_judder.scoring import ScoringSettings
+
+REPORT_NAME = "report.html"
+PROVENANCE_KEY = b"clutch_judder"
+SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
+
+# Summary-table columns: (header, results column, format, unit).
+SUMMARY_COLUMNS = (
+    ("dominant frequency", "dominant_frequency_hz", "{:.2f}", "Hz"),
+    ("amplitude", "amplitude_m_s2", "{:.3f}", "m/s²"),
+    ("growth rate", "growth_rate_1_s", "{:.3f}", "1/s"),
+    ("damping ratio", "damping_ratio", "{:.4f}", "–"),
+    ("critical-gradient margin", "critical_margin_s_m", "{:+.4f}", "s/m"),
+    ("lock-up time", "lockup_time_s", "{:.2f}", "s"),
+)
+
+
+# --- reading (stand-in until archive.read_archive lands) --------------------------------
+
+@dataclass(frozen=True)
+class _ParquetArchive:
+    """Minimal reader of the archive files with the interface of ``archive.Archive``."""
+
+    directory: Path
+    results: pd.DataFrame
+    provenance: dict
+
+    def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
+        path = self.directory / "timeseries.parquet"
+        if path.exists():
+            frame = pd.read_parquet(path)
+        else:  # campaign still running: only the per-run files exist
+            parts = sorted((self.directory / "runs").glob("*.timeseries.parquet"))
+            frame = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True) \
+                if parts else pd.DataFrame(columns=["run_id", "time_s"])
+        return frame if run_id is None else frame[frame["run_id"] == run_id]
+
+    def materials(self) -> pd.DataFrame:
+        path = self.directory / "materials.parquet"
+        if not path.exists():
+            return pd.DataFrame(columns=["material", "slip_speed_m_s", "mu"])
+        return pd.read_parquet(path)
+
+
+def _read_provenance(path: Path) -> dict:
+    metadata = pq.read_schema(path).metadata or {}
+    raw = metadata.get(PROVENANCE_KEY)
+    if raw is None:
+        return {}
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise ArchiveError(f"{path}: clutch_judder metadata is not valid JSON ({exc})") from None
+
+
+def _read_archive_files(directory: Path) -> _ParquetArchive:
+    results_path = directory / "results.parquet"
+    if not results_path.exists():
+        raise ArchiveError(f"{results_path}: no results.parquet; not a campaign archive")
+    return _ParquetArchive(directory, pd.read_parquet(results_path),
+                           _read_provenance(results_path))
+
+
+def read_archive_for_report(directory: Path):
+    """The archive via ``clutch_judder.archive.read_archive`` if present, else the stand-in."""
+    try:
+        from clutch_judder.archive import read_archive
+    except ImportError:
+        return _read_archive_files(directory)
+    return read_archive(directory)
+
+
+# --- spectra --------------------------------------------------------------------------------
+
+def window_spectrum(time_s, signal, band_hz: tuple[float, float]):
+    """Single-sided amplitude spectrum of ``signal`` sampled at ``time_s`` [s].
+
+    Linear detrend, Hann window, rfft; amplitude is scaled so a sine of amplitude A shows
+    a peak of about A. Returns ``(freq_hz, amp, dominant_hz)`` where ``dominant_hz`` is the
+    frequency of the largest amplitude inside ``band_hz`` [Hz] (NaN if the band holds no bin).
+    Stand-in for ``scoring.band_spectrum``.
+    """
+    time_s = np.asarray(time_s, float)
+    signal = np.asarray(signal, float)
+    if time_s.size < 4:
+        return np.zeros(0), np.zeros(0), math.nan
+    step_s = float(np.median(np.diff(time_s)))
+    window = np.hanning(signal.size)
+    amp = 2.0 * np.abs(np.fft.rfft(detrend(signal) * window)) / window.sum()
+    freq_hz = np.fft.rfftfreq(signal.size, step_s)
+    in_band = (freq_hz >= band_hz[0]) & (freq_hz <= band_hz[1])
+    dominant_hz = float(freq_hz[in_band][np.argmax(amp[in_band])]) if in_band.any() else math.nan
+    return freq_hz, amp, dominant_hz
+
+
+def as_spectrum_triplet(spectrum) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(freq_hz, amp, dominant_hz)`` from a triplet or a ``scoring.BandSpectrum``."""
+    if hasattr(spectrum, "frequency_hz"):
+        return (np.asarray(spectrum.frequency_hz, float), np.asarray(spectrum.amplitude, float),
+                float(spectrum.peak_frequency_hz))
+    freq_hz, amp, dominant_hz = spectrum
+    return np.asarray(freq_hz, float), np.asarray(amp, float), float(dominant_hz)
+
+
+def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
+    """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``.
+
+    Uses ``scoring.band_spectrum`` (the same detrending as the score) when it exists, else
+    the local ``window_spectrum``.
+    """
+    time_s = window["time_s"].to_numpy(float)
+    signal = window[SPECTRUM_SIGNAL].to_numpy(float)
+    try:
+        from clutch_judder.scoring import band_spectrum
+    except ImportError:
+        return window_spectrum(time_s, signal, band_hz)
+    lockup = lockup_time_s if np.isfinite(lockup_time_s) else None
+    return as_spectrum_triplet(band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup))
+
+
+def takeup_window(ts_one_run: pd.DataFrame, takeup_start_s: float,
+                  lockup_time_s: float) -> pd.DataFrame:
+    """Rows of one run inside [takeup_start_s, lockup_time_s] (to the end if no lock-up)."""
+    t_s = ts_one_run["time_s"]
+    start_s = takeup_start_s if np.isfinite(takeup_start_s) else -np.inf
+    end_s = lockup_time_s if np.isfinite(lockup_time_s) else np.inf
+    return ts_one_run[(t_s >= start_s) & (t_s <= end_s)]
+
+
+def _campaign_band_hz(provenance: dict) -> tuple[float, float]:
+    """The campaign's judder band [Hz] from its TOML, else the ScoringSettings default."""
+    default = tuple(ScoringSettings().band_hz)
+    try:
+        band = tomllib.loads(provenance.get("campaign_toml") or "").get("scoring", {}) \
+            .get("band_hz", default)
+        low, high = (float(b) for b in band)
+    except (tomllib.TOMLDecodeError, TypeError, ValueError, AttributeError):
+        return default
+    return (low, high) if low < high else default
+
+
+# --- context ------------------------------------------------------------------------------
+
+def _number(value, fmt: str) -> str:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return "–"
+    return fmt.format(number) if math.isfinite(number) else "–"
+
+
+def _text(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return str(value)
+
+
+def _summary_row(row: pd.Series) -> dict:
+    ok = row["status"] == "ok"
+    cells = [_number(row.get(col), fmt) if ok else "–" for _, col, fmt, _ in SUMMARY_COLUMNS]
+    if ok and not np.isfinite(float(row.get("lockup_time_s", math.nan))):
+        cells[-1] = "no lock-up"
+    return {"run_id": _text(row["run_id"]), "material": _text(row["material"]),
+            "material_name": _text(row["material_name"]), "driver": _text(row["driver"]),
+            "variant": _text(row["variant"]), "cells": cells, "ok": ok,
+            "verdict": (_text(row["verdict"]) or "not scored") if ok else "failed"}
+
+
+def _figure(png: str, alt: str, caption: str) -> dict:
+    return {"png": png, "alt": alt, "caption": caption}
+
+
+def _run_section(row: pd.Series, ts_one_run: pd.DataFrame, band_hz, spectra: dict) -> dict:
+    run_id = _text(row["run_id"])
+    takeup_s = float(row["takeup_start_s"])
+    lockup_s = float(row["lockup_time_s"])
+    label = f"{run_id} ({_text(row['material_name'])})"
+    history = figures.time_history(ts_one_run, takeup_s, lockup_s, run_id)
+    if run_id in spectra:
+        freq_hz, amp, dominant_hz = as_spectrum_triplet(spectra[run_id])
+    else:
+        freq_hz, amp, dominant_hz = takeup_spectrum(
+            takeup_window(ts_one_run, takeup_s, lockup_s), band_hz, lockup_s)
+    spec = figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id)
+    return {"run_id": run_id, "label": label, "verdict": _text(row["verdict"]), "figures": [
+        _figure(history, f"Time histories of run {label}: flywheel and disc speed, clamp load, "
+                "vehicle acceleration", "Time histories; shaded: take-up, dashed: lock-up."),
+        _figure(spec, f"Spectrum of the vehicle acceleration of run {label} during take-up",
+                f"Take-up spectrum of the vehicle acceleration; shaded: band "
+                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
+    ]}
+
+
+def _reached_slip_m_s(results: pd.DataFrame) -> tuple[float, float] | None:
+    reached = pd.to_numeric(results.loc[results["status"] == "ok", "slip_speed_max_m_s"],
+                            errors="coerce").dropna()
+    return (0.0, float(reached.max())) if not reached.empty else None
+
+
+def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame) -> dict:
+    return {
+        "gradient": _figure(figures.amplitude_vs_gradient(results),
+                            "Judder amplitude against friction gradient, one marker per driver",
+                            "Judder amplitude against mean dmu/dv (failed runs omitted)."),
+        "by_driver": _figure(figures.amplitude_by_driver(results),
+                             "Judder amplitude per material, grouped by driver",
+                             "Judder amplitude per material and driver."),
+        "mu_v": _figure(figures.mu_v_curves(materials, _reached_slip_m_s(results)),
+                        "Friction coefficient against slip speed for every material",
+                        "mu-v curves; shaded: slip-speed range reached in the runs."),
+    }
+
+
+def _provenance_rows(provenance: dict) -> list[tuple[str, str]]:
+    keys = ("tool_version", "git_revision", "created_utc", "schema_version",
+            "campaign_sha256", "vehicle_sha256")
+    rows = [(key, _text(provenance.get(key))) for key in keys if key in provenance]
+    material_hashes = provenance.get("material_sha256") or {}
+    if isinstance(material_hashes, dict):
+        rows += [(f"material_sha256[{m}]", _text(h)) for m, h in material_hashes.items()]
+    return rows
+
+
+def build_context(archive, spectra: dict | None = None) -> dict:
+    """Everything the template shows, as plain strings, lists and base64 PNGs."""
+    results = archive.results.reset_index(drop=True)
+    provenance = archive.provenance or {}
+    band_hz = _campaign_band_hz(provenance)
+    series = dict(tuple(archive.timeseries().groupby("run_id", sort=False)))
+    ok_rows = [row for _, row in results.iterrows()
+               if row["status"] == "ok" and row["run_id"] in series]
+    campaign = provenance.get("campaign") or (
+        _text(results["campaign"].iloc[0]) if len(results) else "")
+    return {
+        "campaign": _text(campaign),
+        "provenance": _provenance_rows(provenance),
+        "campaign_toml": _text(provenance.get("campaign_toml")),
+        "band_hz": band_hz,
+        "n_runs": len(results), "n_ok": int((results["status"] == "ok").sum()),
+        "summary_headers": [(h, unit) for h, _, _, unit in SUMMARY_COLUMNS],
+        "summary": [_summary_row(row) for _, row in results.iterrows()],
+        "overview": _overview_figures(results, archive.materials()),
+        "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz,
+                              spectra or {}) for row in ok_rows],
+        "failed": [{"run_id": _text(r["run_id"]), "material_name": _text(r["material_name"]),
+                    "error": _text(r["error"]) or "no reason recorded"}
+                   for _, r in results[results["status"] != "ok"].iterrows()],
+    }
+
+
+# --- rendering ----------------------------------------------------------------------------
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("clutch_judder.report", "templates"),
+        autoescape=True, undefined=jinja2.StrictUndefined,
+        trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+
+
+def render_html(context: dict) -> str:
+    """The report HTML for a context from ``build_context``."""
+    return _environment().get_template("campaign.html.j2").render(**context)
+
+
+def _write_atomically(text: str, out_path: Path) -> None:
+    fd, tmp_name = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.name}.",
+                                    suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp_name, out_path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None,
+                           spectra: dict | None = None) -> Path:
+    """Render the archive in ``archive_dir`` to a self-contained HTML report.
+
+    Args:
+        archive_dir: a campaign archive directory (holding ``results.parquet``).
+        out_path: where to write; default ``<archive_dir>/report.html``. Written atomically.
+        spectra: optional precomputed spectra, ``run_id -> (freq_hz, amp, dominant_hz)`` or
+            ``run_id -> scoring.BandSpectrum``; runs not in it get the spectrum of the take-up
+            window of their time history.
+
+    Returns the path written. Raises ``ArchiveError`` if the directory is not an archive.
+    """
+    archive_dir = Path(archive_dir)
+    out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
+    html = render_html(build_context(read_archive_for_report(archive_dir), spectra))
+    _write_atomically(html, out)
+    return out

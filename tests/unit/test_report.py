@@ -1,0 +1,257 @@
+"""The campaign HTML report: content, escaping, self-containment, determinism."""
+
+from __future__ import annotations
+
+import base64
+import math
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from clutch_judder.errors import ArchiveError
+from clutch_judder.report import figures
+from clutch_judder.report.render import (
+    _campaign_band_hz, render_campaign_report, takeup_window, window_spectrum,
+)
+from tests.fixtures_archive import (
+    FAILURE_REASON, JUDDER_FREQUENCY_HZ, write_synthetic_archive,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+EVIL = "<script>alert(1)</script>"
+OVERVIEW_FIGURES = 3   # amplitude vs gradient, by driver, mu-v curves
+FIGURES_PER_RUN = 2    # time history, spectrum
+
+
+class _ReportParser(HTMLParser):
+    """Collects images, table body rows by table id, and the text of each table."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.images: list[dict] = []
+        self.tags: list[str] = []
+        self.body_rows: dict[str, int] = {}
+        self.table_text: dict[str, str] = {}
+        self._table: str | None = None
+        self._in_tbody = False
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        self.tags.append(tag)
+        if tag == "img":
+            self.images.append(attrs)
+        elif tag == "table":
+            self._table = attrs.get("id", "")
+            self.body_rows[self._table] = 0
+            self.table_text[self._table] = ""
+        elif tag == "tbody":
+            self._in_tbody = True
+        elif tag == "tr" and self._table is not None and self._in_tbody:
+            self.body_rows[self._table] += 1
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self._table = None
+        elif tag == "tbody":
+            self._in_tbody = False
+
+    def handle_data(self, data):
+        if self._table is not None:
+            self.table_text[self._table] += data
+
+
+def _parse(html: str) -> _ReportParser:
+    parser = _ReportParser()
+    parser.feed(html)
+    return parser
+
+
+def _png_bytes(src: str) -> bytes:
+    prefix = "data:image/png;base64,"
+    assert src.startswith(prefix)
+    return base64.b64decode(src[len(prefix):], validate=True)
+
+
+def _evil_archive(directory: Path) -> Path:
+    return write_synthetic_archive(directory, n_runs=3, with_failure=True, material_name=EVIL,
+                                   failure_reason=f"solver died {EVIL} & stopped")
+
+
+@pytest.fixture()
+def archive_dir(tmp_path: Path) -> Path:
+    return _evil_archive(tmp_path / "archive")
+
+
+@pytest.fixture(scope="module")
+def report_html(tmp_path_factory) -> str:
+    """The report of one shared archive, rendered once for the read-only checks."""
+    directory = _evil_archive(tmp_path_factory.mktemp("shared") / "archive")
+    return render_campaign_report(directory).read_text(encoding="utf-8")
+
+
+def test_report_is_written_into_the_archive_by_default(archive_dir):
+    out = render_campaign_report(archive_dir)
+    assert out == archive_dir / "report.html"
+    assert out.read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
+    assert [p.name for p in archive_dir.iterdir() if p.name.endswith(".tmp")] == []
+
+
+def test_report_can_be_written_elsewhere(archive_dir, tmp_path):
+    out = render_campaign_report(archive_dir, out_path=tmp_path / "elsewhere.html")
+    assert out == tmp_path / "elsewhere.html" and out.exists()
+    assert not (archive_dir / "report.html").exists()
+
+
+def test_summary_table_has_one_row_per_run_and_marks_the_failure(report_html):
+    parsed = _parse(report_html)
+    assert parsed.body_rows["summary-table"] == 3
+    assert len(re.findall(r'<tr class="failed" id="summary-', report_html)) == 1
+    assert "syn-m01__normal__base" in report_html
+    assert "failed" in parsed.table_text["summary-table"]
+
+
+def test_summary_shows_the_scores(report_html):
+    text = _parse(report_html).table_text["summary-table"]
+    assert f"{JUDDER_FREQUENCY_HZ:.2f}" in text
+    assert "0.100" in text and "0.200" in text   # amplitudes of the two ok runs
+    assert "+0.0020" in text                      # critical-gradient margin
+
+
+def test_every_figure_is_an_inline_png_with_alt_text(report_html):
+    images = _parse(report_html).images
+    n_ok = 2
+    assert len(images) == OVERVIEW_FIGURES + FIGURES_PER_RUN * n_ok
+    for image in images:
+        png = _png_bytes(image["src"])
+        assert png.startswith(PNG_SIGNATURE)
+        assert len(png) > 1000
+        assert image.get("alt", "").strip()
+
+
+def test_report_needs_no_external_resources(report_html):
+    parsed = _parse(report_html)
+    assert not {"script", "link", "iframe", "object", "embed"} & set(parsed.tags)
+    assert "http://" not in report_html and "https://" not in report_html
+    assert "url(" not in report_html and "@import" not in report_html
+    assert all(img["src"].startswith("data:image/png;base64,") for img in parsed.images)
+
+
+def test_failed_runs_are_listed_with_their_reason(report_html):
+    parsed = _parse(report_html)
+    assert parsed.body_rows["failed-table"] == 1
+    text = parsed.table_text["failed-table"]
+    assert "syn-m01__normal__base" in text
+    assert f"solver died {EVIL} & stopped" in text   # the parser unescapes entities
+
+
+def test_user_text_is_escaped_and_never_raw(report_html):
+    assert EVIL not in report_html
+    assert "<script" not in report_html.lower()
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in report_html
+    assert "&amp; stopped" in report_html
+    assert "&lt;b&gt;campaign&lt;/b&gt;" in report_html   # the campaign TOML's description
+
+
+def test_campaign_inputs_and_provenance_are_shown(report_html):
+    parsed = _parse(report_html)
+    provenance = parsed.table_text["provenance"]
+    for expected in ("0.1.0", "0123456789abcdef", "2024-01-01T00:00:00Z", "ab" * 32,
+                     "material_sha256[syn-m00]"):
+        assert expected in provenance
+    assert '<pre id="campaign-toml">[campaign]' in report_html
+
+
+def test_rendering_twice_gives_identical_html(archive_dir, tmp_path):
+    first = render_campaign_report(archive_dir, tmp_path / "a.html").read_bytes()
+    second = render_campaign_report(archive_dir, tmp_path / "b.html").read_bytes()
+    assert first == second
+
+
+def test_archive_without_failures_says_none(tmp_path):
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=2, with_failure=False)
+    html = render_campaign_report(directory).read_text(encoding="utf-8")
+    parsed = _parse(html)
+    assert "failed-table" not in parsed.body_rows
+    assert len(parsed.images) == OVERVIEW_FIGURES + FIGURES_PER_RUN * 2
+    assert re.search(r'<section id="failed">\s*<h2>Failed runs</h2>\s*<p>None.</p>', html)
+
+
+def test_archive_where_every_run_failed_still_renders(tmp_path):
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=1, with_failure=True)
+    parsed = _parse(render_campaign_report(directory).read_text(encoding="utf-8"))
+    assert parsed.body_rows["summary-table"] == 1
+    assert parsed.body_rows["failed-table"] == 1
+    assert len(parsed.images) == OVERVIEW_FIGURES
+
+
+def test_precomputed_spectra_replace_the_local_ones(archive_dir, tmp_path):
+    default = _parse(render_campaign_report(archive_dir, tmp_path / "a.html").read_text())
+    freq_hz = np.linspace(0.0, 50.0, 101)
+    given = {"syn-m00__normal__base": (freq_hz, np.exp(-((freq_hz - 12.0) ** 2)), 12.0)}
+    html = render_campaign_report(archive_dir, tmp_path / "b.html", spectra=given).read_text()
+    changed = [a["src"] != b["src"] for a, b in zip(default.images, _parse(html).images)]
+    assert sum(changed) == 1
+
+
+def test_missing_archive_is_an_archive_error(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ArchiveError):
+        render_campaign_report(tmp_path / "empty")
+    assert not (tmp_path / "empty" / "report.html").exists()
+
+
+# --- helpers -----------------------------------------------------------------------------
+
+def test_window_spectrum_finds_a_sine_on_a_ramp():
+    rate_hz, amplitude = 500.0, 0.4
+    t_s = np.arange(0.0, 4.0, 1.0 / rate_hz)
+    signal = 2.0 * t_s + amplitude * np.sin(2 * np.pi * 7.25 * t_s)
+    freq_hz, amp, dominant_hz = window_spectrum(t_s, signal, (5.0, 20.0))
+    assert dominant_hz == pytest.approx(7.25, abs=0.25)
+    assert amp.max() == pytest.approx(amplitude, rel=0.15)
+    assert freq_hz[-1] == pytest.approx(rate_hz / 2)
+
+
+def test_window_spectrum_without_band_bins_has_no_dominant_frequency():
+    t_s = np.arange(0.0, 1.0, 0.01)
+    assert math.isnan(window_spectrum(t_s, np.sin(t_s), (200.0, 300.0))[2])
+    assert math.isnan(window_spectrum(t_s[:2], t_s[:2], (5.0, 20.0))[2])
+
+
+def test_takeup_window_runs_to_the_end_without_lockup():
+    frame = pd.DataFrame({"time_s": np.arange(0.0, 6.0, 0.5)})
+    assert takeup_window(frame, 1.0, 4.0)["time_s"].tolist() == [1.0 + 0.5 * i for i in range(7)]
+    assert takeup_window(frame, 1.0, math.nan)["time_s"].iloc[-1] == 5.5
+
+
+@pytest.mark.parametrize("toml, expected", [
+    ('[scoring]\nband_hz = [4.0, 12.0]\n', (4.0, 12.0)),
+    ('[scoring]\nband_hz = [12.0, 4.0]\n', (5.0, 20.0)),
+    ('not toml = = =', (5.0, 20.0)),
+    ('', (5.0, 20.0)),
+])
+def test_band_comes_from_the_campaign_toml(toml, expected):
+    assert _campaign_band_hz({"campaign_toml": toml}) == expected
+
+
+def test_figures_are_deterministic_pngs_and_survive_missing_lockup(tmp_path):
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=2, with_failure=False)
+    series = pd.read_parquet(directory / "timeseries.parquet")
+    one = series[series["run_id"] == series["run_id"].iloc[0]]
+    first = figures.time_history(one, 1.0, math.nan, "no lock-up")
+    assert first == figures.time_history(one, 1.0, math.nan, "no lock-up")
+    assert base64.b64decode(first).startswith(PNG_SIGNATURE)
+    assert first != figures.time_history(one, 1.0, 4.0, "no lock-up")
+
+
+def test_overview_figures_accept_results_without_ok_runs():
+    results = pd.DataFrame({"status": ["failed"], "driver": ["normal"], "material": ["m"],
+                            "dmu_dv_s_m": [math.nan], "amplitude_m_s2": [math.nan]})
+    for png in (figures.amplitude_vs_gradient(results), figures.amplitude_by_driver(results)):
+        assert base64.b64decode(png).startswith(PNG_SIGNATURE)
+    empty = pd.DataFrame(columns=["material", "slip_speed_m_s", "mu"])
+    assert base64.b64decode(figures.mu_v_curves(empty)).startswith(PNG_SIGNATURE)
