@@ -183,7 +183,7 @@ class _Checker:
         self.source = source
         self.text = text
 
-    def fail(self, field: str, reason: str, table: str | None = None,
+    def fail(self, field: str | None, reason: str, table: str | None = None,
              key: str | None = None) -> NoReturn:
         line = _key_line(self.text, table, key) if key else None
         raise InputError(self.source, field, reason, line=line)
@@ -318,9 +318,9 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
     """
     check = _Checker(source, text)
     if not isinstance(doc, Mapping):
-        check.fail("", "a material must be a TOML table")
+        check.fail(None, "a material must be a TOML table")
     if not doc:
-        check.fail("", "no material in the file (no keys)")
+        check.fail(None, "no material in the file (no keys)")
     check.keys(doc, TOP_REQUIRED, TOP_OPTIONAL, "", None)
     _check_schema(check, doc)
     material_id = _check_id(check, doc, stem)
