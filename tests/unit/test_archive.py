@@ -324,3 +324,46 @@ def test_provenance_helper_fields(tmp_path):
     assert prov["created_utc"].endswith("Z")
     no_git = provenance(campaign="c", source_dir=tmp_path)
     assert no_git["git_revision"] is None
+
+
+_KILLED_WRITER = """
+import sys, time
+sys.path.insert(0, sys.argv[1])
+from test_archive import ArchiveWriter, PROVENANCE, RUN_IDS, _add, _materials
+writer = ArchiveWriter(sys.argv[2], RUN_IDS, PROVENANCE)
+writer.add_materials(_materials())
+for run_id in reversed(RUN_IDS):
+    _add(writer, run_id, wall_time_s=5.0)
+    time.sleep(0.3)
+"""
+
+
+def test_campaign_killed_with_sigkill_resumes_to_the_same_archive(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    directory = tmp_path / "killed"
+    child = subprocess.Popen([sys.executable, "-c", _KILLED_WRITER, str(Path(__file__).parent),
+                              str(directory)])
+    try:
+        deadline = time.monotonic() + 20
+        while len(list((directory / "runs").glob("*.result.parquet"))) < 2:
+            assert child.poll() is None and time.monotonic() < deadline
+            time.sleep(0.02)
+    finally:
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    survived = set(read_archive(directory).results["run_id"])  # readable right after the kill
+    resumed = ArchiveWriter.resume(directory)
+    # the kill may land between a run's commit file and the results rewrite: runs/ wins
+    assert survived <= resumed.completed() and 2 <= len(resumed.completed()) < len(RUN_IDS)
+    for run_id in RUN_IDS:
+        if run_id not in resumed.completed():
+            _add(resumed, run_id)
+    got = read_archive(resumed.finalize())
+    reference = read_archive(_uninterrupted(tmp_path / "ref"))
+    pd.testing.assert_frame_equal(got.results.drop(columns="wall_time_s"),
+                                  reference.results.drop(columns="wall_time_s"))
+    pd.testing.assert_frame_equal(got.timeseries(), reference.timeseries())
