@@ -146,7 +146,7 @@ def _git(source_dir: Path, *args: str) -> str | None:
 
 
 def git_revision(source_dir: str | Path | None = None) -> str | None:
-    """``git rev-parse HEAD`` of the source tree (+ ``-dirty`` if it has changes); None if no git."""
+    """``git rev-parse HEAD`` of the source tree (``-dirty`` if changed); None without git."""
     where = Path(source_dir) if source_dir is not None else Path(clutch_judder.__file__).parent
     head = _git(where, "rev-parse", "HEAD")
     if not head:
@@ -269,7 +269,8 @@ def validate_run_id(run_id: Any) -> str:
         raise ArchiveError(f"run id {run_id!r} is not a safe file name "
                            f"(expected {RUN_ID_PATTERN.pattern})")
     if len(run_id) > MAX_RUN_ID_CHARS:
-        raise ArchiveError(f"run id {run_id[:40]!r}... is longer than {MAX_RUN_ID_CHARS} characters")
+        raise ArchiveError(f"run id {run_id[:40]!r}... is longer than "
+                           f"{MAX_RUN_ID_CHARS} characters")
     return run_id
 
 
@@ -321,7 +322,8 @@ def _check_record(record: Mapping[str, Any]) -> dict[str, Any]:
     if row["status"] not in ("ok", "failed"):
         raise ArchiveError(f"result {row['run_id']}: status {row['status']!r} is not ok/failed")
     if row["verdict"] not in ("pass", "fail", ""):
-        raise ArchiveError(f"result {row['run_id']}: verdict {row['verdict']!r} is not pass/fail/''")
+        raise ArchiveError(f"result {row['run_id']}: verdict {row['verdict']!r} "
+                           "is not pass/fail/''")
     return row
 
 
@@ -579,7 +581,8 @@ def _read_plan(path: Path) -> tuple[list[str], dict[str, Any]]:
     try:
         plan = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ArchiveError(f"{path.parent}: no {PLAN_NAME}; not an archive that can be resumed") from None
+        raise ArchiveError(f"{path.parent}: no {PLAN_NAME}; "
+                           "not an archive that can be resumed") from None
     except (OSError, ValueError) as exc:
         raise ArchiveError(f"{path}: unreadable plan ({_one_line(exc)})") from None
     ids = plan.get("planned_run_ids") if isinstance(plan, dict) else None
