@@ -1,12 +1,67 @@
 """Scoring of one take-up: oscillation in the judder band, its growth, and the verdict.
 
-(Settings types are defined here first so that campaign files can be parsed against them;
-the scoring functions are added below them.)
+What is measured, and why not with an FFT
+-----------------------------------------
+The slip window of a take-up (first transmitted torque to lock-up) is short: 0.3-1.5 s, a few
+cycles of the ~7 Hz judder mode. The vehicle acceleration in it is a steep engagement ramp,
+often ending in a sharp corner at lock-up, plus the judder oscillation, which may grow
+(self-excited, negative friction gradient) or decay (the transient excited at contact). A
+spectrum of that window peaks at the bottom of the band from the ramp and the corner, not at the
+mode, and its resolution (~1/T) is poor for a few cycles. So the oscillation is *fitted*:
+
+    y(t) = trend(t) + A exp(sigma (t - t_mid)) sin(2 pi f t + phi) + noise
+
+by least squares over the whole window (variable projection):
+
+* ``trend`` is a Legendre polynomial in the window's normalised time, plus, when the lock-up time is known and lies inside the window, a
+  *hinge* at lock-up: a step and a slope change ``H(t - t_lock)`` and ``(t - t_lock)_+``. The
+  hinge lets the post-lock-up samples take their own straight line, so a corner (or a step-corner)
+  is modelled exactly instead of leaking into the sinusoid; it is preferred to trimming a guard
+  interval because it keeps every sample before lock-up. Fewer than ``MIN_HINGE_SAMPLES`` samples
+  after lock-up cannot carry a hinge and are dropped (they are the corner itself).
+  Its degree grows with the window: ``d = floor(2 n) - 1`` for a window of n cycles of the
+  band's low edge, clipped to 3..8. A sine over n cycles has 2n extrema and a degree-d
+  polynomial at most d - 1, so from 2 cycles on no more than about half of a low-edge sine (worst
+  phase) lies in the trend's span, while the higher degree follows curved engagement ramps
+  (exponential, square-root, S-shaped) that a cubic leaves as a slow residual which leaks into
+  the sinusoid. Below 2 cycles the cubic is kept although it overlaps a 5 Hz sine more (0.9 at
+  1.5 cycles): a lower degree misfits real ramps by more than it gains. The trend and sinusoid
+  are estimated jointly, so overlap widens the uncertainty; it biases the amplitude only through
+  trend misfit. Known limit: an S-shaped ramp that rises within a window of under ~2.5 low-edge
+  cycles cannot be told from a partial 5 Hz wave; such fits usually end on the band's low edge
+  and say so in ``reason``. A spline with knots closer than one period of the *low* edge would
+  absorb a 5 Hz oscillation, which is why a polynomial was chosen.
+* For each (f, sigma) the model is linear in the trend coefficients and the sin/cos amplitudes.
+  The residual reduction of the sinusoid after projecting out the trend is evaluated on a grid
+  (f over the band in steps of 1/(6T), sigma over +-``max_log_envelope_change``/T) with a handful
+  of matrix products, and the best node is refined by a bounded Nelder-Mead search. A 1 s window
+  at 1 kHz takes ~10 ms.
+
+Definitions of the reported quantities
+--------------------------------------
+* ``amplitude``: the true oscillation amplitude A (half peak-to-peak of the fitted sinusoid) at
+  the window's middle ``t_mid``, in the signal's unit. ``amplitude_rms = A / sqrt(2)`` is the RMS
+  of a steady sine of that amplitude.
+* ``amplitude_start`` / ``amplitude_end``: the fitted envelope ``A exp(sigma (t - t_mid))`` at the
+  window's first and last sample.
+* ``growth_rate_1_s``: sigma [1/s]; > 0 growing (self-excited), < 0 decaying. For a linear mode
+  ``sigma = -zeta omega_n``.
+* ``phase_rad``: phi of ``sin(2 pi f t + phi)`` with t on the caller's time axis.
+* ``n_cycles``: window duration times the fitted frequency.
+* ``contact_transient_amplitude``: the mean oscillation envelope over the first period of the
+  window, from a refit whose envelope is a sum of exponentials (the fit's rate and, from 3
+  cycles on, rates spanning the growth-rate bounds). It does not assume one exponential, so a
+  large contact transient followed by late self-excited growth shows up as a large start
+  amplitude beside a positive growth rate.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
 
 
 @dataclass(frozen=True)
@@ -35,3 +90,430 @@ class Thresholds:
 
     max_amplitude_m_s2: float = 0.3
     min_damping_ratio: float = 0.0
+
+
+# Numerical settings of the fit (dimensionless; no physics here).
+MIN_CYCLES_AT_BAND_LOW = 1.5   # shortest window, in periods of the band's low edge
+MIN_SAMPLES = 20               # fewest samples a window may have
+MIN_SAMPLES_PER_PERIOD = 2.5   # sample rate must exceed 2.5x the band's top frequency
+MIN_HINGE_SAMPLES = 3          # fewest post-lock-up samples that carry a hinge
+FREQ_STEPS_PER_RESOLUTION = 6  # grid step in f is 1 / (6 T)
+MIN_TREND_DEGREE = 3
+MAX_TREND_DEGREE = 8
+SIGMA_GRID_POINTS = 13
+ENVELOPE_BASIS_MIN_CYCLES = 3.0  # contact transient: richer envelope from 3 cycles on
+
+
+@dataclass(frozen=True)
+class OscillationFit:
+    """A fitted exponentially modulated sinusoid (definitions in the module docstring).
+
+    Amplitudes are in the fitted signal's unit; NaN when ``ok`` is False.
+    ``reason`` is empty for a clean fit, says why when ``ok`` is False, and notes a fit that
+    ended on the band edge or the growth-rate bound (``ok`` stays True then).
+    ``amplitude_rms`` is amplitude / sqrt(2); ``n_trend_terms`` counts the trend's columns
+    (polynomial degree + 1, plus 2 with a lock-up hinge).
+    """
+
+    frequency_hz: float
+    amplitude: float
+    growth_rate_1_s: float
+    phase_rad: float
+    amplitude_start: float
+    amplitude_end: float
+    residual_rms: float
+    n_cycles: float
+    ok: bool
+    reason: str
+    amplitude_rms: float = math.nan
+    n_trend_terms: int = 0
+
+
+@dataclass(frozen=True)
+class BandSpectrum:
+    """Amplitude spectrum of a detrended, Hann-windowed window (for plots, not for scoring).
+
+    Attributes:
+        frequency_hz: frequencies from 0 to min(Nyquist, 2 x band top) [Hz].
+        amplitude: amplitude spectrum, scaled so a steady sine of amplitude A peaks near A.
+        peak_frequency_hz, peak_amplitude: the largest in-band value (NaN if none).
+    """
+
+    frequency_hz: np.ndarray
+    amplitude: np.ndarray
+    peak_frequency_hz: float
+    peak_amplitude: float
+
+
+def _failed(reason: str) -> OscillationFit:
+    nan = math.nan
+    return OscillationFit(nan, nan, nan, nan, nan, nan, nan, nan, False, reason)
+
+
+def takeup_window(time_s, friction_torque_nm, stuck, torque_threshold_nm: float = 1.0,
+                  lockup_hold_s: float = 0.05) -> tuple[float, float, bool]:
+    """Slip window of a take-up: (start_s, end_s, locked).
+
+    start_s is the first time |friction torque| exceeds ``torque_threshold_nm`` [N m] (1 N m by
+    default: far below any launch torque, above solver noise on an open clutch). end_s is the
+    first time at or after start_s that ``stuck`` becomes 1 and stays 1 for at least
+    ``lockup_hold_s`` [s] (50 ms: longer than a momentary stick inside stick-slip, shorter than
+    any real lock-up), measured to the next unstuck sample or the end of the record. If the
+    clutch never locks, end_s is the last sample and locked is False. If torque never exceeds
+    the threshold, returns (NaN, NaN, False).
+    """
+    t = np.asarray(time_s, dtype=float)
+    torque = np.asarray(friction_torque_nm, dtype=float)
+    is_stuck = np.asarray(stuck, dtype=float) > 0.5
+    if not (t.ndim == 1 and t.shape == torque.shape == is_stuck.shape) or t.size == 0:
+        raise ValueError("time_s, friction_torque_nm and stuck must be 1-D of equal length")
+    above = np.flatnonzero(np.abs(torque) > torque_threshold_nm)
+    if above.size == 0:
+        return math.nan, math.nan, False
+    i0 = int(above[0])
+    tail = is_stuck[i0:].astype(np.int8)
+    edges = np.diff(np.concatenate(([0], tail, [0])))
+    run_starts = np.flatnonzero(edges == 1) + i0
+    run_ends = np.flatnonzero(edges == -1) + i0   # first unstuck index after each run
+    for j_start, j_end in zip(run_starts, run_ends):
+        released_s = t[j_end] if j_end < t.size else t[-1]
+        if released_s - t[j_start] >= lockup_hold_s:
+            return float(t[i0]), float(t[j_start]), True
+    return float(t[i0]), float(t[-1]), False
+
+
+def _check_window(t: np.ndarray, y: np.ndarray, band_hz) -> str:
+    """Why a window cannot be fitted, or '' if it can."""
+    low_hz, high_hz = float(band_hz[0]), float(band_hz[1])
+    if not 0.0 < low_hz < high_hz:
+        return f"band {band_hz} is not 0 < low < high"
+    if t.ndim != 1 or t.shape != y.shape:
+        return "time and signal are not 1-D of equal length"
+    if t.size < MIN_SAMPLES:
+        return f"{t.size} samples, need at least {MIN_SAMPLES}"
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        return "non-finite samples"
+    dt = np.diff(t)
+    if np.any(dt <= 0.0):
+        return "time is not strictly increasing"
+    duration_s = t[-1] - t[0]
+    if duration_s * low_hz < MIN_CYCLES_AT_BAND_LOW:
+        return (f"window {duration_s:.3g} s is {duration_s * low_hz:.2f} cycles of {low_hz:g} Hz,"
+                f" need {MIN_CYCLES_AT_BAND_LOW:g}")
+    if 1.0 / np.median(dt) < MIN_SAMPLES_PER_PERIOD * high_hz:
+        return f"sample rate {1.0 / np.median(dt):.3g} Hz too low for a band up to {high_hz:g} Hz"
+    return ""
+
+
+def auto_trend_degree(duration_s: float, band_low_hz: float) -> int:
+    """Trend degree for a window of ``duration_s`` [s]: floor(2 n) - 1 for n cycles of the
+    band's low edge [Hz], clipped to MIN_TREND_DEGREE..MAX_TREND_DEGREE (module docstring)."""
+    n_cycles = duration_s * band_low_hz
+    degree = math.floor(2.0 * n_cycles) - 1 if math.isfinite(n_cycles) else MIN_TREND_DEGREE
+    return int(min(MAX_TREND_DEGREE, max(MIN_TREND_DEGREE, degree)))
+
+
+def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
+    """(kept-sample mask, trend design matrix on kept samples).
+
+    Legendre polynomials in normalised time (degree ``trend_degree``, or automatic if None), plus a step and a ramp hinge at lock-up when at
+    least MIN_HINGE_SAMPLES samples follow it; fewer post-lock-up samples are dropped.
+    """
+    keep = np.ones(t.size, dtype=bool)
+    after = np.zeros(t.size, dtype=bool)
+    if lockup_time_s is not None and np.isfinite(lockup_time_s):
+        after = t > lockup_time_s
+        if np.count_nonzero(after) < MIN_HINGE_SAMPLES:
+            keep = ~after
+            after = np.zeros(t.size, dtype=bool)
+    tk = t[keep]
+    half_width_s = 0.5 * (tk[-1] - tk[0])
+    tau = (tk - 0.5 * (tk[-1] + tk[0])) / half_width_s
+    if trend_degree is None:
+        trend_degree = auto_trend_degree(2.0 * half_width_s, band_low_hz)
+    columns = [np.polynomial.legendre.legvander(tau, trend_degree)]
+    if np.any(after) and not np.all(after):
+        a = after[keep]
+        columns.append(np.column_stack([a.astype(float),
+                                        np.where(a, (tk - lockup_time_s) / half_width_s, 0.0)]))
+    return keep, np.hstack(columns)
+
+
+def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray,
+          sigmas_1_s: np.ndarray) -> np.ndarray:
+    """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
+
+    ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
+    out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products.
+    """
+    env = np.exp(sigmas_1_s[:, None] * u[None, :])
+    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
+    c, s = np.cos(phase), np.sin(phase)
+    env2 = env * env
+    g11, g12, g22 = env2 @ (c * c).T, env2 @ (c * s).T, env2 @ (s * s).T
+    qe = (q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size)
+    pc = (qe @ c.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    ps = (qe @ s.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
+    g12 = g12 - np.einsum("kij,kij->ij", pc, ps)
+    g22 = g22 - np.einsum("kij,kij->ij", ps, ps)
+    ey = env * y_perp[None, :]
+    b1, b2 = ey @ c.T, ey @ s.T
+    det = g11 * g22 - g12 * g12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reduction = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
+    return np.where(det > 0.0, reduction, -np.inf)
+
+
+def _sinusoid_columns(u: np.ndarray, f_hz: float, sigma_1_s: float) -> np.ndarray:
+    env = np.exp(sigma_1_s * u)
+    phase = 2.0 * np.pi * f_hz * u
+    return np.column_stack([env * np.cos(phase), env * np.sin(phase)])
+
+
+def _projected_rss(u, q, y_perp, f_hz, sigma_1_s) -> float:
+    """Residual sum of squares with the trend and the sinusoid at (f, sigma) fitted."""
+    cols = _sinusoid_columns(u, f_hz, sigma_1_s)
+    cols = cols - q @ (q.T @ cols)
+    gram = cols.T @ cols
+    b = cols.T @ y_perp
+    det = gram[0, 0] * gram[1, 1] - gram[0, 1] ** 2
+    if not det > 0.0:
+        return float(y_perp @ y_perp)
+    reduction = (gram[1, 1] * b[0] ** 2 - 2.0 * gram[0, 1] * b[0] * b[1]
+                 + gram[0, 0] * b[1] ** 2) / det
+    return float(y_perp @ y_perp - reduction)
+
+
+def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
+    """Bounded Nelder-Mead on (f, sigma), both scaled by the window duration."""
+    scale = float(y_perp @ y_perp)
+
+    def objective(x):
+        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
+
+    bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
+              (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
+    lower, upper = [b[0] for b in bounds], [b[1] for b in bounds]
+    x0 = np.clip([f0_hz * duration_s, sigma0_1_s * duration_s], lower, upper)
+    step_f = 1.0 / FREQ_STEPS_PER_RESOLUTION
+    step_s = 2.0 * sigma_max_1_s * duration_s / (SIGMA_GRID_POINTS - 1)
+    simplex = np.clip([x0, x0 + [step_f, 0.0], x0 + [0.0, step_s]], lower, upper)
+    if simplex[1, 0] == simplex[0, 0]:
+        simplex[1, 0] -= step_f
+    if simplex[2, 1] == simplex[0, 1]:
+        simplex[2, 1] -= step_s
+    result = minimize(objective, x0, method="Nelder-Mead", bounds=bounds,
+                      options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-11,
+                               "maxiter": 400})
+    return float(result.x[0] / duration_s), float(result.x[1] / duration_s)
+
+
+def _linear_fit(u, trend, f_hz, sigma_1_s, y):
+    """Full linear solve at fixed (f, sigma): (trend coefficients, (a_cos, a_sin), residual)."""
+    design = np.hstack([trend, _sinusoid_columns(u, f_hz, sigma_1_s)])
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    return coef[:-2], coef[-2:], y - design @ coef
+
+
+def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
+                    trend_degree: int | None = None, max_log_envelope_change: float = 6.0
+                    ) -> OscillationFit:
+    """Fit trend + ``A exp(sigma (t - t_mid)) sin(2 pi f t + phi)`` over one window.
+
+    Args:
+        time_s: sample times [s], strictly increasing (need not be uniform).
+        signal: samples, any unit (the amplitudes come out in it).
+        band_hz: (low, high) search range of f [Hz].
+        lockup_time_s: known lock-up time [s]; inside the window it places the trend's hinge.
+        trend_degree: degree of the polynomial trend; None chooses it from the window length
+            (module docstring).
+        max_log_envelope_change: bound on |sigma| T, the natural log of the envelope's change
+            across a window of duration T (6: a factor of ~400).
+
+    Returns an ``OscillationFit``; a window that is too short (< 1.5 cycles of the band's low
+    edge), has too few samples, too low a sample rate or non-finite values gives NaNs with
+    ``ok=False`` and the reason. Never raises for such windows.
+    """
+    t = np.asarray(time_s, dtype=float)
+    y = np.asarray(signal, dtype=float)
+    problem = _check_window(t, y, band_hz)
+    if problem:
+        return _failed(problem)
+    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    t, y = t[keep], y[keep]
+    problem = _check_window(t, y, band_hz)
+    if problem:
+        return _failed(problem + " (after dropping the samples past lock-up)")
+    duration_s = t[-1] - t[0]
+    t_mid_s = 0.5 * (t[0] + t[-1])
+    u = t - t_mid_s
+    q, _ = np.linalg.qr(trend)
+    y_perp = y - q @ (q.T @ y)
+    if float(y_perp @ y_perp) <= 1e-24 * max(float(y @ y), 1e-300):
+        return _fit_result(0.0, 0.0, 0.0, math.nan, 0.0, duration_s, t_mid_s, u,
+                           "no oscillation: the signal is its trend", trend.shape[1])
+    sigma_max_1_s = max_log_envelope_change / duration_s
+    freqs_hz = np.arange(band_hz[0], band_hz[1] + 1e-12,
+                         1.0 / (FREQ_STEPS_PER_RESOLUTION * duration_s))
+    sigmas_1_s = np.linspace(-sigma_max_1_s, sigma_max_1_s, SIGMA_GRID_POINTS)
+    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
+    i_sigma, i_f = np.unravel_index(int(np.argmax(reduction)), reduction.shape)
+    f_hz, sigma_1_s = _refine(u, q, y_perp, freqs_hz[i_f], sigmas_1_s[i_sigma], band_hz,
+                              sigma_max_1_s, duration_s)
+    _, (a_cos, a_sin), residual = _linear_fit(u, trend, f_hz, sigma_1_s, y)
+    notes = []
+    if min(abs(f_hz - band_hz[0]), abs(f_hz - band_hz[1])) < 1e-3 / duration_s:
+        notes.append("frequency at band edge")
+    if abs(abs(sigma_1_s) - sigma_max_1_s) < 1e-3 / duration_s:
+        notes.append("growth rate at search bound")
+    phase_rad = math.atan2(a_cos, a_sin) - 2.0 * math.pi * f_hz * t_mid_s
+    phase_rad = math.remainder(phase_rad, 2.0 * math.pi)
+    return _fit_result(f_hz, math.hypot(a_cos, a_sin), sigma_1_s, phase_rad,
+                       float(np.sqrt(np.mean(residual**2))), duration_s, t_mid_s, u,
+                       "; ".join(notes), trend.shape[1])
+
+
+def _fit_result(f_hz, amplitude, sigma_1_s, phase_rad, residual_rms, duration_s, t_mid_s, u,
+                reason, n_trend_terms) -> OscillationFit:
+    return OscillationFit(
+        frequency_hz=f_hz if amplitude > 0.0 else math.nan,
+        amplitude=amplitude,
+        growth_rate_1_s=sigma_1_s,
+        phase_rad=phase_rad,
+        amplitude_start=amplitude * math.exp(sigma_1_s * u[0]),
+        amplitude_end=amplitude * math.exp(sigma_1_s * u[-1]),
+        residual_rms=residual_rms,
+        n_cycles=float(duration_s * f_hz) if amplitude > 0.0 else math.nan,
+        ok=True,
+        reason=reason,
+        amplitude_rms=amplitude / math.sqrt(2.0),
+        n_trend_terms=int(n_trend_terms),
+    )
+
+
+def contact_transient_amplitude(time_s, signal, fit: OscillationFit, band_hz=(5.0, 20.0),
+                                lockup_time_s=None, n_periods: float = 1.0,
+                                trend_degree: int | None = None,
+                                max_log_envelope_change: float = 6.0) -> float:
+    """Mean oscillation envelope over the first ``n_periods`` periods of the window.
+
+    The oscillation at the fit's frequency is refitted, jointly with the trend, with an envelope
+    spanned by exponentials: the fit's own rate sigma plus, on windows of at least
+    ``ENVELOPE_BASIS_MIN_CYCLES`` cycles, the rates -s, 0 and +s (s the fit's growth-rate
+    bound). Such an envelope can follow a decaying contact transient followed by self-excited
+    growth, which one exponential cannot; shorter windows keep the single exponential (four
+    envelope terms over-fit them). Returns the envelope's mean over the first periods, in the
+    signal's unit; NaN if the fit is not ok or has no frequency. Pass the ``band_hz``,
+    ``lockup_time_s``, ``trend_degree`` and ``max_log_envelope_change`` the fit was made with.
+    """
+    if not fit.ok or not np.isfinite(fit.frequency_hz):
+        return math.nan
+    t = np.asarray(time_s, dtype=float)
+    y = np.asarray(signal, dtype=float)
+    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    t, y = t[keep], y[keep]
+    duration_s = t[-1] - t[0]
+    u = t - 0.5 * (t[0] + t[-1])
+    rates_1_s = [fit.growth_rate_1_s]
+    if duration_s * fit.frequency_hz >= ENVELOPE_BASIS_MIN_CYCLES:
+        bound_1_s = max_log_envelope_change / duration_s
+        rates_1_s += [-bound_1_s, 0.0, bound_1_s]
+    envelopes = np.exp(np.outer(u, rates_1_s))
+    phase = 2.0 * np.pi * fit.frequency_hz * u
+    design = np.hstack([trend, envelopes * np.cos(phase)[:, None],
+                        envelopes * np.sin(phase)[:, None]])
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    n_trend, n_env = trend.shape[1], len(rates_1_s)
+    envelope = np.hypot(envelopes @ coef[n_trend:n_trend + n_env],
+                        envelopes @ coef[n_trend + n_env:])
+    first = t <= t[0] + n_periods / fit.frequency_hz
+    return float(np.mean(envelope[first]))
+
+
+def band_spectrum(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
+                  resolution_hz: float = 0.05, trend_degree: int | None = None) -> BandSpectrum:
+    """Amplitude spectrum of the detrended, Hann-windowed window, zero-padded to
+    ``resolution_hz`` [Hz] bin spacing (interpolated display, not true resolution, ~1/T).
+
+    Detrending uses the fit's trend (polynomial + lock-up hinge). Non-uniform samples are
+    linearly resampled to the median step. For the report's plot; the score is the fit.
+    """
+    t = np.asarray(time_s, dtype=float)
+    y = np.asarray(signal, dtype=float)
+    problem = _check_window(t, y, band_hz)
+    if problem:
+        empty = np.array([])
+        return BandSpectrum(empty, empty, math.nan, math.nan)
+    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    t, y = t[keep], y[keep]
+    coef, *_ = np.linalg.lstsq(trend, y, rcond=None)
+    detrended = y - trend @ coef
+    dt_s = float(np.median(np.diff(t)))
+    uniform_t = np.arange(t[0], t[-1] + 0.5 * dt_s, dt_s)
+    x = np.interp(uniform_t, t, detrended) * np.hanning(uniform_t.size)
+    n_fft = max(uniform_t.size, int(2 ** math.ceil(math.log2(1.0 / (dt_s * resolution_hz)))))
+    freqs_hz = np.fft.rfftfreq(n_fft, dt_s)
+    amplitude = 2.0 * np.abs(np.fft.rfft(x, n_fft)) / np.sum(np.hanning(uniform_t.size))
+    shown = freqs_hz <= 2.0 * band_hz[1]
+    freqs_hz, amplitude = freqs_hz[shown], amplitude[shown]
+    in_band = (freqs_hz >= band_hz[0]) & (freqs_hz <= band_hz[1])
+    if not np.any(in_band):
+        return BandSpectrum(freqs_hz, amplitude, math.nan, math.nan)
+    i_peak = np.flatnonzero(in_band)[int(np.argmax(amplitude[in_band]))]
+    return BandSpectrum(freqs_hz, amplitude, float(freqs_hz[i_peak]), float(amplitude[i_peak]))
+
+
+def score_signals(time_s, vehicle_accel_m_s2, gearbox_speed_rpm, window,
+                  band_hz=(5.0, 20.0)) -> dict:
+    """Score one take-up's slip window.
+
+    Args:
+        window: (start_s, end_s, locked) from ``takeup_window``; when locked, end_s is the
+            lock-up time and places the trend's hinge.
+
+    Returns a dict: ``dominant_frequency_hz``, ``amplitude_m_s2`` (at the window middle),
+    ``growth_rate_1_s``, ``transient_amplitude_m_s2`` (first period after contact) of the
+    vehicle acceleration; ``gearbox_frequency_hz``, ``gearbox_amplitude_rpm`` of the gearbox
+    input speed; ``n_cycles``; ``fit_ok`` (of the vehicle-acceleration fit, the headline).
+    Values are NaN (and fit_ok False) when the window cannot be scored.
+    """
+    start_s, end_s, locked = window
+    t = np.asarray(time_s, dtype=float)
+    if np.isfinite(start_s) and np.isfinite(end_s):
+        inside = (t >= start_s) & (t <= end_s)
+    else:
+        inside = np.zeros(t.size, dtype=bool)
+    lockup_s = end_s if locked else None
+    tw = t[inside]
+    accel = np.asarray(vehicle_accel_m_s2, dtype=float)[inside]
+    gearbox = np.asarray(gearbox_speed_rpm, dtype=float)[inside]
+    accel_fit = fit_oscillation(tw, accel, band_hz, lockup_s)
+    gearbox_fit = fit_oscillation(tw, gearbox, band_hz, lockup_s)
+    return {
+        "dominant_frequency_hz": accel_fit.frequency_hz,
+        "amplitude_m_s2": accel_fit.amplitude,
+        "growth_rate_1_s": accel_fit.growth_rate_1_s,
+        "transient_amplitude_m_s2": contact_transient_amplitude(tw, accel, accel_fit, band_hz,
+                                                                lockup_s),
+        "gearbox_frequency_hz": gearbox_fit.frequency_hz,
+        "gearbox_amplitude_rpm": gearbox_fit.amplitude,
+        "n_cycles": accel_fit.n_cycles,
+        "fit_ok": bool(accel_fit.ok),
+    }
+
+
+def verdict(amplitude_m_s2: float, damping_ratio: float, thresholds: Thresholds) -> str:
+    """"pass" if the amplitude is at most the limit and the damping ratio at least the limit.
+
+    NaN on either side gives "fail": a sign-off passes on evidence, and a NaN means the
+    take-up could not be scored (no engagement, too short a window) or the mode could not be
+    analysed, so compliance is not shown.
+    """
+    amplitude_m_s2 = float(amplitude_m_s2)
+    damping_ratio = float(damping_ratio)
+    if not (math.isfinite(amplitude_m_s2) and math.isfinite(damping_ratio)):
+        return "fail"
+    ok = (amplitude_m_s2 <= thresholds.max_amplitude_m_s2
+          and damping_ratio >= thresholds.min_damping_ratio)
+    return "pass" if ok else "fail"
