@@ -13,29 +13,32 @@ mode, and its resolution (~1/T) is poor for a few cycles. So the oscillation is 
 
 by least squares over the whole window (variable projection):
 
-* ``trend`` is a Legendre polynomial in the window's normalised time, plus, when the lock-up time is known and lies inside the window, a
-  *hinge* at lock-up: a step and a slope change ``H(t - t_lock)`` and ``(t - t_lock)_+``. The
-  hinge lets the post-lock-up samples take their own straight line, so a corner (or a step-corner)
-  is modelled exactly instead of leaking into the sinusoid; it is preferred to trimming a guard
-  interval because it keeps every sample before lock-up. Fewer than ``MIN_HINGE_SAMPLES`` samples
-  after lock-up cannot carry a hinge and are dropped (they are the corner itself).
-  Its degree grows with the window: ``d = floor(2 n) - 1`` for a window of n cycles of the
-  band's low edge, clipped to 3..8. A sine over n cycles has 2n extrema and a degree-d
-  polynomial at most d - 1, so from 2 cycles on no more than about half of a low-edge sine (worst
-  phase) lies in the trend's span, while the higher degree follows curved engagement ramps
-  (exponential, square-root, S-shaped) that a cubic leaves as a slow residual which leaks into
-  the sinusoid. Below 2 cycles the cubic is kept although it overlaps a 5 Hz sine more (0.9 at
-  1.5 cycles): a lower degree misfits real ramps by more than it gains. The trend and sinusoid
-  are estimated jointly, so overlap widens the uncertainty; it biases the amplitude only through
-  trend misfit. Known limit: an S-shaped ramp that rises within a window of under ~2.5 low-edge
-  cycles cannot be told from a partial 5 Hz wave; such fits usually end on the band's low edge
-  and say so in ``reason``. A spline with knots closer than one period of the *low* edge would
-  absorb a 5 Hz oscillation, which is why a polynomial was chosen.
+* ``trend`` is a Legendre polynomial in the window's normalised time. Its degree grows with
+  the window: ``d = floor(2 n) - 1`` for a window of n cycles of the band's low edge, clipped
+  to 3..8. A sine over n cycles has 2n extrema and a degree-d polynomial at most d - 1, so from
+  2 cycles on no more than about half of a low-edge sine (worst phase) lies in the trend's
+  span, while the higher degree follows curved engagement ramps (exponential, square-root,
+  S-shaped) that a cubic leaves as a slow residual which leaks into the sinusoid. Below 2
+  cycles the cubic is kept although it overlaps a 5 Hz sine more (0.9 at 1.5 cycles): a lower
+  degree misfits real ramps by more than it gains. The trend and sinusoid are estimated
+  jointly, so overlap widens the uncertainty; it biases the amplitude only through trend
+  misfit. A spline with knots closer than one period of the *low* edge would absorb a 5 Hz
+  oscillation, which is why a polynomial was chosen. Known limit: an S-shaped ramp that rises
+  within a window of under ~2.5 low-edge cycles cannot be told from a partial 5 Hz wave; such
+  fits usually end on the band's low edge and say so in ``reason``.
+* Lock-up corner: when the lock-up time is known and lies inside the window, the trend gets a
+  *hinge* there, a step and a slope change ``H(t - t_lock)`` and ``(t - t_lock)_+``. The
+  post-lock-up samples then take their own straight line, so a corner (or a step-corner) is
+  modelled exactly instead of leaking into the sinusoid; this is preferred to trimming a guard
+  interval because it keeps every sample before lock-up. Fewer than ``MIN_HINGE_SAMPLES``
+  samples after lock-up cannot carry a hinge and are dropped (they are the corner itself). A
+  window that ends exactly at lock-up (as ``takeup_window`` gives) has no corner inside.
 * For each (f, sigma) the model is linear in the trend coefficients and the sin/cos amplitudes.
   The residual reduction of the sinusoid after projecting out the trend is evaluated on a grid
   (f over the band in steps of 1/(6T), sigma over +-``max_log_envelope_change``/T) with a handful
   of matrix products, and the best node is refined by a bounded Nelder-Mead search. A 1 s window
-  at 1 kHz takes ~10 ms.
+  at 1 kHz takes ~10 ms with single-threaded BLAS (multi-threaded OpenBLAS on a busy machine
+  can be several times slower: set OPENBLAS_NUM_THREADS=1 in worker processes).
 
 Definitions of the reported quantities
 --------------------------------------
@@ -216,8 +219,9 @@ def auto_trend_degree(duration_s: float, band_low_hz: float) -> int:
 def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
     """(kept-sample mask, trend design matrix on kept samples).
 
-    Legendre polynomials in normalised time (degree ``trend_degree``, or automatic if None), plus a step and a ramp hinge at lock-up when at
-    least MIN_HINGE_SAMPLES samples follow it; fewer post-lock-up samples are dropped.
+    Legendre polynomials in normalised time (degree ``trend_degree``, or automatic if None),
+    plus a step and a ramp hinge at lock-up when at least MIN_HINGE_SAMPLES samples follow it;
+    fewer post-lock-up samples are dropped.
     """
     keep = np.ones(t.size, dtype=bool)
     after = np.zeros(t.size, dtype=bool)
