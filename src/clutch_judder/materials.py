@@ -41,6 +41,12 @@ MU_UNIT = "1"
 MU_MIN = 0.05
 MU_MAX = 1.0
 
+# Slip-speed table limits [m/s]. A 0.15 m mean radius slipping at 6000 rpm moves at 94 m/s,
+# so a larger speed is almost surely a column in rpm or km/h. Points closer than 1 um/s are
+# below any tribometer's resolution and make the interpolated gradient dmu/dv blow up.
+MAX_SLIP_SPEED_M_S = 100.0
+MIN_SPEED_STEP_M_S = 1e-6
+
 MAX_FILE_BYTES = 1024 * 1024  # refuse larger files before reading them: a curve is ~1 kB
 MIN_POINTS = 2
 GLOB_CHARS = "*?["
@@ -277,6 +283,13 @@ def _check_speeds(check: _Checker, values: list) -> tuple[float, ...]:
         if speeds and speed < speeds[-1]:
             check.fail(field, f"slip speeds must be increasing: {speed:g} follows "
                               f"{speeds[-1]:g} m/s", "curve", "slip_speed_m_s")
+        if speeds and speed - speeds[-1] < MIN_SPEED_STEP_M_S:
+            check.fail(field, f"slip speed {speed:g} m/s is closer than "
+                              f"{MIN_SPEED_STEP_M_S:g} m/s to the previous point",
+                       "curve", "slip_speed_m_s")
+        if speed > MAX_SLIP_SPEED_M_S:
+            check.fail(field, f"slip speed {speed:g} m/s is above {MAX_SLIP_SPEED_M_S:g} m/s "
+                              "(a speed in rpm or km/h?)", "curve", "slip_speed_m_s")
         speeds.append(speed)
     return tuple(speeds)
 
@@ -332,6 +345,10 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
     speeds, mu = _check_curve(check, doc)
     material = Material(id=material_id, mu_static=mu_static, speed_m_s=speeds, mu=mu,
                         path=path, sha256="", **texts)
+    try:
+        material.curve()
+    except ValueError as exc:  # a last guard: whatever loads must be usable by the physics
+        check.fail("curve", f"not a usable friction curve: {exc}", None, "curve")
     if sha256 is None:
         sha256 = hashlib.sha256(material_to_toml(material).encode("utf-8")).hexdigest()
     return replace(material, sha256=sha256)

@@ -278,6 +278,22 @@ def test_duplicate_speeds_are_rejected(tmp_path):
     assert_names(load_error(path), path, "curve.slip_speed_m_s[2]", "duplicate slip speed 1")
 
 
+def test_speeds_closer_than_the_minimum_step_are_rejected(tmp_path):
+    doc = valid_doc()
+    doc["curve"]["slip_speed_m_s"] = [0.0, 1e-300, 5.0, 10.0, 20.0]
+    path = write_doc(tmp_path, doc)
+    assert_names(load_error(path), path, "curve.slip_speed_m_s[1]",
+                 "is closer than 1e-06 m/s to the previous point")
+
+
+def test_speeds_above_the_plausible_maximum_are_rejected(tmp_path):
+    doc = valid_doc()
+    doc["curve"]["slip_speed_m_s"] = [0.0, 500.0, 1000.0, 2000.0, 3000.0]
+    path = write_doc(tmp_path, doc)
+    assert_names(load_error(path), path, "curve.slip_speed_m_s[1]",
+                 "500 m/s is above 100 m/s (a speed in rpm or km/h?)")
+
+
 @pytest.mark.parametrize("n_points", [0, 1])
 def test_fewer_than_two_points(tmp_path, n_points):
     doc = valid_doc()
