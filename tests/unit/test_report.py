@@ -255,3 +255,21 @@ def test_overview_figures_accept_results_without_ok_runs():
         assert base64.b64decode(png).startswith(PNG_SIGNATURE)
     empty = pd.DataFrame(columns=["material", "slip_speed_m_s", "mu"])
     assert base64.b64decode(figures.mu_v_curves(empty)).startswith(PNG_SIGNATURE)
+
+
+def test_an_interrupted_archive_of_the_real_writer_renders(tmp_path):
+    """Records replayed through ``ArchiveWriter`` without ``finalize``: per-run files only."""
+    from clutch_judder.archive import ArchiveWriter, read_archive, read_provenance
+
+    source = write_synthetic_archive(tmp_path / "source", n_runs=3, with_failure=True)
+    results = read_archive(source).results
+    series = pd.read_parquet(source / "timeseries.parquet")
+    writer = ArchiveWriter(tmp_path / "live", list(results["run_id"]) + ["not-run-yet"],
+                           read_provenance(source / "results.parquet"))
+    for record in results.to_dict("records"):
+        one = series[series["run_id"] == record["run_id"]].drop(columns="run_id")
+        writer.add(record, one if record["status"] == "ok" else None)
+    assert not (tmp_path / "live" / "timeseries.parquet").exists()
+    parsed = _parse(render_campaign_report(tmp_path / "live").read_text(encoding="utf-8"))
+    assert parsed.body_rows["summary-table"] == 3
+    assert len(parsed.images) == OVERVIEW_FIGURES + FIGURES_PER_RUN * 2

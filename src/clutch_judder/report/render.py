@@ -9,26 +9,22 @@ same archive renders to the same bytes.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import tempfile
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
 import numpy as np
 import pandas as pd
-import pyarrow.parquet as pq
 from scipy.signal import detrend
 
-from clutch_judder.errors import ArchiveError
+from clutch_judder.archive import read_archive
 from clutch_judder.report import figures
 from clutch_judder.scoring import ScoringSettings
 
 REPORT_NAME = "report.html"
-PROVENANCE_KEY = b"clutch_judder"
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
 
 # Summary-table columns: (header, results column, format, unit).
@@ -40,61 +36,6 @@ SUMMARY_COLUMNS = (
     ("critical-gradient margin", "critical_margin_s_m", "{:+.4f}", "s/m"),
     ("lock-up time", "lockup_time_s", "{:.2f}", "s"),
 )
-
-
-# --- reading (stand-in until archive.read_archive lands) --------------------------------
-
-@dataclass(frozen=True)
-class _ParquetArchive:
-    """Minimal reader of the archive files with the interface of ``archive.Archive``."""
-
-    directory: Path
-    results: pd.DataFrame
-    provenance: dict
-
-    def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
-        path = self.directory / "timeseries.parquet"
-        if path.exists():
-            frame = pd.read_parquet(path)
-        else:  # campaign still running: only the per-run files exist
-            parts = sorted((self.directory / "runs").glob("*.timeseries.parquet"))
-            frame = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True) \
-                if parts else pd.DataFrame(columns=["run_id", "time_s"])
-        return frame if run_id is None else frame[frame["run_id"] == run_id]
-
-    def materials(self) -> pd.DataFrame:
-        path = self.directory / "materials.parquet"
-        if not path.exists():
-            return pd.DataFrame(columns=["material", "slip_speed_m_s", "mu"])
-        return pd.read_parquet(path)
-
-
-def _read_provenance(path: Path) -> dict:
-    metadata = pq.read_schema(path).metadata or {}
-    raw = metadata.get(PROVENANCE_KEY)
-    if raw is None:
-        return {}
-    try:
-        return json.loads(raw)
-    except json.JSONDecodeError as exc:
-        raise ArchiveError(f"{path}: clutch_judder metadata is not valid JSON ({exc})") from None
-
-
-def _read_archive_files(directory: Path) -> _ParquetArchive:
-    results_path = directory / "results.parquet"
-    if not results_path.exists():
-        raise ArchiveError(f"{results_path}: no results.parquet; not a campaign archive")
-    return _ParquetArchive(directory, pd.read_parquet(results_path),
-                           _read_provenance(results_path))
-
-
-def read_archive_for_report(directory: Path):
-    """The archive via ``clutch_judder.archive.read_archive`` if present, else the stand-in."""
-    try:
-        from clutch_judder.archive import read_archive
-    except ImportError:
-        return _read_archive_files(directory)
-    return read_archive(directory)
 
 
 # --- spectra --------------------------------------------------------------------------------
@@ -318,6 +259,6 @@ def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None 
     """
     archive_dir = Path(archive_dir)
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
-    html = render_html(build_context(read_archive_for_report(archive_dir), spectra))
+    html = render_html(build_context(read_archive(archive_dir), spectra))
     _write_atomically(html, out)
     return out
