@@ -176,6 +176,8 @@ def _key_line(text: str | None, table: str | None, key: str) -> int | None:
         stripped = line.strip()
         if stripped.startswith("[") and not stripped.startswith("[["):
             current = stripped[1:].split("]", 1)[0].strip()
+            if current == (f"{table}.{key}" if table else key):
+                return number  # the key is itself a table header, e.g. a misspelt [curv]
             continue
         if current == table and key_re.match(line):
             return number
@@ -532,10 +534,12 @@ def _read_csv_points(csv_path: Path, speed_column, mu_column):
     mu_col = _pick_column(header, mu_column, 1, csv_path, "mu_column")
     if speed_col == mu_col:
         raise InputError(csv_path, "mu_column", "is the same column as the speed")
+    speed_field = f"column '{header[speed_col].strip()}'"
+    mu_field = f"column '{header[mu_col].strip()}'"
     speeds, mu, lines = [], [], []
     for line, cells in rows[1:]:
-        speeds.append(_csv_number(cells, speed_col, csv_path, line, f"column '{header[speed_col]}'"))
-        mu.append(_csv_number(cells, mu_col, csv_path, line, f"column '{header[mu_col]}'"))
+        speeds.append(_csv_number(cells, speed_col, csv_path, line, speed_field))
+        mu.append(_csv_number(cells, mu_col, csv_path, line, mu_field))
         lines.append(line)
     return speeds, mu, lines
 

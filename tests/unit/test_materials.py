@@ -172,6 +172,14 @@ def test_unknown_key_without_a_close_match_lists_the_known_keys(tmp_path):
     assert_names(load_error(path), path, "colour", "unknown key 'colour'; known keys: schema")
 
 
+def test_misspelt_table_header_names_its_line(tmp_path):
+    path = tmp_path / "lining-a.toml"
+    path.write_text(VALID_TEXT.replace("[curve]", "[curv]"), encoding="utf-8")
+    err = load_error(path)
+    assert_names(err, path, "curv", "unknown key 'curv'; did you mean 'curve'?")
+    assert err.line == 12
+
+
 def test_unknown_table_is_rejected(tmp_path):
     doc = valid_doc()
     doc["curves"] = {"mu": [0.4]}
