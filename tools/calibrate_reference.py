@@ -1,0 +1,43 @@
+"""Calibrate the reference vehicle's post-gearbox stiffness factor to the paper's 7 Hz.
+
+NOTES.md contradiction 3: read plainly, Tables 1 and 3 put the first slipping-clutch mode well
+below the 7 Hz that the paper simulated and measured. This script finds the one factor on the
+driveshaft, half-shaft and tyre stiffnesses (``calibration.post_gearbox_stiffness_factor``)
+that puts the undamped first elastic mode of the slipping driveline at the target, and prints
+it; the value is then written into ``data/vehicles/reference.toml`` by hand, with this script
+named as its source. Run: ``python tools/calibrate_reference.py [--target-hz 7.0]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from scipy.optimize import brentq
+
+from clutch_judder.physics.driveline import build_driveline, mass_stiffness_damping
+from clutch_judder.physics.linear import undamped_frequencies_hz
+from clutch_judder.physics.vehicle import load_vehicle
+
+KEY = "calibration.post_gearbox_stiffness_factor"
+
+
+def first_slipping_mode_hz(factor: float) -> float:
+    """Undamped first elastic mode [Hz] of the slipping driveline for a stiffness factor."""
+    dl = build_driveline(load_vehicle(overrides={KEY: factor}))
+    M, K, _ = mass_stiffness_damping(dl, dl.damper.k2_pos, locked=False)
+    freqs = undamped_frequencies_hz(M, K)
+    return float(freqs[freqs > 0.05][0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--target-hz", type=float, default=7.0)
+    args = parser.parse_args()
+    plain = first_slipping_mode_hz(1.0)
+    factor = brentq(lambda f: first_slipping_mode_hz(f) - args.target_hz, 0.2, 20.0, xtol=1e-6)
+    print(f"first slipping mode with Table 3 as published: {plain:.3f} Hz")
+    print(f"{KEY} = {factor:.4f} -> {first_slipping_mode_hz(factor):.4f} Hz")
+
+
+if __name__ == "__main__":
+    main()
