@@ -1,8 +1,34 @@
-"""One clutch take-up: vehicle + friction curve + driver -> time histories and solver stats."""
+"""One clutch take-up: vehicle + friction curve + driver -> time histories and solver stats.
+
+The vehicle starts at rest in first gear with the pedal held at the driver's initial travel,
+the engine at its governed idle and the actuation chain in static equilibrium; the run
+integrates the model of ``physics.driveline`` with the reference solver.
+"""
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from clutch_judder.errors import SimulationError
+from clutch_judder.physics import driveline as dv
+from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.solve.reference import SolverStats, integrate
+
+RPM_PER_RAD_S = 30.0 / math.pi
+
+# The columns of an engagement's time histories, in order (units in the names).
+COLUMNS = (
+    "time_s", "pedal_travel", "throttle", "plate_lift_mm", "clamp_load_n",
+    "engine_speed_rpm", "disc_speed_rpm", "gearbox_speed_rpm", "wheel_speed_rpm",
+    "vehicle_speed_m_s", "vehicle_accel_m_s2", "slip_speed_m_s", "friction_torque_nm",
+    "engine_torque_nm", "damper_torque_nm", "stuck",
+)
 
 
 @dataclass(frozen=True)
@@ -12,10 +38,129 @@ class SimulationSettings:
     Attributes:
         duration_s: simulated time [s] (the paper: 6 s).
         output_rate_hz: sample rate of the stored time histories [Hz].
-        rtol, atol: relative and absolute tolerances of the reference solver [-].
+        rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
+            for a state of unit magnitude and is scaled per state (solve/reference.py).
     """
 
     duration_s: float = 6.0
     output_rate_hz: float = 1000.0
-    rtol: float = 1e-8
-    atol: float = 1e-9
+    rtol: float = 1e-7
+    atol: float = 1e-8
+
+
+@dataclass
+class Engagement:
+    """The result of one take-up simulation.
+
+    Attributes:
+        timeseries: the ``COLUMNS`` at the output rate.
+        takeup_start_s: first instant of transmitted torque (NaN if never).
+        lockup_time_s: instant of the final lock-up (NaN if the run ends slipping).
+        switches: (time [s], "lock" | "break" | "reverse") of every stick-slip switch.
+        solver_stats: counts of the integration.
+        energy_j: engine work and where it went [J] (see ``energy_balance``).
+        wall_time_s: wall-clock time of the integration [s] (not deterministic).
+    """
+
+    timeseries: pd.DataFrame
+    takeup_start_s: float
+    lockup_time_s: float
+    switches: list
+    solver_stats: SolverStats
+    energy_j: dict
+    wall_time_s: float
+
+
+def initial_state(model: dv.Model, driver: DriverProfile) -> np.ndarray:
+    """Vehicle at rest, engine at idle, actuation chain in static equilibrium."""
+    y = np.zeros(dv.N_STATES)
+    w_idle, fuel = model.engine.idle_state()
+    y[dv.W] = w_idle
+    y[dv.UF] = fuel
+    chain = model.chain
+    y_b, x_p, x_c = chain.static_state(driver.pedal_travel(0.0) * chain.stroke_m)
+    y[dv.YB], y[dv.XP], y[dv.XC] = y_b, x_p, x_c
+    return y
+
+
+def simulate(vehicle, curve: FrictionCurve, driver: DriverProfile,
+             settings: SimulationSettings = SimulationSettings()) -> Engagement:
+    """Simulate one take-up and return its time histories, switches, stats and energies."""
+    if driver.release_end_s > settings.duration_s:
+        raise SimulationError(
+            f"duration {settings.duration_s} s ends before the pedal release ({driver.release_end_s} s)")
+    model = dv.build_model(vehicle, curve)
+    try:
+        y0 = initial_state(model, driver)
+    except ValueError as exc:
+        raise SimulationError(f"initial state: {exc}") from None
+    dt = 1.0 / settings.output_rate_hz
+    t_out = np.arange(0.0, settings.duration_s + 0.5 * dt, dt)
+    start = time.perf_counter()
+    traj = integrate(model, driver, y0, settings.duration_s, t_out, settings.rtol, settings.atol)
+    wall = time.perf_counter() - start
+    ts = _signals(traj, model, driver)
+    return Engagement(
+        timeseries=ts, takeup_start_s=_first(ts, ts["clamp_load_n"] > 0.0),
+        lockup_time_s=_final_lockup(traj.switches), switches=traj.switches,
+        solver_stats=traj.stats, energy_j=energy_balance(traj, model, y0), wall_time_s=wall)
+
+
+def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:
+    """Engine work and its destinations over the run [J], with the relative residual."""
+    yf = traj.final_y
+    d_mech = traj.final_energy_j - dv.mechanical_energy(y0, model.driveline, dv.SLIP, 0.0)
+    out = {
+        "engine_work_j": yf[dv.E_ENG], "mechanical_energy_change_j": d_mech,
+        "clutch_friction_j": yf[dv.E_FRIC], "viscous_loss_j": yf[dv.E_VISC],
+        "damper_hysteresis_j": yf[dv.E_HYST], "road_load_j": yf[dv.E_ROAD],
+    }
+    sinks = d_mech + yf[dv.E_FRIC] + yf[dv.E_VISC] + yf[dv.E_HYST] + yf[dv.E_ROAD]
+    out["residual_j"] = yf[dv.E_ENG] - sinks
+    out["relative_residual"] = out["residual_j"] / max(abs(yf[dv.E_ENG]), 1e-12)
+    return {k: float(v) for k, v in out.items()}
+
+
+def _signals(traj, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
+    """The ``COLUMNS`` from the sampled states (internal signals re-evaluated per sample)."""
+    dl = model.driveline
+    n = len(traj.t)
+    sig = np.empty((n, 6))
+    for k in range(n):
+        y = traj.y[k]
+        offset = y[dv.TH + 1] - y[dv.TH]
+        sig[k] = dv.evaluate(traj.t[k], y, model, driver, int(traj.mode[k]), offset,
+                             float(traj.direction[k]))[1]
+    w = traj.y[:, dv.W:dv.W + 7]
+    r_over_i = dl.wheel_over_ratio_m
+    data = {
+        "time_s": traj.t,
+        "pedal_travel": np.array([driver.pedal_travel(t) for t in traj.t]),
+        "throttle": np.array([driver.throttle_at(t) for t in traj.t]),
+        "plate_lift_mm": traj.y[:, dv.XP] * 1e3,
+        "clamp_load_n": sig[:, 3],
+        "engine_speed_rpm": w[:, 0] * RPM_PER_RAD_S,
+        "disc_speed_rpm": w[:, 1] * RPM_PER_RAD_S,
+        "gearbox_speed_rpm": w[:, 2] * RPM_PER_RAD_S,
+        "wheel_speed_rpm": w[:, 5] * RPM_PER_RAD_S / dl.overall_ratio,
+        "vehicle_speed_m_s": w[:, 6] * r_over_i,
+        "vehicle_accel_m_s2": sig[:, 5] * r_over_i,
+        "slip_speed_m_s": dl.radius_m * (w[:, 0] - w[:, 1]),
+        "friction_torque_nm": sig[:, 1],
+        "engine_torque_nm": sig[:, 0],
+        "damper_torque_nm": sig[:, 2],
+        "stuck": traj.mode.astype(np.int8),
+    }
+    return pd.DataFrame(data, columns=list(COLUMNS))
+
+
+def _first(ts: pd.DataFrame, mask) -> float:
+    idx = np.flatnonzero(np.asarray(mask))
+    return float(ts["time_s"].iloc[idx[0]]) if idx.size else float("nan")
+
+
+def _final_lockup(switches) -> float:
+    """Time of the last lock that no break followed (NaN if the run ends slipping)."""
+    if switches and switches[-1][1] == "lock":
+        return float(switches[-1][0])
+    return float("nan")

@@ -34,7 +34,8 @@ class DriverProfile:
         shape: one of ``SHAPES``.
         pedal_release_s: duration of the release from fully pressed to released [s].
         start_s: time at which the release starts [s].
-        throttle: accelerator position held during take-up, 0 (idle) .. 1 (full load) [-].
+        throttle: accelerator position held during take-up [-]; the engine's all-speed
+            governor turns it into a governed speed between idle (0) and maximum (1).
         throttle_start_s: time at which the throttle starts to open [s].
         throttle_ramp_s: time for the throttle to reach ``throttle`` [s].
         dwell_travel: pedal travel at which a ``dwell`` driver pauses [-].
@@ -87,6 +88,27 @@ class DriverProfile:
         if self.shape == "slow":
             return (1.0 - tau) ** 2
         return 1.0 - tau
+
+    def pedal_rate(self, t_s: float) -> float:
+        """Time derivative of ``pedal_travel`` [1/s] (one-sided at corners)."""
+        if self.shape == "table":
+            times, travel = self.table_time_s, self.table_travel
+            for i in range(len(times) - 1):
+                if times[i] <= t_s < times[i + 1]:
+                    return (travel[i + 1] - travel[i]) / (times[i + 1] - times[i])
+            return 0.0
+        t = t_s - self.start_s
+        if self.shape == "dwell":
+            t_dwell = (1.0 - self.dwell_travel) * self.pedal_release_s
+            if t_dwell < t <= t_dwell + self.dwell_s:
+                return 0.0
+            if t > t_dwell:
+                t -= self.dwell_s
+        if not 0.0 <= t < self.pedal_release_s:
+            return 0.0
+        tau = t / self.pedal_release_s
+        rate = {"hasty": 2.0 * tau, "slow": 2.0 * (1.0 - tau)}.get(self.shape, 1.0)
+        return -rate / self.pedal_release_s
 
     def throttle_at(self, t_s: float) -> float:
         """Accelerator position at time ``t_s`` [-], ramped linearly from 0."""

@@ -1,0 +1,258 @@
+"""The 7-DOF torsional driveline with the axial actuation chain: state layout and RHS.
+
+Torsional degrees of freedom (Section 4, Fig. 4), referred to the gearbox input shaft by
+eqs. 21-22, angles [rad] and speeds [rad/s]:
+
+    0 engine side (crankshaft, flywheel, cover, pressure plate)   J_e
+    1 friction disc                                               J_d
+    2 hub with input shaft                                        J_h
+    3 gearbox                                                     J_g
+    4 differential                                                J_f
+    5 wheels                                                      J_w
+    6 vehicle fore-aft motion as a referred rotation              J_v
+
+Connections: engine-disc by the clutch friction (eq. 1) or locked; disc-hub by the torsional
+damper (eq. 23) with hysteresis friction; hub-gearbox, gearbox-differential (driveshaft),
+differential-wheels (half-shafts), wheels-vehicle (tyres) by linear springs with
+stiffness-proportional damping; road load on the vehicle.
+
+State vector ``y`` (``N_STATES``): 7 angles, 7 speeds, then bearing stroke and rate, plate lift
+and rate, cover deflection and rate (actuation.py), the governor's fuel fraction, and five
+running energy integrals [J] (engine work, clutch friction loss, viscous loss, damper
+hysteresis loss, road-load work) used for the energy balance.
+
+Two clutch modes change the degrees of freedom. ``SLIP``: the disc is free and the friction
+torque is ``n mu(|v|) F_n R sign(v)`` (true Coulomb law, no regularisation). ``STUCK``: the
+disc is locked to the engine side exactly; its angle is the engine's plus a fixed ``offset``
+and its speed is the engine's; the states of slot 1 are frozen and unused, and the clutch
+torque is the one that keeps both inertias together.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from clutch_judder.physics.actuation import AxialChain, build_axial_chain
+from clutch_judder.physics.damper import DamperCurve
+from clutch_judder.physics.engine import Engine, build_engine
+from clutch_judder.physics.friction import FrictionCurve, mean_friction_radius
+from clutch_judder.physics.tables import Table
+
+SLIP, STUCK = 0, 1
+N_DOF = 7
+TH, W = 0, 7
+YB, VB, XP, VP, XC, VC, UF = 14, 15, 16, 17, 18, 19, 20
+E_ENG, E_FRIC, E_VISC, E_HYST, E_ROAD = 21, 22, 23, 24, 25
+N_STATES = 26
+DOF_NAMES = ("engine", "disc", "hub", "gearbox", "differential", "wheels", "vehicle")
+
+
+@dataclass(frozen=True)
+class Driveline:
+    """Compiled torsional parameters, referred to the input shaft (SI units)."""
+
+    inertia: tuple[float, ...]      # J_e .. J_v [kg m^2]
+    shaft_k: tuple[float, ...]      # hub-gbx, gbx-dif, dif-whe, whe-veh [N m/rad]
+    shaft_c: tuple[float, ...]      # their damping [N m s/rad]
+    damper: DamperCurve
+    hysteresis_nm: float
+    hysteresis_w: float
+    radius_m: float                 # mean friction radius R (eq. 2)
+    faces: float
+    overall_ratio: float            # input shaft to wheels [-]
+    wheel_over_ratio_m: float       # wheel radius / overall ratio: vehicle m/s per rad/s
+    mass_kg: float
+    rolling_n: float                # rolling resistance force at speed [N]
+    rolling_v_m_s: float
+    grade_n: float
+    aero_n_s2_m2: float             # 1/2 rho Cd A [N s^2/m^2]
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything the right-hand side needs: driveline, actuation chain, engine, friction."""
+
+    driveline: Driveline
+    chain: AxialChain
+    engine: Engine
+    mu: Table                       # kinetic mu against slip speed [m/s]
+    mu_static: float
+
+
+def build_driveline(v) -> Driveline:
+    """Refer the vehicle's inertias and stiffnesses to the input shaft (eqs. 21-22)."""
+    ig, i_all = v["driveline.gear_ratio"], v.overall_ratio
+    kappa = v["calibration.post_gearbox_stiffness_factor"]
+    inertia = (
+        v["inertia.crankshaft"] + v["inertia.flywheel"] + v["inertia.cover"]
+        + v["inertia.pressure_plate"],
+        v["inertia.friction_disc"],
+        v["inertia.hub"] + v["inertia.input_shaft"],
+        v["inertia.gearbox"],
+        v["inertia.differential"] / ig**2,
+        v["inertia.wheels"] / i_all**2,
+        v["inertia.vehicle"] / i_all**2,
+    )
+    shaft_k = (
+        v["stiffness.gearbox"],
+        kappa * v["stiffness.driveshaft"] / ig**2,
+        kappa * v["stiffness.half_shafts"] / i_all**2,
+        kappa * v["stiffness.tyres"] / i_all**2,
+    )
+    beta = 2.0 * v["damping.modal_damping_ratio"] / (2.0 * math.pi * v["damping.reference_frequency"])
+    d = lambda key: v[f"damper.{key}"]  # noqa: E731 - local shorthand
+    mass, g = v["vehicle.mass"], v["vehicle.gravity"]
+    grade_angle = math.atan(v["vehicle.grade"])
+    return Driveline(
+        inertia=inertia, shaft_k=shaft_k, shaft_c=tuple(beta * k for k in shaft_k),
+        damper=DamperCurve(d("k1_positive"), d("k2_positive"), d("knee_positive"),
+                           d("k1_negative"), d("k2_negative"), d("knee_negative")),
+        hysteresis_nm=d("hysteresis_torque"), hysteresis_w=d("hysteresis_speed"),
+        radius_m=mean_friction_radius(v["lining.outer_radius"], v["lining.inner_radius"]),
+        faces=v["lining.friction_faces"], overall_ratio=i_all,
+        wheel_over_ratio_m=v.wheel_radius_m / i_all,
+        mass_kg=mass,
+        rolling_n=mass * g * math.cos(grade_angle) * v["vehicle.rolling_resistance_coefficient"],
+        rolling_v_m_s=v["vehicle.rolling_resistance_speed"],
+        grade_n=mass * g * math.sin(grade_angle),
+        aero_n_s2_m2=0.5 * v["vehicle.air_density"] * v["vehicle.drag_area"],
+    )
+
+
+def build_model(vehicle, curve: FrictionCurve) -> Model:
+    """Compile a vehicle and a friction curve into the model the solver integrates."""
+    return Model(driveline=build_driveline(vehicle), chain=build_axial_chain(vehicle),
+                 engine=build_engine(vehicle), mu=Table(curve.speed_m_s, curve.mu),
+                 mu_static=curve.static_mu)
+
+
+def road_load_nm(dl: Driveline, w_v: float) -> float:
+    """Road-load torque at the input shaft [N m] for referred vehicle speed w_v [rad/s]."""
+    v = w_v * dl.wheel_over_ratio_m
+    force = dl.rolling_n * math.tanh(v / dl.rolling_v_m_s) + dl.grade_n \
+        + dl.aero_n_s2_m2 * v * abs(v)
+    return force * dl.wheel_over_ratio_m
+
+
+def stuck_clutch_torque(dl: Driveline, engine_torque_nm: float, damper_torque_nm: float) -> float:
+    """Clutch torque [N m] that keeps disc and engine together (both accelerate equally)."""
+    j_e, j_d = dl.inertia[0], dl.inertia[1]
+    return (j_d * engine_torque_nm + j_e * damper_torque_nm) / (j_e + j_d)
+
+
+def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float):
+    """State derivative and the internal signals at one instant.
+
+    Args:
+        t: time [s]; y: state (``N_STATES``); m: the model; driver: a ``DriverProfile``;
+        mode: ``SLIP`` or ``STUCK``; offset: disc minus engine angle while stuck [rad];
+        direction: sign of the slip (+1 engine faster than disc) while slipping.
+
+    Returns:
+        (dydt list, signals tuple (engine_torque, clutch_torque, damper_torque, clamp_load,
+        road_load, vehicle_accel_rad_s2)).
+    """
+    dl, ch, en = m.driveline, m.chain, m.engine
+    j_e, j_d, j_h, j_g, j_f, j_w, j_v = dl.inertia
+    k1, k2, k3, k4 = dl.shaft_k
+    c1, c2, c3, c4 = dl.shaft_c
+    th_e, th_d, th_h, th_g, th_f, th_w, th_v = y[0:7]
+    w_e, w_d, w_h, w_g, w_f, w_w, w_v = y[7:14]
+    if mode == STUCK:
+        th_d, w_d = th_e + offset, w_e
+
+    accel = driver.throttle_at(t)
+    fuel = y[UF]
+    t_eng = en.torque(w_e, fuel, th_e)
+    dfuel = (en.fuel_command(w_e, accel) - fuel) / en.tau_s
+
+    rel_w = w_d - w_h
+    t_hys = dl.hysteresis_nm * math.tanh(rel_w / dl.hysteresis_w)
+    t_dmp = dl.damper.torque(th_d - th_h) + t_hys
+    d1, d2, d3, d4 = w_h - w_g, w_g - w_f, w_f - w_w, w_w - w_v
+    t1 = k1 * (th_h - th_g) + c1 * d1
+    t2 = k2 * (th_g - th_f) + c2 * d2
+    t3 = k3 * (th_f - th_w) + c3 * d3
+    t4 = k4 * (th_w - th_v) + c4 * d4
+    t_road = road_load_nm(dl, w_v)
+
+    clamp = ch.clamp_load(y[XP], y[VP])
+    if mode == SLIP:
+        # The sign of the friction torque is that of the slip phase, not of the instantaneous
+        # slip: the right-hand side stays smooth up to the slip reversal, which the solver
+        # locates as an event (mu is held at mu(0) for the few stage points beyond it).
+        v_slip = direction * dl.radius_m * (w_e - w_d)
+        t_clutch = direction * dl.faces * m.mu.value(v_slip) * clamp * dl.radius_m
+        dw_e = (t_eng - t_clutch) / j_e
+        dw_d = (t_clutch - t_dmp) / j_d
+        p_fric = t_clutch * (w_e - w_d)
+    else:
+        t_clutch = stuck_clutch_torque(dl, t_eng, t_dmp)
+        dw_e = (t_eng - t_dmp) / (j_e + j_d)
+        dw_d = 0.0
+        p_fric = 0.0
+    dw_v = (t4 - t_road) / j_v
+
+    stroke = ch.stroke_m
+    a_b, a_p, a_c = ch.accelerations(
+        driver.pedal_travel(t) * stroke, driver.pedal_rate(t) * stroke,
+        y[YB], y[VB], y[XP], y[XC], y[VC], clamp, t_clutch)
+
+    dydt = [
+        w_e, w_d if mode == SLIP else 0.0, w_h, w_g, w_f, w_w, w_v,
+        dw_e, dw_d, (t_dmp - t1) / j_h, (t1 - t2) / j_g, (t2 - t3) / j_f,
+        (t3 - t4) / j_w, dw_v,
+        y[VB], a_b, y[VP], a_p, y[VC], a_c, dfuel,
+        t_eng * w_e, p_fric,
+        c1 * d1 * d1 + c2 * d2 * d2 + c3 * d3 * d3 + c4 * d4 * d4,
+        t_hys * rel_w, t_road * w_v,
+    ]
+    return dydt, (t_eng, t_clutch, t_dmp, clamp, t_road, dw_v)
+
+
+def rhs(t, y, m: Model, driver, mode: int, offset: float, direction: float) -> np.ndarray:
+    """The right-hand side dy/dt for scipy's solvers (see ``evaluate``)."""
+    return np.array(evaluate(t, y, m, driver, mode, offset, direction)[0])
+
+
+def mechanical_energy(y, dl: Driveline, mode: int, offset: float) -> float:
+    """Kinetic plus spring energy of the torsional system [J]."""
+    th = list(y[0:7])
+    w = list(y[7:14])
+    if mode == STUCK:
+        th[1], w[1] = th[0] + offset, w[0]
+    kinetic = 0.5 * sum(j * wi * wi for j, wi in zip(dl.inertia, w))
+    springs = dl.damper.energy(th[1] - th[2]) + 0.5 * sum(
+        k * (th[i] - th[i + 1]) ** 2 for i, k in zip(range(2, 6), dl.shaft_k))
+    return kinetic + springs
+
+
+def mass_stiffness_damping(dl: Driveline, damper_stiffness: float, locked: bool):
+    """M, K, C matrices of the linearised torsional system.
+
+    Slipping (``locked=False``): 7 DOFs, the engine joined to the disc only through the
+    friction damping that the caller adds (eq. 5). Locked: the disc merged into the engine
+    (6 DOFs). The damper contributes its local stiffness and the linearised hysteresis
+    friction ``M_h / w_h`` as viscous damping.
+    """
+    n = N_DOF
+    M = np.diag(dl.inertia)
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    springs = [(1, 2, damper_stiffness, dl.hysteresis_nm / dl.hysteresis_w)]
+    springs += [(i, i + 1, k, c) for i, k, c in zip(range(2, 6), dl.shaft_k, dl.shaft_c)]
+    for i, j, k, c in springs:
+        for mat, val in ((K, k), (C, c)):
+            mat[i, i] += val
+            mat[j, j] += val
+            mat[i, j] -= val
+            mat[j, i] -= val
+    if locked:
+        T = np.zeros((n, n - 1))
+        T[0, 0] = T[1, 0] = 1.0
+        T[2:, 1:] = np.eye(n - 2)
+        return T.T @ M @ T, T.T @ K @ T, T.T @ C @ T
+    return M, K, C
