@@ -1,6 +1,6 @@
 """Generate the shipped material files: the paper's linear laws and two non-linear shapes.
 
-Usage: python tools/make_paper_materials.py [--pivot-m-s 0.0] [--out materials/]
+Usage: python tools/make_paper_materials.py [--pivot-m-s 8.0] [--out materials/]
 
 The numbers of the paper's sweep live here, beside their citation, and nowhere else:
 Centea, Rahnejat & Menday 1999, Section 5 (mu0 = 0.43, dmu/dv = 0, +/-0.004 ... +/-0.016 s/m,
@@ -66,12 +66,24 @@ def lowspeed_mu(v_m_s: float, mu_1: float, a: float, v_k_m_s: float, g_hi_s_m: f
     return mu_1 + g_hi_s_m * dv**2 / (dv + w_m_s)
 
 
+# The sweep's laws pivot about the mean slip speed of the reference take-up: the driver holds
+# the engine near 1400 rpm, so the clutch first grabs at about 17 m/s and the slip falls to 0
+# at lock-up; its mean is about 8 m/s. Pivoting there keeps every lining's mean mu over the
+# engagement at 0.43 ("gradients around 0.43", Section 5), so the sweep changes the slope of
+# eq. 5 alone and not the mean torque capacity. At pivot 0 the positive-gradient linings
+# would carry up to 0.70 at contact and the negative ones 0.16.
+DEFAULT_PIVOT_M_S = 8.0
+
+
 def _pivot_note(pivot_m_s: float) -> str:
     return (f"Pivot {pivot_m_s:g} m/s: mu = 0.43 + g (v - {pivot_m_s:g}). The paper writes its "
             "laws as mu = mu0 + g v (the form of eq. 24), i.e. pivot 0; the pivot is a "
             "modelling choice, not data: linear stability (eqs. 19-20) depends on the slope "
             "alone, but the pivot sets mu at the slip speed where the clutch first grabs, "
-            "so a pivot at 0 gives positive-gradient linings a much higher mu at contact.")
+            "so a pivot at 0 gives positive-gradient linings a much higher mu at contact. "
+            f"Pivoting at {DEFAULT_PIVOT_M_S:g} m/s, the reference take-up's mean slip speed, "
+            "keeps each lining's mean mu over the engagement at 0.43, so the sweep varies the "
+            "slope (eq. 5) and not the mean torque capacity.")
 
 
 def _range_note(speeds: tuple[float, ...]) -> str:
@@ -158,7 +170,7 @@ def all_materials(pivot_m_s: float) -> list[Material]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--pivot-m-s", type=float, default=0.0,
+    parser.add_argument("--pivot-m-s", type=float, default=DEFAULT_PIVOT_M_S,
                         help="slip speed [m/s] about which the sweep's linear laws pivot")
     parser.add_argument("--out", type=Path, default=Path("materials"),
                         help="directory to write <id>.toml files into")

@@ -651,7 +651,7 @@ def test_shipped_signoff_shape(tmp_path):
     campaign = _load_with_stand_in("signoff", tmp_path)
     assert sorted(campaign.drivers) == ["dwell", "hasty", "normal", "slow"]
     assert campaign.drivers["dwell"].dwell_s == 1.0
-    assert campaign.drivers["dwell"].dwell_travel == 0.15
+    assert campaign.drivers["dwell"].dwell_travel == 0.40  # near the reference vehicle's bite point (first torque at ~0.46)
     loads = {name: dict(o)["actuation.clamp_load_nominal_n"]
              for name, o in campaign.variants.items()}
     assert sorted(loads.values()) == [4250.0, 5000.0, 5750.0]

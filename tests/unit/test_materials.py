@@ -723,8 +723,10 @@ def test_shipped_files_are_what_the_tool_generates(tmp_path):
 def test_linear_laws_have_the_papers_gradient_and_intercept(database, material_id,
                                                              gradient_s_m):
     curve = database[material_id].curve()
+    pivot_m_s = 0.0 if material_id == "maucher-n0075" else load_tool().DEFAULT_PIVOT_M_S
     v_m_s = np.linspace(curve.v_min_m_s, curve.v_max_m_s, 101)
-    assert np.allclose(curve.mu_at(v_m_s), 0.43 + gradient_s_m * v_m_s, atol=1e-12)
+    assert np.allclose(curve.mu_at(v_m_s), 0.43 + gradient_s_m * (v_m_s - pivot_m_s),
+                       atol=1e-12)
     assert np.allclose(curve.dmu_dv_at(v_m_s[1:-1]), gradient_s_m, atol=1e-12)
     assert curve.v_min_m_s == 0.0 and curve.v_max_m_s >= 20.0   # covers take-up slip speeds
     assert "Section 5" in database[material_id].source
@@ -736,8 +738,10 @@ def test_maucher_is_eq_24(database):
 
 
 def test_steep_laws_stop_where_mu_leaves_the_physical_range(database):
-    assert database["paper-mu043-n016"].speed_m_s[-1] == 20.0   # 0.43 - 0.016 * 25 < 0.05
-    assert database["paper-mu043-p016"].speed_m_s[-1] == 35.0   # 0.43 + 0.016 * 40 > 1
+    # pivot 8 m/s: n016 leaves [0.05, 1] past 31.75 m/s, n012 past 39.7 m/s
+    assert database["paper-mu043-n016"].speed_m_s[-1] == 30.0
+    assert database["paper-mu043-n012"].speed_m_s[-1] == 35.0
+    assert database["paper-mu043-p016"].speed_m_s[-1] == 40.0
     assert database["paper-mu043-p008"].speed_m_s[-1] == 40.0
     assert "held flat" in database["paper-mu043-n016"].notes
 

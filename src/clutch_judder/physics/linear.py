@@ -94,11 +94,26 @@ def slipping_matrices(dl: Driveline, damper_stiffness: float, clamp_load_n: floa
 
 def judder_mode(dl: Driveline, damper_stiffness: float, clamp_load_n: float,
                 dmu_dv_s_m: float) -> Mode:
-    """The first elastic mode of the slipping driveline (the judder mode)."""
-    found = modes(*slipping_matrices(dl, damper_stiffness, clamp_load_n, dmu_dv_s_m))
+    """The judder mode: the damped mode most like the first elastic slipping mode.
+
+    Strong friction damping (either sign) moves and reshapes the eigenvalues, so the mode is
+    tracked by shape, with the modal assurance criterion against the undamped first elastic
+    mode of the slipping driveline, rather than by frequency order.
+    """
+    M, K, C = slipping_matrices(dl, damper_stiffness, clamp_load_n, dmu_dv_s_m)
+    found = modes(M, K, C)
     if not found:
         raise ValueError("the slipping driveline has no oscillatory mode")
-    return found[0]
+    w2, vecs = np.linalg.eig(np.linalg.solve(M, K))
+    order = np.argsort(w2.real)
+    elastic = [i for i in order if w2[i].real > RIGID_BODY_RAD_S**2]
+    reference = vecs[:, elastic[0]].real
+    return max(found, key=lambda m: _mac(reference, m.shape))
+
+
+def _mac(a: np.ndarray, b: np.ndarray) -> float:
+    """Modal assurance criterion |a^H b|^2 / (|a|^2 |b|^2) of two mode shapes."""
+    return float(abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real))
 
 
 def critical_gradient(dl: Driveline, damper_stiffness: float, clamp_load_n: float) -> float:
@@ -113,3 +128,40 @@ def critical_gradient(dl: Driveline, damper_stiffness: float, clamp_load_n: floa
     if zeta(lo) * zeta(hi) > 0:
         return float("nan")
     return brentq(zeta, lo, hi, xtol=1e-9)
+
+
+@dataclass(frozen=True)
+class JudderAssessment:
+    """Linear judder-mode figures of one take-up.
+
+    Attributes:
+        frequency_hz: judder-mode frequency with the friction damping included [Hz].
+        damping_ratio: its damping ratio [-]; negative means self-excited.
+        critical_dmu_dv_s_m: gradient at which the damping ratio is zero [s/m].
+        margin_s_m: ``dmu_dv_s_m - critical_dmu_dv_s_m`` [s/m]; negative means unstable.
+        dmu_dv_s_m: the gradient assessed [s/m]; clamp_load_n: the clamp load assessed [N].
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    critical_dmu_dv_s_m: float
+    margin_s_m: float
+    dmu_dv_s_m: float
+    clamp_load_n: float
+
+
+def assess_judder(dl: Driveline, dmu_dv_s_m: float, clamp_load_n: float,
+                  transmitted_torque_nm: float) -> JudderAssessment:
+    """Judder-mode frequency, damping ratio and critical gradient at an operating point.
+
+    The damper is linearised at the angle that carries ``transmitted_torque_nm`` (the drive
+    stage during a take-up); the friction damping is eq. 5 at ``clamp_load_n``.
+    """
+    k_damper = dl.damper.stiffness(dl.damper.angle_at(transmitted_torque_nm))
+    nan = float("nan")
+    if not clamp_load_n > 0.0:
+        return JudderAssessment(nan, nan, nan, nan, dmu_dv_s_m, clamp_load_n)
+    mode = judder_mode(dl, k_damper, clamp_load_n, dmu_dv_s_m)
+    critical = critical_gradient(dl, k_damper, clamp_load_n)
+    return JudderAssessment(mode.frequency_hz, mode.damping_ratio, critical,
+                            dmu_dv_s_m - critical, dmu_dv_s_m, clamp_load_n)
