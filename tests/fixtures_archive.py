@@ -19,23 +19,10 @@ import pyarrow.parquet as pq
 
 PROVENANCE_KEY = b"clutch_judder"
 
-RESULT_COLUMNS = [
-    "run_id", "campaign", "material", "material_name", "material_revision", "material_sha256",
-    "driver", "driver_shape", "variant", "pedal_release_s", "throttle", "status", "error",
-    "dmu_dv_s_m", "slip_speed_max_m_s", "dominant_frequency_hz", "amplitude_m_s2",
-    "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
-    "transient_amplitude_m_s2", "takeup_start_s", "lockup_time_s", "peak_clamp_load_n",
-    "min_clamp_load_n", "slip_energy_j", "linear_frequency_hz", "damping_ratio",
-    "critical_dmu_dv_s_m", "critical_margin_s_m", "verdict", "n_steps", "n_rhs", "n_events",
-    "wall_time_s",
-]
+from clutch_judder import archive
 
-TIMESERIES_COLUMNS = [
-    "run_id", "time_s", "pedal_travel", "throttle", "plate_lift_mm", "clamp_load_n",
-    "engine_speed_rpm", "disc_speed_rpm", "gearbox_speed_rpm", "wheel_speed_rpm",
-    "vehicle_speed_m_s", "vehicle_accel_m_s2", "slip_speed_m_s", "friction_torque_nm",
-    "engine_torque_nm", "damper_torque_nm", "stuck",
-]
+RESULT_COLUMNS = list(archive.RESULT_COLUMNS)
+TIMESERIES_COLUMNS = list(archive.TIMESERIES_COLUMNS)
 
 CAMPAIGN_NAME = "synthetic"
 JUDDER_FREQUENCY_HZ = 7.0

@@ -476,9 +476,11 @@ def score_signals(time_s, vehicle_accel_m_s2, gearbox_speed_rpm, window,
         window: (start_s, end_s, locked) from ``takeup_window``; when locked, end_s is the
             lock-up time and places the trend's hinge.
 
-    Returns a dict: ``dominant_frequency_hz``, ``amplitude_m_s2`` (at the window middle),
-    ``growth_rate_1_s``, ``transient_amplitude_m_s2`` (first period after contact) of the
-    vehicle acceleration; ``gearbox_frequency_hz``, ``gearbox_amplitude_rpm`` of the gearbox
+    Returns a dict: ``dominant_frequency_hz``, ``amplitude_m_s2`` (the envelope's mean over the
+    window: what a leak-free spectrum of the window shows at the dominant frequency; the true
+    amplitude of a steady sine), ``amplitude_end_m_s2`` (the envelope at the window's end, where
+    a self-excited oscillation is largest), ``growth_rate_1_s``, ``transient_amplitude_m_s2``
+    (first period after contact) of the vehicle acceleration; ``gearbox_frequency_hz``, ``gearbox_amplitude_rpm`` of the gearbox
     input speed; ``n_cycles``; ``fit_ok`` (of the vehicle-acceleration fit, the headline).
     Values are NaN (and fit_ok False) when the window cannot be scored.
     """
@@ -496,15 +498,28 @@ def score_signals(time_s, vehicle_accel_m_s2, gearbox_speed_rpm, window,
     gearbox_fit = fit_oscillation(tw, gearbox, band_hz, lockup_s)
     return {
         "dominant_frequency_hz": accel_fit.frequency_hz,
-        "amplitude_m_s2": accel_fit.amplitude,
+        "amplitude_m_s2": mean_envelope(accel_fit, tw),
+        "amplitude_end_m_s2": accel_fit.amplitude_end,
         "growth_rate_1_s": accel_fit.growth_rate_1_s,
         "transient_amplitude_m_s2": contact_transient_amplitude(tw, accel, accel_fit, band_hz,
                                                                 lockup_s),
         "gearbox_frequency_hz": gearbox_fit.frequency_hz,
-        "gearbox_amplitude_rpm": gearbox_fit.amplitude,
+        "gearbox_amplitude_rpm": mean_envelope(gearbox_fit, tw),
         "n_cycles": accel_fit.n_cycles,
         "fit_ok": bool(accel_fit.ok),
     }
+
+
+def mean_envelope(fit: OscillationFit, time_s) -> float:
+    """Mean of the fitted envelope A exp(sigma (t - t_mid)) over the window [signal unit].
+
+    ``A sinh(x) / x`` with ``x = sigma T / 2`` for a window of length T: equal to A for a
+    steady oscillation, between the start and end amplitudes for a growing or decaying one.
+    """
+    if not fit.ok or len(time_s) < 2:
+        return math.nan
+    x = 0.5 * fit.growth_rate_1_s * (float(time_s[-1]) - float(time_s[0]))
+    return fit.amplitude * (math.sinh(x) / x if abs(x) > 1e-12 else 1.0)
 
 
 def verdict(amplitude_m_s2: float, damping_ratio: float, thresholds: Thresholds) -> str:

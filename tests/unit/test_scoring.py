@@ -212,7 +212,8 @@ def test_score_signals_on_a_synthetic_takeup():
     accel = np.where(slip, 2.0 * (t - 1.0) + judder, 1.6) + rng.normal(0.0, 0.005, t.size)
     gearbox = np.where(slip, 800.0 * (t - 1.0) + 20.0 * np.cos(2 * np.pi * 7.0 * t), 640.0)
     scores = score_signals(t, accel, gearbox, window, BAND_HZ)
-    assert set(scores) == {"dominant_frequency_hz", "amplitude_m_s2", "growth_rate_1_s",
+    assert set(scores) == {"dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
+                           "growth_rate_1_s",
                            "transient_amplitude_m_s2", "gearbox_frequency_hz",
                            "gearbox_amplitude_rpm", "n_cycles", "fit_ok"}
     assert scores["fit_ok"] is True
@@ -221,6 +222,20 @@ def test_score_signals_on_a_synthetic_takeup():
     assert scores["transient_amplitude_m_s2"] == pytest.approx(0.15, rel=0.1)
     assert scores["gearbox_amplitude_rpm"] == pytest.approx(20.0, rel=0.02)
     assert scores["n_cycles"] == pytest.approx(0.8 * 7.0, rel=0.02)
+
+
+def test_headline_amplitude_is_the_window_mean_of_a_growing_envelope():
+    # A 7 Hz oscillation growing at 4 /s over 1 s on an engagement ramp: the headline is the
+    # mean of A(t) over the window, A_mid sinh(x)/x with x = sigma T / 2 (here 1.3605 A_mid);
+    # the end amplitude is A_mid e^x.
+    t = _time(1.0)
+    a_mid, sigma = 0.05, 4.0
+    u = t - 0.5
+    accel = 2.0 * t + a_mid * np.exp(sigma * u) * np.sin(2 * np.pi * 7.0 * t)
+    scores = score_signals(t, accel, 100.0 * t, (t[0], t[-1], False), BAND_HZ)
+    assert scores["growth_rate_1_s"] == pytest.approx(sigma, rel=0.05)
+    assert scores["amplitude_m_s2"] == pytest.approx(a_mid * np.sinh(2.0) / 2.0, rel=0.03)
+    assert scores["amplitude_end_m_s2"] == pytest.approx(a_mid * np.exp(2.0), rel=0.05)
 
 
 def test_score_signals_without_a_window_is_nan():
