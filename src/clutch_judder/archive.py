@@ -527,6 +527,10 @@ class ArchiveWriter:
         """Run ids whose result row is in the archive (ok or failed)."""
         return set(self._rows)
 
+    def n_failed(self) -> int:
+        """How many archived runs failed."""
+        return sum(row["status"] == "failed" for row in self._rows.values())
+
     def add(self, record: Mapping[str, Any], timeseries: pd.DataFrame | None = None) -> None:
         """Make one completed run durable and rewrite ``results.parquet``."""
         row = _check_record(record)

@@ -159,7 +159,12 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
             g_old = g(t, y)
             switched = False
             while solver.status == "running":
-                message = solver.step()
+                # While stuck, the disc's frozen slots do not influence the derivative, so
+                # scipy's finite-difference Jacobian keeps enlarging their perturbation until
+                # it overflows; that is harmless (their column is zero). A real divergence is
+                # caught by the finite-state check below.
+                with np.errstate(over="ignore"):
+                    message = solver.step()
                 stats.n_steps += 1
                 if solver.status == "failed":
                     raise SimulationError(f"integration failed at t = {solver.t:.6f} s: {message}")

@@ -1,0 +1,201 @@
+"""The campaign pipeline: run specs -> engagements -> scores -> archive -> report.
+
+``execute_run`` turns one ``RunSpec`` into a result record and its time histories; it is the
+function the executors send to worker processes, so it loads nothing it is not given and
+never raises for a run that fails (the failure becomes the record). ``run_campaign`` plans
+the archive, runs what is missing, archives each result as it arrives and renders the report.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+from threadpoolctl import threadpool_limits
+
+from clutch_judder import archive
+from clutch_judder.campaigns import Campaign, RunSpec
+from clutch_judder.engagement import Engagement, simulate
+from clutch_judder.errors import ClutchJudderError, InputError
+from clutch_judder.executor import make_executor
+from clutch_judder.physics.driveline import build_driveline
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.linear import assess_judder
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.scoring import score_signals, takeup_window, verdict
+
+# Points at which the local gradient is sampled over the reached slip range.
+GRADIENT_SAMPLES = 201
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """Where a campaign's archive went and how its runs ended."""
+
+    archive_dir: Path
+    n_ok: int
+    n_failed: int
+    report_path: Path | None
+
+
+def base_fields(spec: RunSpec) -> dict:
+    """The inputs that distinguish a run, as result-record fields."""
+    m, d = spec.material, spec.driver
+    return {
+        "run_id": spec.run_id, "campaign": spec.campaign, "material": m.id,
+        "material_name": m.name, "material_revision": m.revision, "material_sha256": m.sha256,
+        "driver": d.name, "driver_shape": d.shape, "variant": spec.variant,
+        "pedal_release_s": d.pedal_release_s, "throttle": d.throttle,
+    }
+
+
+def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
+    """Simulate and score one run; a failure is returned as a failed record.
+
+    BLAS is held to one thread so that a run gives the same bits in any process.
+    """
+    start = time.perf_counter()
+    with threadpool_limits(limits=1):
+        try:
+            vehicle = load_vehicle(spec.vehicle_source, dict(spec.vehicle_overrides))
+            curve = spec.material.curve()
+            eng = simulate(vehicle, curve, spec.driver, spec.simulation)
+            scores = score_engagement(eng, vehicle, curve, spec)
+        except (ClutchJudderError, ValueError, ArithmeticError) as exc:
+            error = f"{type(exc).__name__}: {exc}"
+            return archive.failed_record(spec.run_id, base_fields(spec), error), None
+    record = {**base_fields(spec), **scores, "status": "ok", "error": "",
+              "wall_time_s": time.perf_counter() - start}
+    return record, eng.timeseries
+
+
+def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
+    """Every score of one engagement (README "Archive columns")."""
+    ts = eng.timeseries
+    t = ts["time_s"].to_numpy()
+    start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"].to_numpy(),
+                                           ts["stuck"].to_numpy())
+    signals = score_signals(t, ts["vehicle_accel_m_s2"].to_numpy(),
+                            ts["gearbox_speed_rpm"].to_numpy(), (start_s, end_s, locked),
+                            spec.scoring.band_hz)
+    inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
+    slip = np.abs(ts["slip_speed_m_s"].to_numpy()[inside])
+    clamp = ts["clamp_load_n"].to_numpy()[inside]
+    torque = np.abs(ts["friction_torque_nm"].to_numpy()[inside])
+    v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
+    v_hi = float(slip.max()) if slip.size else math.nan
+    peak_clamp = float(clamp.max()) if clamp.size else math.nan
+    gradient, gradient_min = _reached_gradients(curve, v_lo, v_hi)
+    linear = assess_judder(build_driveline(vehicle), gradient, peak_clamp,
+                           float(torque.mean()) if torque.size else 0.0)
+    stats = eng.solver_stats
+    return {
+        "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
+        "dominant_frequency_hz": signals["dominant_frequency_hz"],
+        "amplitude_m_s2": signals["amplitude_m_s2"],
+        "amplitude_end_m_s2": signals["amplitude_end_m_s2"],
+        "gearbox_frequency_hz": signals["gearbox_frequency_hz"],
+        "gearbox_amplitude_rpm": signals["gearbox_amplitude_rpm"],
+        "growth_rate_1_s": signals["growth_rate_1_s"],
+        "transient_amplitude_m_s2": signals["transient_amplitude_m_s2"],
+        "takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
+        "peak_clamp_load_n": peak_clamp,
+        "min_clamp_load_n": float(clamp.min()) if clamp.size else math.nan,
+        "slip_energy_j": eng.energy_j["clutch_friction_j"],
+        "linear_frequency_hz": linear.frequency_hz, "damping_ratio": linear.damping_ratio,
+        "critical_dmu_dv_s_m": linear.critical_dmu_dv_s_m,
+        "critical_margin_s_m": linear.margin_s_m,
+        "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, spec.thresholds),
+        "n_steps": stats.n_steps, "n_rhs": stats.n_rhs, "n_events": stats.n_events,
+    }
+
+
+def _reached_gradients(curve: FrictionCurve, v_lo: float, v_hi: float) -> tuple[float, float]:
+    """Mean and most negative local dmu/dv [s/m] over the slip range a run reached."""
+    if not (math.isfinite(v_lo) and math.isfinite(v_hi)):
+        return math.nan, math.nan
+    v = np.linspace(v_lo, max(v_hi, v_lo), GRADIENT_SAMPLES)
+    return curve.mean_gradient(v_lo, v_hi), float(np.min(curve.dmu_dv_at(v)))
+
+
+def materials_frame(campaign: Campaign) -> pd.DataFrame:
+    """The mu-v tables of a campaign's materials (archive ``materials.parquet``)."""
+    rows = [(m.id, v, mu) for m in campaign.materials for v, mu in zip(m.speed_m_s, m.mu)]
+    return pd.DataFrame(rows, columns=["material", "slip_speed_m_s", "mu"])
+
+
+def campaign_provenance(campaign: Campaign) -> dict:
+    """Provenance of a campaign's archive: tool, git revision, input hashes, date."""
+    vehicle = load_vehicle(campaign.vehicle_source, dict(campaign.vehicle_overrides))
+    return archive.provenance(
+        campaign=campaign.name, campaign_toml=campaign.toml_text,
+        campaign_sha256=campaign.sha256, vehicle_sha256=vehicle.sha256,
+        material_sha256={m.id: m.sha256 for m in campaign.materials})
+
+
+def new_archive_dir(out_root: Path, campaign: Campaign) -> Path:
+    """``<out_root>/<campaign>/<UTC stamp>``, unique."""
+    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    base = out_root / campaign.name / stamp
+    path, n = base, 1
+    while path.exists():
+        path, n = base.with_name(f"{stamp}-{n}"), n + 1
+    return path
+
+
+def open_writer(campaign: Campaign, out_root: Path, resume_dir: Path | None):
+    """A new archive writer, or the one of an interrupted archive of the same campaign."""
+    planned = [r.run_id for r in campaign.runs]
+    if resume_dir is None:
+        return archive.ArchiveWriter(new_archive_dir(out_root, campaign), planned,
+                                     campaign_provenance(campaign))
+    writer = archive.ArchiveWriter.resume(resume_dir)
+    if writer.provenance.get("campaign_sha256") != campaign.sha256 \
+            or list(writer.planned_run_ids) != planned:
+        raise InputError(resume_dir, "campaign",
+                         f"the archive was made from a different campaign file than {campaign.path}")
+    return writer
+
+
+ProgressFn = Callable[[int, int, int, dict], None]
+
+
+def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int | None = None,
+                 resume_dir: Path | None = None, backend: str = "process",
+                 progress: ProgressFn | None = None, render: bool = True) -> CampaignResult:
+    """Run every missing run of a campaign into its archive; render the report.
+
+    ``progress(done, total, n_failed, record)`` is called after each archived run.
+    """
+    writer = open_writer(campaign, Path(out_root), resume_dir)
+    writer.add_materials(materials_frame(campaign))
+    done = writer.completed()
+    pending = [spec for spec in campaign.runs if spec.run_id not in done]
+    total, n_done = len(campaign.runs), len(done)
+    executor = make_executor(jobs, backend)
+    with contextlib.closing(executor.map_unordered(execute_run, pending)) as outcomes:
+        for index, outcome in outcomes:
+            spec = pending[index]
+            if outcome.ok:
+                record, ts = outcome.value
+            else:
+                record, ts = archive.failed_record(spec.run_id, base_fields(spec),
+                                                   outcome.error), None
+            writer.add(record, ts)
+            n_done += 1
+            if progress:
+                progress(n_done, total, writer.n_failed(), record)
+    writer.finalize()
+    report = None
+    if render:
+        from clutch_judder.report.render import render_campaign_report
+        report = render_campaign_report(writer.directory)
+    n_failed = writer.n_failed()
+    return CampaignResult(Path(writer.directory), total - n_failed, n_failed, report)
