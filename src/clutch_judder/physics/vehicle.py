@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -19,6 +20,8 @@ from pathlib import Path
 from clutch_judder.errors import InputError
 
 MAX_FILE_BYTES = 1 << 20
+# Smallest step between table abscissae, relative to their size: PCHIP needs distinct points.
+MIN_TABLE_STEP = 1e-9
 
 # Factor from each accepted unit to SI.
 UNIT_TO_SI = {
@@ -105,80 +108,120 @@ def reference_vehicle_path() -> Path:
 
 
 def load_vehicle(source: str | Path = "reference", overrides: dict | None = None) -> Vehicle:
-    """Load a vehicle file (``"reference"`` or a path) and apply dotted-key overrides."""
+    """Load a vehicle file (``"reference"`` or a path) and apply dotted-key overrides.
+
+    Override values are in the file's unit for that key. Any fault in the file or the
+    overrides raises one ``InputError`` naming the file, the field and the reason.
+    """
     path = reference_vehicle_path() if str(source) == "reference" else Path(source)
     raw_bytes = _read_bytes(path)
     doc = _parse(path, raw_bytes)
     entries = _entries(path, doc)
     applied = []
-    for key, value in sorted((overrides or {}).items()):
+    for key, value in sorted((overrides or {}).items(), key=lambda item: str(item[0])):
         canonical = _OVERRIDE_ALIASES.get(key, key)
         if canonical not in entries:
-            raise InputError(path, f"overrides.{key}", _unknown_key_reason(canonical, entries))
+            raise InputError(path, f"overrides.{key}", _unknown_key_reason(str(canonical),
+                                                                          entries))
         entries[canonical] = (_check_value(path, f"overrides.{key}", canonical, value),
                               entries[canonical][1], f"override ({key} = {value!r})")
         applied.append((canonical, value))
-    si = {k: _to_si(v, u) for k, (v, u, _s) in entries.items()}
-    _check_physics(path, si)
+    si = {k: _to_si(path, k, v, u) for k, (v, u, _s) in entries.items()}
+    _check_physics(path, si, {k: (v, u) for k, (v, u, _s) in entries.items()})
     digest = hashlib.sha256(raw_bytes + repr(applied).encode()).hexdigest()
-    name = doc.get("name", path.stem)
-    return Vehicle(name=str(name), si=si, sources={k: s for k, (_v, _u, s) in entries.items()},
+    return Vehicle(name=doc.get("name", path.stem), si=si,
+                   sources={k: s for k, (_v, _u, s) in entries.items()},
                    path=str(path), sha256=digest, overrides=tuple(applied))
 
 
 def _read_bytes(path: Path) -> bytes:
+    """The file's bytes; a missing, irregular or over-sized file is refused before reading."""
     try:
+        if not path.is_file():
+            reason = "not a regular file" if path.exists() else "vehicle file not found"
+            raise InputError(path, None, reason)
         size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise InputError(path, None, f"file is {size} bytes; the limit is {MAX_FILE_BYTES}")
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise InputError(path, None, f"cannot read vehicle file ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise InputError(path, None, f"file is {size} bytes; the limit is {MAX_FILE_BYTES}")
-    return path.read_bytes()
+        raise InputError(path, None, f"cannot read vehicle file ({exc.strerror or exc})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(path, None, f"file is larger than the limit of {MAX_FILE_BYTES} bytes")
+    return data
+
+
+_TOML_WHERE = re.compile(r"\s*\((?:at line (\d+), column \d+|at end of document)\)\s*$")
 
 
 def _parse(path: Path, raw: bytes) -> dict:
+    """TOML document of the file; empty, binary, non-UTF-8 or malformed text is refused."""
+    if not raw.strip():
+        raise InputError(path, None, "file is empty")
+    nul = raw.find(b"\x00")
+    if nul >= 0:
+        raise InputError(path, None, f"binary content (NUL byte at offset {nul})",
+                         line=raw.count(b"\n", 0, nul) + 1)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(path, None, f"not UTF-8 text (byte {exc.start})") from None
+        raise InputError(path, None, f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+                                     f"{exc.start})", line=raw.count(b"\n", 0, exc.start) + 1
+                         ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        line = getattr(exc, "lineno", None)
-        raise InputError(path, None, f"TOML syntax: {str(exc).split(' (at')[0]}",
-                         line=line) from None
+        message = str(exc)
+        where = _TOML_WHERE.search(message)
+        line = None
+        if where:
+            line = int(where.group(1)) if where.group(1) else text.count("\n") + 1
+            message = message[:where.start()]
+        raise InputError(path, None, f"TOML syntax error: {message}", line=line) from None
+    except (ValueError, RecursionError) as exc:  # 5000-digit integers, deep nesting
+        raise InputError(path, None, f"TOML cannot be read: {type(exc).__name__}") from None
 
 
 def _entries(path: Path, doc: dict) -> dict:
     """Check the document against SCHEMA; return {key: (value, unit, source)}."""
-    if doc.get("schema") != 1:
-        raise InputError(path, "schema", "must be 1")
+    schema = doc.get("schema")
+    if isinstance(schema, bool) or schema != 1:
+        raise InputError(path, "schema", f"must be the integer 1, got {schema!r}"[:120])
+    if not isinstance(doc.get("name", ""), str):
+        raise InputError(path, "name", "must be a string")
+    for section in doc:
+        if section not in SCHEMA and section not in ("schema", "name"):
+            raise InputError(path, section, _unknown_key_reason(section, SCHEMA))
     out = {}
     for section, keys in SCHEMA.items():
         table = doc.get(section)
-        if not isinstance(table, dict):
+        if table is None:
             raise InputError(path, section, "missing table")
+        if not isinstance(table, dict):
+            raise InputError(path, section, f"must be a table, got {type(table).__name__}")
         for name in table:
             if name not in keys:
                 raise InputError(path, f"{section}.{name}", _unknown_key_reason(name, keys))
         for name, unit in keys.items():
-            key = f"{section}.{name}"
-            entry = table.get(name)
-            if not isinstance(entry, dict):
-                raise InputError(path, key, "missing entry { value, unit, source }")
-            extra = set(entry) - {"value", "unit", "source", "note"}
-            if extra:
-                raise InputError(path, key, f"unknown field {sorted(extra)[0]!r}")
-            if entry.get("unit") != unit:
-                raise InputError(path, f"{key}.unit", f"must be {unit!r}, got {entry.get('unit')!r}")
-            if not isinstance(entry.get("source"), str) or not entry["source"].strip():
-                raise InputError(path, f"{key}.source", "every value needs a source")
-            out[key] = (_check_value(path, f"{key}.value", key, entry.get("value")), unit,
-                        entry["source"])
-    for section in doc:
-        if section not in SCHEMA and section not in ("schema", "name"):
-            raise InputError(path, section, _unknown_key_reason(section, SCHEMA))
+            out[f"{section}.{name}"] = _entry(path, f"{section}.{name}", table.get(name), unit)
     return out
+
+
+def _entry(path: Path, key: str, entry, unit: str) -> tuple:
+    """(value, unit, source) of one ``{ value, unit, source, note? }`` entry."""
+    if not isinstance(entry, dict):
+        raise InputError(path, key, "missing entry { value, unit, source }")
+    extra = set(entry) - {"value", "unit", "source", "note"}
+    if extra:
+        raise InputError(path, key, f"unknown field {sorted(extra)[0]!r}")
+    if entry.get("unit") != unit:
+        raise InputError(path, f"{key}.unit", f"must be {unit!r}, got {entry.get('unit')!r}"[:160])
+    if not isinstance(entry.get("source"), str) or not entry["source"].strip():
+        raise InputError(path, f"{key}.source", "every value needs a source")
+    if "note" in entry and not isinstance(entry["note"], str):
+        raise InputError(path, f"{key}.note", "must be a string")
+    return _check_value(path, f"{key}.value", key, entry.get("value")), unit, entry["source"]
 
 
 def _check_value(path: Path, field_name: str, key: str, value):
@@ -192,16 +235,21 @@ def _check_value(path: Path, field_name: str, key: str, value):
 def _number(path: Path, field_name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(path, field_name, f"must be a number, got {type(value).__name__}")
-    if not math.isfinite(value):
-        raise InputError(path, field_name, "must be finite")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise InputError(path, field_name, f"must be finite, got {value!r}"[:120])
+    return number
 
 
-def _to_si(value, unit: str):
+def _to_si(path: Path, key: str, value, unit: str):
     factor = UNIT_TO_SI[unit]
-    if isinstance(value, tuple):
-        return tuple(v * factor for v in value)
-    return value * factor
+    si = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+    if not all(map(math.isfinite, si if isinstance(si, tuple) else (si,))):
+        raise InputError(path, key, f"too large: overflows when converted from {unit!r} to SI")
+    return si
 
 
 def _unknown_key_reason(name: str, known) -> str:
@@ -210,26 +258,75 @@ def _unknown_key_reason(name: str, known) -> str:
     return f"unknown key {name!r}{hint}"
 
 
-_POSITIVE = ("inertia.", "stiffness.", "driveline.", "vehicle.mass", "lining.",
-             "actuation.plate_mass", "actuation.clamp_load_nominal", "actuation.pedal_travel")
+# Every scalar must be positive except these: zero is a physical value for them...
+NON_NEGATIVE = frozenset({
+    "inertia.hub", "vehicle.rolling_resistance_coefficient", "vehicle.drag_area",
+    "vehicle.air_density", "damping.modal_damping_ratio", "damper.hysteresis_torque",
+    "actuation.cable_damping", "actuation.bearing_preload", "actuation.strap_free_lift",
+    "actuation.strap_angle", "actuation.cover_damping", "actuation.cushion_damping",
+    "actuation.bearing_damping", "engine.friction_torque_idle", "engine.friction_torque_slope",
+    "engine.ripple_amplitude"})
+# ... and these take either sign (range-checked below).
+ANY_SIGN = frozenset({"vehicle.grade", "actuation.strap_torque_sign"})
+# Counts: positive whole numbers.
+INTEGER_KEYS = ("lining.friction_faces", "engine.cylinders")
+# (key, lowest, highest, inclusive upper bound) in SI; the sign rules above apply too.
+RANGES = (("damping.modal_damping_ratio", 0.0, 1.0, False),
+          ("actuation.strap_angle", 0.0, math.pi / 2.0, False),
+          ("actuation.strap_torque_sign", -1.0, 1.0, True))
 
 
-def _check_physics(path: Path, si: dict) -> None:
+def _check_physics(path: Path, si: dict, given: dict) -> None:
+    """Reject a vehicle the model cannot build or integrate (``given``: file value, unit)."""
     for key, value in si.items():
-        if isinstance(value, tuple):
+        if isinstance(value, tuple) or key in ANY_SIGN:
             continue
-        if key.startswith(_POSITIVE) and value <= 0 and key != "inertia.hub":
-            raise InputError(path, key, f"must be positive, got {value:g} (SI)")
+        shown = f"{given[key][0]:g} {given[key][1]}".rstrip(" -")
+        if key in NON_NEGATIVE and value < 0:
+            raise InputError(path, key, f"must not be negative, got {shown}")
+        if key not in NON_NEGATIVE and value <= 0:
+            raise InputError(path, key, f"must be positive, got {shown}")
+    for key in INTEGER_KEYS:
+        if si[key] != int(si[key]):
+            raise InputError(path, key, f"must be a whole number, got {si[key]:g}")
+    for key, low, high, inclusive in RANGES:
+        if not low <= si[key] <= high or (si[key] == high and not inclusive):
+            bracket = "]" if inclusive else ")"
+            raise InputError(path, key, f"must lie in [{low:g}, {high:g}{bracket} (SI), "
+                                        f"got {si[key]:g}")
+    _check_relations(path, si)
+    _check_tables(path, si)
+
+
+def _check_relations(path: Path, si: dict) -> None:
     if si["lining.inner_radius"] >= si["lining.outer_radius"]:
         raise InputError(path, "lining.inner_radius", "must be smaller than outer_radius")
-    for a, b in (("actuation.cushion_compression", "actuation.cushion_force"),
-                 ("engine.full_load_speed", "engine.full_load_torque")):
-        if len(si[a]) != len(si[b]):
-            raise InputError(path, b, f"has {len(si[b])} points but {a} has {len(si[a])}")
-        if any(y <= x for x, y in zip(si[a], si[a][1:])):
-            raise InputError(path, a, "must be strictly increasing")
-    if si["actuation.cushion_force"][0] != 0.0 or si["actuation.cushion_compression"][0] != 0.0:
+    if si["engine.max_governed_speed"] <= si["engine.idle_speed"]:
+        raise InputError(path, "engine.max_governed_speed", "must exceed idle_speed")
+    if si["actuation.diaphragm_installed_deflection"] >= si["actuation.diaphragm_cone_height"]:
+        raise InputError(path, "actuation.diaphragm_installed_deflection",
+                         "must be smaller than diaphragm_cone_height (the spring would be "
+                         "installed past flat)")
+
+
+def _check_tables(path: Path, si: dict) -> None:
+    for x_key, y_key in (("actuation.cushion_compression", "actuation.cushion_force"),
+                         ("engine.full_load_speed", "engine.full_load_torque")):
+        x, y = si[x_key], si[y_key]
+        if len(x) != len(y):
+            raise InputError(path, y_key, f"has {len(y)} points but {x_key} has {len(x)}")
+        if x[0] < 0.0:
+            raise InputError(path, x_key, "must not start below zero")
+        if any(b - a <= MIN_TABLE_STEP * max(abs(a), abs(b), 1.0) for a, b in zip(x, x[1:])):
+            raise InputError(path, x_key, "must be strictly increasing")
+        if any(v < 0.0 for v in y):
+            raise InputError(path, y_key, "must not be negative")
+    force = si["actuation.cushion_force"]
+    if force[0] != 0.0 or si["actuation.cushion_compression"][0] != 0.0:
         raise InputError(path, "actuation.cushion_force", "must start at (0 mm, 0 N)")
-    if si["actuation.clamp_load_nominal"] >= si["actuation.cushion_force"][-1]:
+    if any(b <= a for a, b in zip(force, force[1:])):
+        raise InputError(path, "actuation.cushion_force", "must be strictly increasing (a "
+                                                          "cushion spring stiffens as it closes)")
+    if si["actuation.clamp_load_nominal"] >= force[-1]:
         raise InputError(path, "actuation.clamp_load_nominal",
                          "exceeds the cushion curve's last force: the cushion would be solid")

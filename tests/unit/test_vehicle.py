@@ -1,0 +1,465 @@
+"""Every validation rule of ``load_vehicle``, unit conversion to SI, and overrides."""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+
+import pytest
+import tomli_w
+
+from clutch_judder.errors import InputError
+from clutch_judder.physics.driveline import build_model
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.vehicle import (MAX_FILE_BYTES, SCHEMA, TABLE_KEYS, Vehicle,
+                                           load_vehicle, reference_vehicle_path)
+
+REFERENCE_TEXT = reference_vehicle_path().read_text(encoding="utf-8")
+REFERENCE_DOC = tomllib.loads(REFERENCE_TEXT)
+
+
+def reference_doc() -> dict:
+    return copy.deepcopy(REFERENCE_DOC)
+
+
+def write_doc(tmp_path, doc: dict, name: str = "truck.toml"):
+    path = tmp_path / name
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    return path
+
+
+def expect_error(path, field, *fragments, overrides=None, line=None) -> InputError:
+    """load_vehicle fails with one InputError naming the file, ``field`` and each fragment."""
+    with pytest.raises(InputError) as info:
+        load_vehicle(path, overrides)
+    exc = info.value
+    assert exc.source == str(path)
+    assert exc.field == field, str(exc)
+    for fragment in fragments:
+        assert fragment in exc.reason, str(exc)
+    if line is not None:
+        assert exc.line == line, str(exc)
+    text = str(exc)
+    assert "\n" not in text and text.startswith(str(path)) and (field is None or field in text)
+    return exc
+
+
+def with_value(key: str, value) -> dict:
+    doc = reference_doc()
+    section, name = key.split(".")
+    doc[section][name]["value"] = value
+    return doc
+
+
+# --------------------------------------------------------------------------- the reference
+
+def test_reference_loads_with_a_source_for_every_key():
+    vehicle = load_vehicle()
+    expected = {f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys}
+    assert isinstance(vehicle, Vehicle)
+    assert set(vehicle.si) == expected == set(vehicle.sources)
+    assert all(isinstance(s, str) and s.strip() and "override" not in s
+               for s in vehicle.sources.values())
+    assert vehicle.name.startswith("Centea 1999") and vehicle.overrides == ()
+    assert vehicle.path == str(reference_vehicle_path())
+
+
+def test_reference_builds_into_the_model():
+    model = build_model(load_vehicle(), FrictionCurve.linear(0.43, 0.0))
+    assert model.chain.clamp_nominal_n == file_value("actuation.clamp_load_nominal")
+    assert 0.0 < model.engine.idle_state()[0] < model.engine.w_max
+
+
+def test_a_path_and_the_name_reference_load_the_same_vehicle():
+    by_name, by_path = load_vehicle("reference"), load_vehicle(reference_vehicle_path())
+    assert by_name.si == by_path.si and by_name.sha256 == by_path.sha256
+
+
+def test_written_copy_of_the_reference_loads(tmp_path):
+    vehicle = load_vehicle(write_doc(tmp_path, reference_doc()))
+    assert vehicle.si == load_vehicle().si
+
+
+# --------------------------------------------------------------------------- units
+
+def file_value(key: str):
+    section, name = key.split(".")
+    return REFERENCE_DOC[section][name]["value"]
+
+
+@pytest.mark.parametrize("key, factor", [
+    ("stiffness.gearbox", 180.0 / math.pi),            # N m/deg -> N m/rad
+    ("damper.k2_positive", 180.0 / math.pi),
+    ("damper.knee_positive", math.pi / 180.0),         # deg -> rad
+    ("engine.idle_speed", math.pi / 30.0),             # rpm -> rad/s
+    ("engine.friction_torque_slope", 30.0 / math.pi),  # N m/rpm -> N m/(rad/s)
+    ("actuation.pedal_travel", 1e-3),                  # mm -> m
+    ("actuation.cable_stiffness", 1e3),                # N/mm -> N/m
+    ("actuation.strap_angle", math.pi / 180.0),
+    ("inertia.flywheel", 1.0),
+])
+def test_scalars_are_converted_to_si(key, factor):
+    assert factor != 1.0 or REFERENCE_DOC["inertia"]["flywheel"]["unit"] == "kg m^2"
+    assert load_vehicle()[key] == pytest.approx(file_value(key) * factor, rel=1e-12)
+
+
+def test_tables_are_converted_to_si():
+    vehicle = load_vehicle()
+    assert vehicle["actuation.cushion_compression"] == pytest.approx(
+        tuple(c * 1e-3 for c in file_value("actuation.cushion_compression")))
+    assert vehicle["engine.full_load_speed"] == pytest.approx(
+        tuple(n * math.pi / 30.0 for n in file_value("engine.full_load_speed")))
+    assert vehicle["engine.full_load_torque"] == tuple(file_value("engine.full_load_torque"))
+    assert all(isinstance(vehicle[k], tuple) for k in TABLE_KEYS)
+
+
+def test_derived_quantities():
+    vehicle = load_vehicle()
+    assert vehicle.wheel_radius_m == pytest.approx(
+        math.sqrt(file_value("inertia.vehicle") / file_value("vehicle.mass")))
+    assert vehicle.overall_ratio == pytest.approx(
+        file_value("driveline.gear_ratio") * file_value("driveline.final_drive_ratio"))
+
+
+# --------------------------------------------------------------------------- overrides
+
+def test_override_changes_the_si_value_the_source_and_the_digest():
+    base = load_vehicle()
+    changed = load_vehicle("reference", {"stiffness.gearbox": 100.0})
+    assert changed["stiffness.gearbox"] == pytest.approx(100.0 * 180.0 / math.pi)
+    assert changed["stiffness.driveshaft"] == base["stiffness.driveshaft"]
+    assert changed.sources["stiffness.gearbox"].startswith("override")
+    assert changed.overrides == (("stiffness.gearbox", 100.0),)
+    assert changed.sha256 != base.sha256
+    assert load_vehicle("reference", {"stiffness.gearbox": 100.0}).sha256 == changed.sha256
+    assert load_vehicle("reference", {"stiffness.gearbox": 101.0}).sha256 != changed.sha256
+
+
+def test_override_of_a_table_and_the_si_suffixed_alias():
+    speeds = [0.0, 1000.0, 2000.0]
+    vehicle = load_vehicle("reference", {"engine.full_load_speed": speeds,
+                                         "engine.full_load_torque": [0.0, 150.0, 100.0],
+                                         "actuation.clamp_load_nominal_n": 4000.0})
+    assert vehicle["engine.full_load_speed"] == pytest.approx(
+        tuple(s * math.pi / 30.0 for s in speeds))
+    assert vehicle["actuation.clamp_load_nominal"] == 4000.0
+
+
+def test_override_of_an_unknown_key_suggests_the_closest():
+    path = reference_vehicle_path()
+    expect_error(path, "overrides.driveline.gear_ratoi", "unknown key",
+                 "did you mean 'driveline.gear_ratio'", overrides={"driveline.gear_ratoi": 4.0})
+
+
+@pytest.mark.parametrize("value, fragment", [
+    ("3.89", "must be a number, got str"), (True, "must be a number, got bool"),
+    ([3.89, 4.0], "must be a number, got list"), (math.nan, "must be finite"),
+    (math.inf, "must be finite"), ({"value": 3.0}, "must be a number, got dict")])
+def test_override_with_a_bad_value(value, fragment):
+    expect_error(reference_vehicle_path(), "overrides.driveline.gear_ratio", fragment,
+                 overrides={"driveline.gear_ratio": value})
+
+
+def test_override_of_a_table_with_a_scalar():
+    expect_error(reference_vehicle_path(), "overrides.engine.full_load_speed",
+                 "list of at least two numbers", overrides={"engine.full_load_speed": 800.0})
+
+
+def test_override_that_breaks_the_physics_names_the_key():
+    expect_error(reference_vehicle_path(), "driveline.gear_ratio", "must be positive",
+                 overrides={"driveline.gear_ratio": -3.89})
+
+
+# --------------------------------------------------------------------------- structure
+
+def test_missing_table(tmp_path):
+    doc = reference_doc()
+    del doc["engine"]
+    expect_error(write_doc(tmp_path, doc), "engine", "missing table")
+
+
+def test_section_that_is_not_a_table(tmp_path):
+    doc = reference_doc()
+    doc["lining"] = 0.14
+    expect_error(write_doc(tmp_path, doc), "lining", "must be a table")
+
+
+def test_missing_entry(tmp_path):
+    doc = reference_doc()
+    del doc["inertia"]["hub"]
+    expect_error(write_doc(tmp_path, doc), "inertia.hub", "missing entry")
+
+
+def test_entry_given_as_a_bare_number(tmp_path):
+    doc = reference_doc()
+    doc["inertia"]["hub"] = 0.00001
+    expect_error(write_doc(tmp_path, doc), "inertia.hub", "missing entry { value, unit, source }")
+
+
+def test_unknown_key_in_a_table_suggests_the_closest(tmp_path):
+    doc = reference_doc()
+    doc["inertia"]["flywhel"] = doc["inertia"].pop("flywheel")
+    expect_error(write_doc(tmp_path, doc), "inertia.flywhel", "unknown key 'flywhel'",
+                 "did you mean 'flywheel'?")
+
+
+def test_unknown_table_suggests_the_closest(tmp_path):
+    doc = reference_doc()
+    doc["enigne"] = doc.pop("engine")
+    expect_error(write_doc(tmp_path, doc), "enigne", "did you mean 'engine'?")
+
+
+def test_unknown_field_of_an_entry(tmp_path):
+    doc = reference_doc()
+    doc["inertia"]["hub"]["uint"] = "kg m^2"
+    expect_error(write_doc(tmp_path, doc), "inertia.hub", "unknown field 'uint'")
+
+
+@pytest.mark.parametrize("unit", ["N m/rad", "Nm/deg", "", 150])
+def test_wrong_unit(tmp_path, unit):
+    doc = reference_doc()
+    doc["stiffness"]["gearbox"]["unit"] = unit
+    expect_error(write_doc(tmp_path, doc), "stiffness.gearbox.unit", "must be 'N m/deg'",
+                 repr(unit))
+
+
+def test_missing_unit(tmp_path):
+    doc = reference_doc()
+    del doc["engine"]["idle_speed"]["unit"]
+    expect_error(write_doc(tmp_path, doc), "engine.idle_speed.unit", "must be 'rpm', got None")
+
+
+@pytest.mark.parametrize("source", [None, "", "   ", 7])
+def test_missing_or_empty_source(tmp_path, source):
+    doc = reference_doc()
+    if source is None:
+        del doc["vehicle"]["mass"]["source"]
+    else:
+        doc["vehicle"]["mass"]["source"] = source
+    expect_error(write_doc(tmp_path, doc), "vehicle.mass.source", "needs a source")
+
+
+def test_note_must_be_text(tmp_path):
+    doc = reference_doc()
+    doc["vehicle"]["mass"]["note"] = 3
+    expect_error(write_doc(tmp_path, doc), "vehicle.mass.note", "must be a string")
+
+
+@pytest.mark.parametrize("schema", [None, 2, "1", True])
+def test_schema_must_be_the_integer_one(tmp_path, schema):
+    doc = reference_doc()
+    if schema is None:
+        del doc["schema"]
+    else:
+        doc["schema"] = schema
+    expect_error(write_doc(tmp_path, doc), "schema", "must be the integer 1")
+
+
+def test_name_must_be_text(tmp_path):
+    doc = reference_doc()
+    doc["name"] = 12
+    expect_error(write_doc(tmp_path, doc), "name", "must be a string")
+
+
+# --------------------------------------------------------------------------- values
+
+@pytest.mark.parametrize("value, fragment", [
+    (True, "must be a number, got bool"), ("2900", "must be a number, got str"),
+    ([2900.0], "must be a number, got list"), (None, "must be a number, got NoneType")])
+def test_value_of_the_wrong_type(tmp_path, value, fragment):
+    doc = reference_doc()
+    if value is None:
+        del doc["vehicle"]["mass"]["value"]
+    else:
+        doc["vehicle"]["mass"]["value"] = value
+    expect_error(write_doc(tmp_path, doc), "vehicle.mass.value", fragment)
+
+
+@pytest.mark.parametrize("literal", ["nan", "inf", "-inf", "+nan"])
+def test_nan_and_inf_literals(tmp_path, literal):
+    text = REFERENCE_TEXT.replace('mass = { value = 2900.0,', f'mass = {{ value = {literal},')
+    assert text != REFERENCE_TEXT
+    path = tmp_path / "truck.toml"
+    path.write_text(text, encoding="utf-8")
+    expect_error(path, "vehicle.mass.value", "must be finite")
+
+
+def test_nan_inside_a_table(tmp_path):
+    doc = with_value("engine.full_load_torque", [0.0, 70.0, math.nan] + [100.0] * 8)
+    expect_error(write_doc(tmp_path, doc), "engine.full_load_torque.value[2]", "must be finite")
+
+
+def test_value_that_overflows_in_si(tmp_path):
+    doc = with_value("stiffness.gearbox", 1e308)  # x 57.3 for N m/deg -> N m/rad
+    expect_error(write_doc(tmp_path, doc), "stiffness.gearbox", "overflows")
+
+
+@pytest.mark.parametrize("key", ["inertia.flywheel", "inertia.vehicle", "stiffness.tyres",
+                                 "stiffness.gearbox", "vehicle.mass", "driveline.gear_ratio",
+                                 "damping.reference_frequency", "actuation.lever_ratio",
+                                 "actuation.strap_radius", "actuation.cover_stiffness",
+                                 "engine.governor_time_constant", "damper.k1_positive"])
+@pytest.mark.parametrize("value", [0.0, -1.0])
+def test_non_positive_values(tmp_path, key, value):
+    expect_error(write_doc(tmp_path, with_value(key, value)), key, "must be positive",
+                 f"got {value:g}")
+
+
+def test_non_positive_value_names_the_file_unit(tmp_path):
+    exc = expect_error(write_doc(tmp_path, with_value("stiffness.tyres", -700.0)),
+                       "stiffness.tyres")
+    assert exc.reason == "must be positive, got -700 N m/deg"
+
+
+@pytest.mark.parametrize("key", ["inertia.hub", "damper.hysteresis_torque",
+                                 "actuation.cushion_damping", "engine.ripple_amplitude"])
+def test_may_be_zero_but_not_negative(tmp_path, key):
+    assert load_vehicle(write_doc(tmp_path, with_value(key, 0.0)))[key] == 0.0
+    expect_error(write_doc(tmp_path, with_value(key, -0.5)), key, "must not be negative")
+
+
+def test_grade_takes_either_sign(tmp_path):
+    assert load_vehicle(write_doc(tmp_path, with_value("vehicle.grade", -0.05)))[
+        "vehicle.grade"] == -0.05
+
+
+@pytest.mark.parametrize("key, value, fragment", [
+    ("damping.modal_damping_ratio", 1.0, "must lie in [0, 1)"),
+    ("actuation.strap_angle", 90.0, "must lie in [0, 1.5708)"),
+    ("actuation.strap_torque_sign", 2.0, "must lie in [-1, 1]"),
+    ("lining.friction_faces", 2.5, "whole number"),
+    ("engine.cylinders", 3.5, "whole number")])
+def test_ranges_and_counts(tmp_path, key, value, fragment):
+    expect_error(write_doc(tmp_path, with_value(key, value)), key, fragment)
+
+
+@pytest.mark.parametrize("inner", [0.14, 0.2])
+def test_inner_radius_not_below_outer(tmp_path, inner):
+    expect_error(write_doc(tmp_path, with_value("lining.inner_radius", inner)),
+                 "lining.inner_radius", "smaller than outer_radius")
+
+
+def test_max_governed_speed_must_exceed_idle(tmp_path):
+    expect_error(write_doc(tmp_path, with_value("engine.max_governed_speed", 800.0)),
+                 "engine.max_governed_speed", "must exceed idle_speed")
+
+
+def test_diaphragm_installed_past_flat(tmp_path):
+    expect_error(write_doc(tmp_path, with_value("actuation.diaphragm_installed_deflection",
+                                                5.5)),
+                 "actuation.diaphragm_installed_deflection", "cone_height")
+
+
+# --------------------------------------------------------------------------- tables
+
+@pytest.mark.parametrize("value", [[], [5.0], 5.0, "0, 1"])
+def test_table_needs_two_numbers(tmp_path, value):
+    expect_error(write_doc(tmp_path, with_value("engine.full_load_speed", value)),
+                 "engine.full_load_speed.value", "list of at least two numbers")
+
+
+def test_table_with_a_string_point(tmp_path):
+    doc = with_value("actuation.cushion_force", [0.0, "120"] + [0.0] * 6)
+    expect_error(write_doc(tmp_path, doc), "actuation.cushion_force.value[1]",
+                 "must be a number, got str")
+
+
+def test_table_length_mismatch(tmp_path):
+    doc = with_value("engine.full_load_torque", [0.0, 70.0, 125.0])
+    expect_error(write_doc(tmp_path, doc), "engine.full_load_torque", "has 3 points",
+                 "engine.full_load_speed has 11")
+
+
+@pytest.mark.parametrize("speeds", [
+    [0.0, 400.0, 1200.0, 800.0, 1600.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 4400.0],
+    [0.0, 400.0, 400.0, 1200.0, 1600.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 4400.0]])
+def test_unsorted_or_repeated_table(tmp_path, speeds):
+    expect_error(write_doc(tmp_path, with_value("engine.full_load_speed", speeds)),
+                 "engine.full_load_speed", "strictly increasing")
+
+
+def test_table_starting_below_zero(tmp_path):
+    speeds = [-100.0] + REFERENCE_DOC["engine"]["full_load_speed"]["value"][1:]
+    expect_error(write_doc(tmp_path, with_value("engine.full_load_speed", speeds)),
+                 "engine.full_load_speed", "below zero")
+
+
+def test_negative_full_load_torque(tmp_path):
+    torque = [-10.0] + REFERENCE_DOC["engine"]["full_load_torque"]["value"][1:]
+    expect_error(write_doc(tmp_path, with_value("engine.full_load_torque", torque)),
+                 "engine.full_load_torque", "must not be negative")
+
+
+def test_cushion_must_start_at_zero(tmp_path):
+    force = [50.0] + REFERENCE_DOC["actuation"]["cushion_force"]["value"][1:]
+    expect_error(write_doc(tmp_path, with_value("actuation.cushion_force", force)),
+                 "actuation.cushion_force", "must start at (0 mm, 0 N)")
+    compression = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+    expect_error(write_doc(tmp_path, with_value("actuation.cushion_compression", compression)),
+                 "actuation.cushion_force", "must start at (0 mm, 0 N)")
+
+
+def test_cushion_force_must_rise(tmp_path):
+    force = [0.0, 120.0, 380.0, 8000.0, 1450.0, 2400.0, 3800.0, 5900.0]
+    expect_error(write_doc(tmp_path, with_value("actuation.cushion_force", force)),
+                 "actuation.cushion_force", "strictly increasing")
+
+
+@pytest.mark.parametrize("clamp", [5900.0, 7000.0])
+def test_clamp_load_beyond_the_cushion_curve(tmp_path, clamp):
+    expect_error(write_doc(tmp_path, with_value("actuation.clamp_load_nominal", clamp)),
+                 "actuation.clamp_load_nominal", "cushion would be solid")
+
+
+# --------------------------------------------------------------------------- bytes
+
+def test_missing_file(tmp_path):
+    expect_error(tmp_path / "none.toml", None, "not found")
+
+
+def test_directory_instead_of_a_file(tmp_path):
+    (tmp_path / "dir.toml").mkdir()
+    expect_error(tmp_path / "dir.toml", None, "not a regular file")
+
+
+@pytest.mark.parametrize("data", [b"", b"\n  \n"])
+def test_empty_file(tmp_path, data):
+    path = tmp_path / "empty.toml"
+    path.write_bytes(data)
+    expect_error(path, None, "file is empty")
+
+
+def test_binary_junk(tmp_path):
+    path = tmp_path / "junk.toml"
+    path.write_bytes(b"schema = 1\n\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    expect_error(path, None, "binary content", "NUL byte", line=4)
+
+
+def test_non_utf8_file(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('schema = 1\nname = "Camión"\n'.encode("latin-1"))
+    expect_error(path, None, "not UTF-8", "0xf3", line=2)
+
+
+def test_file_over_one_mebibyte_is_refused_before_parsing(tmp_path):
+    path = tmp_path / "huge.toml"
+    path.write_bytes(REFERENCE_TEXT.encode() + b"#" * MAX_FILE_BYTES)
+    expect_error(path, None, "the limit is 1048576")
+
+
+def test_toml_syntax_error_names_its_line(tmp_path):
+    lines = REFERENCE_TEXT.splitlines()
+    index = next(i for i, line in enumerate(lines) if line.startswith("flywheel ="))
+    lines[index] = "flywheel = { value = 0.25, unit = kg m^2 }"
+    path = tmp_path / "broken.toml"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    exc = expect_error(path, None, "TOML syntax error", line=index + 1)
+    assert "(at line" not in exc.reason
+
+
+@pytest.mark.parametrize("text", ["schema = " + "9" * 5000, "x = " + "[" * 3000 + "]" * 3000])
+def test_toml_the_parser_cannot_hold(tmp_path, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text, encoding="utf-8")
+    expect_error(path, None, "TOML cannot be read")
