@@ -463,3 +463,21 @@ def test_toml_the_parser_cannot_hold(tmp_path, text):
     path = tmp_path / "deep.toml"
     path.write_text(text, encoding="utf-8")
     expect_error(path, None, "TOML cannot be read")
+
+
+@pytest.mark.parametrize("key, value", [("inertia.hub", 1e-12), ("actuation.strap_radius", 1e12),
+                                        ("stiffness.gearbox", 1e9)])
+def test_implausible_magnitudes(tmp_path, key, value):
+    expect_error(write_doc(tmp_path, with_value(key, value)), key, "plausible magnitude")
+
+
+def test_implausible_magnitude_inside_a_table(tmp_path):
+    torque = list(REFERENCE_DOC["engine"]["full_load_torque"]["value"])
+    torque[3] = 1e11
+    expect_error(write_doc(tmp_path, with_value("engine.full_load_torque", torque)),
+                 "engine.full_load_torque[3]", "plausible magnitude")
+
+
+def test_engine_whose_friction_exceeds_its_full_load_torque(tmp_path):
+    expect_error(write_doc(tmp_path, with_value("engine.friction_torque_idle", 500.0)),
+                 "engine.friction_torque_idle", "could not run")

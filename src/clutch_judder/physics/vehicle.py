@@ -20,6 +20,11 @@ from pathlib import Path
 from clutch_judder.errors import InputError
 
 MAX_FILE_BYTES = 1 << 20
+# Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
+# 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
+# the model's powers and products of it would overflow or underflow.
+MIN_MAGNITUDE_SI = 1e-9
+MAX_MAGNITUDE_SI = 1e10
 # Smallest step between table abscissae, relative to their size: PCHIP needs distinct points.
 MIN_TABLE_STEP = 1e-9
 
@@ -278,6 +283,7 @@ RANGES = (("damping.modal_damping_ratio", 0.0, 1.0, False),
 
 def _check_physics(path: Path, si: dict, given: dict) -> None:
     """Reject a vehicle the model cannot build or integrate (``given``: file value, unit)."""
+    _check_magnitudes(path, si)
     for key, value in si.items():
         if isinstance(value, tuple) or key in ANY_SIGN:
             continue
@@ -298,11 +304,27 @@ def _check_physics(path: Path, si: dict, given: dict) -> None:
     _check_tables(path, si)
 
 
+def _check_magnitudes(path: Path, si: dict) -> None:
+    for key, value in si.items():
+        for index, number in enumerate(value if isinstance(value, tuple) else (value,)):
+            if number and not MIN_MAGNITUDE_SI <= abs(number) <= MAX_MAGNITUDE_SI:
+                where = f"{key}[{index}]" if isinstance(value, tuple) else key
+                raise InputError(path, where, f"{number:g} (SI) is outside the plausible "
+                                              f"magnitude [{MIN_MAGNITUDE_SI:g}, "
+                                              f"{MAX_MAGNITUDE_SI:g}]: a unit or exponent slip?")
+
+
 def _check_relations(path: Path, si: dict) -> None:
     if si["lining.inner_radius"] >= si["lining.outer_radius"]:
         raise InputError(path, "lining.inner_radius", "must be smaller than outer_radius")
     if si["engine.max_governed_speed"] <= si["engine.idle_speed"]:
         raise InputError(path, "engine.max_governed_speed", "must exceed idle_speed")
+    idle_friction_nm = (si["engine.friction_torque_idle"]
+                        + si["engine.friction_torque_slope"] * si["engine.idle_speed"])
+    if idle_friction_nm >= max(si["engine.full_load_torque"]):
+        raise InputError(path, "engine.friction_torque_idle",
+                         f"friction at idle ({idle_friction_nm:g} N m) is not below the largest "
+                         "full-load torque: the engine could not run")
     if si["actuation.diaphragm_installed_deflection"] >= si["actuation.diaphragm_cone_height"]:
         raise InputError(path, "actuation.diaphragm_installed_deflection",
                          "must be smaller than diaphragm_cone_height (the spring would be "
