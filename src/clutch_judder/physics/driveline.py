@@ -155,6 +155,10 @@ def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float)
         (dydt list, signals tuple (engine_torque, clutch_torque, damper_torque, clamp_load,
         road_load, vehicle_accel_rad_s2)).
     """
+    # Python floats, not numpy scalars: the arithmetic below is the same IEEE double
+    # arithmetic (identical results) at about half the cost per operation.
+    t = float(t)
+    y = y.tolist() if isinstance(y, np.ndarray) else [float(v) for v in y]
     dl, ch, en = m.driveline, m.chain, m.engine
     j_e, j_d, j_h, j_g, j_f, j_w, j_v = dl.inertia
     k1, k2, k3, k4 = dl.shaft_k
