@@ -1,0 +1,195 @@
+"""The sign-off report: verdict, criteria, the plots that justify them, policy, provenance.
+
+``render_signoff_report`` reads the sign-off's campaign archive and a ``SignoffOutcome``
+(``clutch_judder.signoff``) and writes ``signoff.html`` into the archive directory. It reuses
+the campaign report's base template, CSS and figure helpers; everything is inline, and all
+text (material metadata, supplier names, the policy file) is escaped by jinja2's autoescape.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+import matplotlib.style
+
+from clutch_judder.archive import read_archive
+from clutch_judder.report import figures
+from clutch_judder.report.render import (_environment, _provenance_rows, _write_atomically,
+                                         takeup_spectrum, takeup_window)
+
+REPORT_NAME = "signoff.html"
+_BAR_HEIGHT_IN = 0.22
+
+
+def _fmt(value: float) -> str:
+    return "–" if not math.isfinite(value) else f"{value:.4g}"
+
+
+def _figure(png: str, alt: str, caption: str) -> dict:
+    return {"png": png, "alt": alt, "caption": caption}
+
+
+def criterion_chart(values: pd.DataFrame, threshold: float, bound: str, title: str,
+                    unit: str) -> str:
+    """Horizontal bars of a criterion's measure per run, the threshold as a dashed line.
+
+    Bars of exempt runs are grey; NaN (not measurable) runs are drawn as a red cross at 0.
+    """
+    with matplotlib.style.context("default"):
+        height_in = max(1.8, 0.9 + _BAR_HEIGHT_IN * len(values))
+        fig = Figure(figsize=(8.0, height_in), dpi=figures.DPI, layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.subplots()
+        labels = [f"{d} / {v}" for d, v in zip(values["driver"], values["variant"])]
+        vals = values["value"].to_numpy(float)
+        ok = vals >= threshold if bound == "min" else vals <= threshold
+        colours = np.where(values["exempt"].to_numpy(bool), "0.7",
+                           np.where(ok, "tab:green", "tab:red"))
+        ypos = np.arange(len(values))
+        ax.barh(ypos, np.where(np.isfinite(vals), vals, 0.0), color=colours)
+        nan = ~np.isfinite(vals)
+        ax.plot(np.zeros(int(nan.sum())), ypos[nan], "x", color="tab:red", ms=8)
+        ax.axvline(threshold, color="k", ls="--", lw=1.0, label=f"limit {threshold:g}")
+        ax.set_yticks(ypos, labels, fontsize="small")
+        ax.invert_yaxis()
+        ax.set_xlabel(f"{title} [{unit}]")
+        ax.grid(True, axis="x", lw=0.5, alpha=0.5)
+        ax.legend(loc="best", fontsize="small")
+        return figures.to_png_base64(fig)
+
+
+def _criterion_figures(outcome, results: pd.DataFrame) -> dict[str, dict]:
+    """One chart per policy criterion, keyed by criterion id."""
+    from clutch_judder.signoff import criterion_values
+
+    charts = {}
+    for crit in outcome.policy.criteria:
+        values = criterion_values(crit, results, outcome.material.id)
+        if values.empty:
+            continue
+        png = criterion_chart(values, crit.threshold, crit.bound, crit.measure_text(), crit.unit)
+        charts[crit.id] = _figure(png, f"{crit.title}: value per run against the limit",
+                                  f"{crit.title}, per driver / clamp variant; dashed: limit "
+                                  f"{crit.threshold_text()}; grey: exempt.")
+    return charts
+
+
+def _base_id(criterion_id: str) -> str:
+    return criterion_id.split("[", 1)[0]
+
+
+def _criteria_rows(outcome, charts: dict) -> list[dict]:
+    return [{"id": c.id, "title": c.title, "measure": c.measure, "threshold": c.threshold,
+             "unit": c.unit, "measured": _fmt(c.measured), "run_id": c.run_id,
+             "verdict": c.verdict, "detail": c.detail, "basis": c.basis,
+             "figure": _base_id(c.id) if _base_id(c.id) in charts else None}
+            for c in outcome.criteria]
+
+
+def _worst_run(outcome, results: pd.DataFrame) -> str | None:
+    """The run to show in detail: the worst run of the first failed criterion, else the
+    material's run with the largest judder amplitude."""
+    ok_ids = set(results.loc[results["status"] == "ok", "run_id"])
+    for crit in outcome.criteria:
+        if not crit.passed and crit.run_id in ok_ids:
+            return crit.run_id
+    mine = results[(results["material"] == outcome.material.id) & (results["status"] == "ok")]
+    if mine.empty:
+        return None
+    amplitude = pd.to_numeric(mine["amplitude_m_s2"], errors="coerce").fillna(-math.inf)
+    return str(mine.loc[amplitude.idxmax(), "run_id"])
+
+
+def _worst_figures(archive, results: pd.DataFrame, run_id: str | None,
+                   band_hz: tuple[float, float]) -> list[dict]:
+    if run_id is None:
+        return []
+    row = results.set_index("run_id").loc[run_id]
+    ts = archive.timeseries(run_id).sort_values("time_s")
+    if ts.empty:
+        return []
+    takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
+    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_window(ts, takeup_s, lockup_s),
+                                                band_hz, lockup_s)
+    return [
+        _figure(figures.time_history(ts, takeup_s, lockup_s, run_id),
+                f"Time histories of run {run_id}", "Time histories of the worst run; shaded: "
+                "take-up, dashed: lock-up."),
+        _figure(figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id),
+                f"Take-up spectrum of run {run_id}",
+                f"Take-up spectrum of the vehicle acceleration; shaded: band "
+                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
+    ]
+
+
+def _overview_figures(outcome, archive, results: pd.DataFrame) -> dict:
+    mine = results[(results["material"] == outcome.material.id) & (results["status"] == "ok")]
+    reached = pd.to_numeric(mine["slip_speed_max_m_s"], errors="coerce").dropna()
+    span = (0.0, float(reached.max())) if not reached.empty else None
+    return {
+        "mu_v": _figure(figures.mu_v_curves(archive.materials(), span),
+                        "Friction coefficient against slip speed, material under test and "
+                        "reference materials",
+                        "mu-v curves (points: table); shaded: slip-speed range the material's "
+                        "take-ups reached. Beyond a table mu is held flat."),
+        "by_driver": _figure(figures.amplitude_by_driver(results),
+                             "Judder amplitude per material, grouped by driver",
+                             "Judder amplitude per material and driver (largest over the "
+                             "clamp variants), against the reference materials."),
+    }
+
+
+def _material_rows(material) -> list[tuple[str, str]]:
+    return [("id", material.id), ("name", material.name), ("supplier", material.supplier),
+            ("revision", material.revision), ("grade", material.grade),
+            ("source", material.source), ("test conditions", material.test_conditions),
+            ("file", str(material.path) if material.path else "(in memory)"),
+            ("sha256", material.sha256),
+            ("table", f"{len(material.speed_m_s)} points, {material.speed_m_s[0]:g}-"
+                      f"{material.speed_m_s[-1]:g} m/s")]
+
+
+def build_signoff_context(archive, outcome, band_hz: tuple[float, float]) -> dict:
+    """Everything the sign-off template shows, as plain strings, lists and base64 PNGs."""
+    results = archive.results.reset_index(drop=True)
+    provenance = archive.provenance or {}
+    charts = _criterion_figures(outcome, results)
+    worst = _worst_run(outcome, results)
+    return {
+        "verdict": outcome.verdict,
+        "material": _material_rows(outcome.material),
+        "material_id": outcome.material.id, "material_name": outcome.material.name,
+        "policy_name": outcome.policy.name, "policy_version": outcome.policy.version,
+        "policy_sha256": outcome.policy.sha256, "policy_text": outcome.policy.text,
+        "criteria": _criteria_rows(outcome, charts), "charts": charts,
+        "extrapolated": [{**row, "slip": f"{row['slip_speed_max_m_s']:.2f}",
+                          "beyond": _fmt(row["beyond_m_s"])} for row in outcome.extrapolated],
+        "overview": _overview_figures(outcome, archive, results),
+        "worst_run": worst or "", "worst": _worst_figures(archive, results, worst, band_hz),
+        "n_runs": len(results),
+        "n_material_runs": int((results["material"] == outcome.material.id).sum()),
+        "provenance": _provenance_rows(provenance),
+        "campaign": str(provenance.get("campaign", "")),
+        "campaign_toml": str(provenance.get("campaign_toml", "")),
+    }
+
+
+def render_signoff_html(context: dict) -> str:
+    """The sign-off HTML for a context from ``build_signoff_context``."""
+    return _environment().get_template("signoff.html.j2").render(**context)
+
+
+def render_signoff_report(archive_dir: str | Path, outcome, band_hz: tuple[float, float],
+                          out_path: str | Path | None = None) -> Path:
+    """Write the self-contained sign-off report (default ``<archive_dir>/signoff.html``)."""
+    archive_dir = Path(archive_dir)
+    out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
+    html = render_signoff_html(build_signoff_context(read_archive(archive_dir), outcome,
+                                                     tuple(band_hz)))
+    _write_atomically(html, out)
+    return out

@@ -1,0 +1,309 @@
+"""Sign-off policy: loader validation, criterion evaluation, material resolution, report escaping."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import tomli_w
+
+from clutch_judder import archive
+from clutch_judder.errors import InputError
+from clutch_judder.materials import Material
+from clutch_judder.signoff import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED, SignoffOutcome,
+                                   check_policy_against_campaign, default_policy_path,
+                                   evaluate_policy, extrapolation_rows, load_policy,
+                                   overall_verdict, resolve_material, sanitise_id)
+from tests.fixtures_archive import write_synthetic_archive
+
+REPO = Path(__file__).resolve().parents[2]
+POLICY = load_policy()
+
+
+# --------------------------------------------------------------------------- policy loader
+
+def test_packaged_policy_states_a_basis_for_every_threshold():
+    assert POLICY.version and POLICY.sha256 and "ISO 2631-1" in POLICY.text
+    ids = [c.id for c in POLICY.criteria]
+    assert ids == ["gradient-mean", "gradient-local", "damping-ratio", "critical-margin",
+                   "amplitude", "amplitude-vs-flat"]
+    assert all(len(c.basis) > 20 for c in POLICY.criteria)
+    damping = next(c for c in POLICY.criteria if c.id == "damping-ratio")
+    assert (damping.column, damping.bound, damping.threshold) == ("damping_ratio", "min", 0.0)
+    assert POLICY.max_beyond_table_m_s == 0.0
+    assert POLICY.regression.rel == 1e-6 and "wall_time_s" in POLICY.regression.not_compared
+
+
+def _doc() -> dict:
+    return tomllib.loads(default_policy_path().read_text(encoding="utf-8"))
+
+
+def _write(tmp_path: Path, doc: dict) -> Path:
+    path = tmp_path / "policy.toml"
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    return path
+
+
+def _mutations():
+    def unknown_top(d): d["extra"] = 1
+    def unknown_key(d): d["criteria"][1]["thresold"] = 0.0
+    def missing(d): del d["criteria"][0]["threshold"]
+    def bad_bound(d): d["criteria"][2]["bound"] = "at-least"
+    def bad_column(d): d["criteria"][0]["column"] = "dmu_dv"
+    def string_column(d): d["criteria"][0]["column"] = "material"
+    def not_number(d): d["criteria"][4]["threshold"] = "0.3"
+    def contradiction(d):
+        d["criteria"].append({**d["criteria"][2], "id": "damping-max", "bound": "max",
+                              "threshold": -0.1})
+    def duplicate(d): d["criteria"][3]["id"] = d["criteria"][2]["id"]
+    def zeta(d): d["criteria"][2]["threshold"] = 1.5
+    def amplitude_zero(d): d["criteria"][4]["threshold"] = 0.0
+    def floor_alone(d): d["criteria"][4]["floor"] = 0.1
+    def ratio_min(d): d["criteria"][5]["bound"] = "min"
+    def both_lists(d): d["regression"]["exact"].append("wall_time_s")
+    def floor_exact(d): d["regression"]["abs_floor"]["verdict"] = 1e-6
+    def negative_beyond(d): d["extrapolation"]["max_beyond_table_m_s"] = -1.0
+    def schema(d): d["schema"] = 2
+    def no_criteria(d): d["criteria"] = []
+    return [(f.__name__, f, field) for f, field in [
+        (unknown_top, "extra"), (unknown_key, "criteria[1].thresold"),
+        (missing, "criteria[0].threshold"), (bad_bound, "criteria[2].bound"),
+        (bad_column, "criteria[0].column"), (string_column, "criteria[0].column"),
+        (not_number, "criteria[4].threshold"), (contradiction, "criteria[6].threshold"),
+        (duplicate, "criteria[3].id"), (zeta, "criteria[2].threshold"),
+        (amplitude_zero, "criteria[4].threshold"), (floor_alone, "criteria[4].floor"),
+        (ratio_min, "criteria[5].threshold"), (both_lists, "regression.not_compared"),
+        (floor_exact, "regression.abs_floor.verdict"),
+        (negative_beyond, "extrapolation.max_beyond_table_m_s"), (schema, "schema"),
+        (no_criteria, "criteria")]]
+
+
+@pytest.mark.parametrize("name,mutate,field", _mutations(), ids=[m[0] for m in _mutations()])
+def test_policy_faults_are_one_line_input_errors_naming_the_field(tmp_path, name, mutate, field):
+    doc = _doc()
+    mutate(doc)
+    path = _write(tmp_path, doc)
+    with pytest.raises(InputError) as info:
+        load_policy(path)
+    assert info.value.field == field
+    text = str(info.value)
+    assert "\n" not in text and text.startswith(str(path))
+
+
+def test_contradiction_message_names_both_criteria(tmp_path):
+    doc = _doc()
+    doc["criteria"].append({**doc["criteria"][4], "id": "amp-floor", "bound": "min",
+                            "threshold": 0.5, "per_driver": False})
+    with pytest.raises(InputError, match=r"contradicts criteria\[4\] \('amplitude'\)"):
+        load_policy(_write(tmp_path, doc))
+
+
+def test_disjoint_driver_scopes_do_not_contradict(tmp_path):
+    doc = _doc()
+    doc["criteria"][4]["drivers"] = ["hasty"]
+    doc["criteria"].append({**doc["criteria"][4], "id": "amp-min", "bound": "min",
+                            "threshold": 0.5, "drivers": ["normal"]})
+    assert len(load_policy(_write(tmp_path, doc)).criteria) == 7
+
+
+def test_toml_syntax_error_and_missing_file(tmp_path):
+    bad = tmp_path / "p.toml"
+    bad.write_text("schema = = 1\n", encoding="utf-8")
+    with pytest.raises(InputError, match="TOML syntax error"):
+        load_policy(bad)
+    with pytest.raises(InputError, match="file not found"):
+        load_policy(tmp_path / "absent.toml")
+
+
+def test_toml_error_line_of_an_unknown_criterion_key(tmp_path):
+    text = default_policy_path().read_text(encoding="utf-8").replace(
+        'id = "damping-ratio"', 'id = "damping-ratio"\nlimit = 0.0', 1)
+    path = tmp_path / "p.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError) as info:
+        load_policy(path)
+    assert info.value.field == "criteria[2].limit"
+    assert text.splitlines()[info.value.line - 1] == "limit = 0.0"
+
+
+# --------------------------------------------------------------------------- evaluation
+
+def _row(material: str, driver: str, variant: str, **scores) -> dict:
+    base = {"dmu_dv_s_m": 0.008, "dmu_dv_min_s_m": 0.008, "critical_dmu_dv_s_m": -0.001,
+            "critical_margin_s_m": 0.009, "damping_ratio": 0.2, "amplitude_m_s2": 0.1,
+            "slip_speed_max_m_s": 16.9, "lockup_time_s": 3.7}
+    row = archive.failed_record(f"{material}__{driver}__{variant}",
+                                {"material": material, "driver": driver, "variant": variant},
+                                "")
+    row.update(status="ok", error="", verdict="pass", **{**base, **scores})
+    return row
+
+
+def _results(*rows: dict) -> pd.DataFrame:
+    return pd.DataFrame(list(rows), columns=list(archive.RESULT_COLUMNS))
+
+
+FLAT = "paper-mu043-flat"
+
+
+def _reference_rows(amplitude: float = 0.1) -> list[dict]:
+    return [_row(FLAT, d, v, dmu_dv_s_m=0.0, dmu_dv_min_s_m=0.0, amplitude_m_s2=amplitude)
+            for d in ("normal", "hasty") for v in ("c1", "c2")]
+
+
+def _by_id(results: list) -> dict:
+    return {r.id: r for r in results}
+
+
+def test_a_good_material_passes_every_criterion():
+    rows = [_row("m", d, v, amplitude_m_s2=0.08) for d in ("normal", "hasty") for v in ("c1", "c2")]
+    out = evaluate_policy(_results(*rows, *_reference_rows()), POLICY, "m", (0.0, 40.0))
+    assert [r.verdict for r in out] == [PASS] * len(out)
+    assert overall_verdict(out) == PASS
+    ids = [r.id for r in out]
+    assert ids[0] == RUNS_COMPLETED and ids[-1] == EXTRAPOLATION
+    assert "amplitude[hasty]" in ids and "amplitude-vs-flat[normal]" in ids
+    assert _by_id(out)["amplitude-vs-flat[normal]"].measured == pytest.approx(0.8)
+
+
+def test_worst_run_and_value_are_reported_for_a_failing_clamp_load():
+    rows = [_row("m", "normal", "c1", damping_ratio=0.05),
+            _row("m", "normal", "c2", damping_ratio=-0.02, critical_margin_s_m=-0.0004)]
+    out = _by_id(evaluate_policy(_results(*rows, *_reference_rows()), POLICY, "m"))
+    damping = out["damping-ratio"]
+    assert damping.verdict == FAIL and damping.measured == -0.02
+    assert damping.run_id == "m__normal__c2" and damping.detail.startswith("1 of 2")
+    assert out["critical-margin"].verdict == FAIL
+    assert out["gradient-mean"].verdict == PASS
+    assert EXTRAPOLATION not in out  # no table range given
+
+
+def test_local_gradient_is_judged_against_the_runs_critical_gradient():
+    rows = [_row("m", "normal", "c1", dmu_dv_min_s_m=-0.0005, critical_dmu_dv_s_m=-0.001),
+            _row("m", "normal", "c2", dmu_dv_min_s_m=-0.0015, critical_dmu_dv_s_m=-0.001)]
+    out = _by_id(evaluate_policy(_results(*rows), POLICY, "m"))
+    local = out["gradient-local"]
+    assert local.verdict == FAIL and local.run_id == "m__normal__c2"
+    assert local.measured == pytest.approx(-0.0005)
+
+
+def test_amplitude_is_judged_per_driver():
+    rows = [_row("m", "normal", "c1", amplitude_m_s2=0.05),
+            _row("m", "hasty", "c1", amplitude_m_s2=0.45)]
+    out = _by_id(evaluate_policy(_results(*rows, *_reference_rows(0.4)), POLICY, "m"))
+    assert out["amplitude[normal]"].verdict == PASS
+    assert out["amplitude[hasty]"].verdict == FAIL and out["amplitude[hasty]"].measured == 0.45
+    assert out["amplitude-vs-flat[hasty]"].measured == pytest.approx(0.45 / 0.4)
+    assert out["amplitude-vs-flat[hasty]"].verdict == PASS  # 1.125 <= 1.2
+
+
+def test_ratio_to_the_flat_lining_fails_above_the_floor_and_exempts_below_it():
+    loud = _results(_row("m", "normal", "c1", amplitude_m_s2=0.09), *_reference_rows(0.03))
+    quiet = _results(_row("m", "normal", "c1", amplitude_m_s2=0.04), *_reference_rows(0.01))
+    ratio = _by_id(evaluate_policy(loud, POLICY, "m"))["amplitude-vs-flat[normal]"]
+    assert ratio.verdict == FAIL and ratio.measured == pytest.approx(3.0)
+    exempt = _by_id(evaluate_policy(quiet, POLICY, "m"))["amplitude-vs-flat[normal]"]
+    assert exempt.verdict == PASS and exempt.measured == pytest.approx(4.0)
+    assert "floor" in exempt.detail
+
+
+def test_missing_reference_run_makes_the_ratio_not_measurable():
+    results = _results(_row("m", "slow", "c1", amplitude_m_s2=0.2), *_reference_rows())
+    ratio = _by_id(evaluate_policy(results, POLICY, "m"))["amplitude-vs-flat[slow]"]
+    assert ratio.verdict == FAIL and math.isnan(ratio.measured) and "NaN" in ratio.detail
+
+
+def test_nan_measure_and_failed_run_fail_on_missing_evidence():
+    failed = archive.failed_record("m__hasty__c1", {"material": "m", "driver": "hasty",
+                                                    "variant": "c1"}, "SimulationError: boom")
+    rows = [_row("m", "normal", "c1", damping_ratio=math.nan), failed]
+    out = _by_id(evaluate_policy(_results(*rows, *_reference_rows()), POLICY, "m"))
+    assert out[RUNS_COMPLETED].verdict == FAIL and "boom" in out[RUNS_COMPLETED].detail
+    assert out[RUNS_COMPLETED].run_id == "m__hasty__c1"
+    assert out["damping-ratio"].verdict == FAIL and "not measurable" in out["damping-ratio"].detail
+    assert out["amplitude[hasty]"].verdict == FAIL  # no ok run of that driver
+    assert "no run" in out["amplitude[hasty]"].detail
+
+
+def test_extrapolation_beyond_the_table_fails_and_is_listed():
+    rows = [_row("m", "normal", "c1", slip_speed_max_m_s=16.0),
+            _row("m", "normal", "c2", slip_speed_max_m_s=9.0)]
+    results = _results(*rows)
+    out = _by_id(evaluate_policy(results, POLICY, "m", (0.0, 10.0)))
+    assert out[EXTRAPOLATION].verdict == FAIL and out[EXTRAPOLATION].measured == pytest.approx(6.0)
+    listed = extrapolation_rows(results, "m", (0.0, 10.0))
+    assert [r["run_id"] for r in listed] == ["m__normal__c1"]
+    assert "mu held at mu(10)" in listed[0]["how"]
+    low = extrapolation_rows(results, "m", (0.5, 20.0))  # locked runs slip down to 0
+    assert len(low) == 2 and "0-0.5 m/s" in low[0]["how"]
+
+
+def test_evaluation_is_pure():
+    results = _results(_row("m", "normal", "c1"), *_reference_rows())
+    before = results.copy()
+    first = evaluate_policy(results, POLICY, "m", (0.0, 40.0))
+    assert evaluate_policy(results, POLICY, "m", (0.0, 40.0)) == first
+    pd.testing.assert_frame_equal(results, before)
+
+
+# --------------------------------------------------------------------------- the material
+
+def test_sanitise_id_from_a_supplier_file_stem():
+    assert sanitise_id("ACME Lining #7 (rev B)") == "acme-lining-7-rev-b"
+    assert "__" not in sanitise_id("a__b")
+    with pytest.raises(InputError):
+        sanitise_id("###")
+
+
+def test_resolve_material_by_id_toml_and_csv(tmp_path):
+    by_id = resolve_material("paper-mu043-p008", REPO / "materials")
+    assert by_id.id == "paper-mu043-p008" and by_id.sha256
+    by_file = resolve_material(str(REPO / "materials" / "maucher-n0075.toml"), tmp_path)
+    assert by_file.id == "maucher-n0075"
+    csv = tmp_path / "Supplier X.csv"
+    csv.write_text("v,mu\n0,0.40\n2,0.41\n6,0.405\n", encoding="utf-8")
+    imported = resolve_material(str(csv), tmp_path, supplier="X GmbH")
+    assert (imported.id, imported.supplier, imported.speed_m_s[-1]) == ("supplier-x", "X GmbH", 6.0)
+    with pytest.raises(InputError, match="not a material id"):
+        resolve_material("no-such-lining", REPO / "materials")
+
+
+def test_policy_reference_must_be_in_the_campaign():
+    from clutch_judder.campaigns import load_campaign
+
+    campaign = load_campaign(REPO / "campaigns" / "signoff.toml")
+    check_policy_against_campaign(POLICY, campaign)  # the shipped pair agrees
+    regression_like = load_campaign(REPO / "tests" / "data" / "signoff-quick.toml")
+    check_policy_against_campaign(POLICY, regression_like)
+    import dataclasses
+    no_flat = dataclasses.replace(campaign, materials=tuple(
+        m for m in campaign.materials if m.id != FLAT))
+    with pytest.raises(InputError, match="reference material 'paper-mu043-flat'"):
+        check_policy_against_campaign(POLICY, no_flat)
+
+
+# --------------------------------------------------------------------------- report
+
+def test_report_escapes_supplier_text_and_shows_verdict_and_policy(tmp_path):
+    from clutch_judder.report.signoff import render_signoff_report
+
+    directory = write_synthetic_archive(tmp_path / "arch", n_runs=3, with_failure=False,
+                                        material_name="<b>bold</b> lining")
+    results = archive.read_archive(directory).results
+    material = Material(id="syn-m00", name="<i>x</i>", supplier="<script>alert(1)</script>",
+                        grade="", revision="7", source="s", test_conditions="", notes="",
+                        mu_static=None, speed_m_s=(0.0, 10.0), mu=(0.4, 0.41), sha256="ab" * 32)
+    criteria = evaluate_policy(results, POLICY, "syn-m00", (0.0, 10.0))
+    outcome = SignoffOutcome(overall_verdict(criteria), material, POLICY, tuple(criteria),
+                             tuple(extrapolation_rows(results, "syn-m00", (0.0, 10.0))),
+                             directory, None)
+    html = render_signoff_report(directory, outcome, (5.0, 20.0)).read_text(encoding="utf-8")
+    assert "<script>alert" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "<i>x</i>" not in html and "<b>bold" not in html
+    assert 'id="verdict" class="banner FAIL"' in html
+    assert "ISO 2631-1" in html and "ab" * 32 in html
+    assert html.count("data:image/png;base64,") >= 4
+    assert "http://" not in html and "https://" not in html
