@@ -1,0 +1,94 @@
+"""Issue 5 end to end: every malformed input gets one clear error line and exit code 2.
+
+Through the real commands (``materials validate``, ``materials import``, ``run``, and
+``signoff --policy``): exit code 2, exactly one non-empty stderr line starting ``error: ``
+that names the file and holds the case's field and reason, no traceback, nothing written.
+The cases live in ``bad_input_cases.py`` (``tools/bad_input_table.py`` prints them).
+"""
+
+from __future__ import annotations
+
+import pytest
+import tomli_w
+
+from tests.integration.bad_input_cases import (CASES, GOOD_CSV, GOOD_MATERIAL_ID,
+                                               MATERIALS, VEHICLE_FILE, Case, _campaign_doc,
+                                               _raw, error_lines, missing_command, run_case)
+
+
+def _skip_if_unbuilt(case: Case) -> None:
+    reason = missing_command(case)
+    if reason is not None:
+        pytest.skip(f"{case.kind} files go through a command not built yet: {reason}")
+
+
+def _params():
+    for case in CASES:
+        marks = [pytest.mark.xfail(strict=True, reason=case.known_gap)] if case.known_gap else []
+        yield pytest.param(case, id=case.id, marks=marks)
+
+
+@pytest.mark.parametrize("case", list(_params()))
+def test_bad_input_gives_one_error_line_and_exit_2(case, tmp_path):
+    _skip_if_unbuilt(case)
+    outcome = run_case(case, tmp_path)
+    lines = error_lines(outcome)
+    assert outcome.exit_code == 2, (outcome.exit_code, outcome.stderr, outcome.stdout)
+    assert len(lines) == 1, outcome.stderr
+    line = lines[0]
+    assert line.startswith("error: "), line
+    assert "Traceback" not in outcome.stderr + outcome.stdout
+    assert str(outcome.named) in line or outcome.named.name in line, line
+    for fragment in case.expect:
+        assert fragment in line, line
+    assert outcome.written == (), outcome.written
+
+
+def test_case_ids_are_unique_and_every_kind_is_covered():
+    ids = [case.id for case in CASES]
+    assert len(ids) == len(set(ids))
+    assert {case.kind for case in CASES} == {"material", "csv", "campaign", "vehicle", "policy"}
+
+
+def test_the_issue_list_is_covered_for_each_loader():
+    names = {(case.kind, case.name) for case in CASES}
+    for kind in ("material", "campaign", "vehicle"):
+        for name in ("empty-file", "binary-junk", "not-utf8", "enormous-file",
+                     "toml-syntax-error", "misspelt-key", "wrong-type"):
+            assert (kind, name) in names, (kind, name)
+    for kind in ("material", "csv"):
+        for name in ("negative-speed", "duplicate-speed", "mu-in-percent", "single-point"):
+            assert (kind, name) in names, (kind, name)
+
+
+def test_enormous_cases_really_exceed_the_limit():
+    for case in CASES:
+        if case.name == "enormous-file" and case.content is not None:
+            assert len(case.content()) > 1 << 20, case.id
+
+
+def test_the_unmodified_material_and_csv_pass_the_same_harness(tmp_path):
+    """The harness is not vacuous: the good bases load, and the import writes its file."""
+    material = run_case(Case("material", "good", _raw(
+        (MATERIALS / f"{GOOD_MATERIAL_ID}.toml").read_bytes())), tmp_path / "m")
+    assert material.exit_code == 0 and material.stdout.startswith("ok "), material.stderr
+    imported = run_case(Case("csv", "good", _raw(GOOD_CSV.encode())), tmp_path / "c")
+    assert imported.exit_code == 0 and imported.written == ("x.toml",), imported.stderr
+
+
+@pytest.mark.parametrize("kind", ["campaign", "vehicle"])
+def test_the_unmodified_campaign_and_vehicle_pass_a_dry_run(kind, tmp_path):
+    pytest.importorskip("clutch_judder.cli.run", reason="the run command is not built yet")
+    from typer.testing import CliRunner
+
+    from clutch_judder.cli.main import app
+
+    campaign = tmp_path / "campaign.toml"
+    doc = _campaign_doc()
+    if kind == "vehicle":
+        (tmp_path / "vehicle.toml").write_bytes(VEHICLE_FILE.read_bytes())
+        doc["vehicle"]["file"] = "vehicle.toml"
+    campaign.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    result = CliRunner().invoke(app, ["run", str(campaign), "--dry-run"])
+    assert result.exit_code == 0, result.output
+    assert "1 runs in campaign 'bad-input'" in result.stdout
