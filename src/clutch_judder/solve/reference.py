@@ -18,10 +18,13 @@ step straddles a discontinuity of the inputs.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import Radau
+from scipy.linalg import LinAlgWarning
+from scipy.linalg.lapack import get_lapack_funcs
 from scipy.optimize import brentq
 
 from clutch_judder.errors import SimulationError
@@ -66,6 +69,41 @@ class Trajectory:
     stats: SolverStats = field(default_factory=SolverStats)
     final_energy_j: float = 0.0   # mechanical energy at the end (for the balance)
     final_y: np.ndarray | None = None
+
+
+# LAPACK's LU factorisation and solve, real and complex: the routines scipy.linalg's
+# lu_factor / lu_solve call, without their per-call argument checks (~15 us of ~16 us for a
+# 26-state solve, and Radau solves twice per Newton iteration).
+_LAPACK_LU = {dtype: get_lapack_funcs(("getrf", "getrs"), (np.zeros(1, dtype),))
+              for dtype in (np.float64, np.complex128)}
+
+
+def _use_direct_lapack(solver: Radau) -> None:
+    """Give a dense-Jacobian ``Radau`` LU routines that call LAPACK directly.
+
+    Same factorisation and solve as scipy's own ``lu_factor``/``lu_solve`` (bit-identical
+    steps); the finiteness check moves to the factorisation, since Radau already checks the
+    stage derivatives it solves for. If scipy renames these attributes this does nothing.
+    """
+    def lu(a):
+        solver.nlu += 1
+        if not np.isfinite(a).all():
+            raise ValueError("array must not contain infs or NaNs")
+        getrf, getrs = _LAPACK_LU[a.dtype.type]
+        lu_piv, piv, info = getrf(a, overwrite_a=True)
+        if info < 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrf")
+        if info > 0:
+            warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.",
+                          LinAlgWarning, stacklevel=2)
+        return lu_piv, piv, getrs
+
+    def solve_lu(lu_piv_getrs, b):
+        lu_piv, piv, getrs = lu_piv_getrs
+        return getrs(lu_piv, piv, b, overwrite_b=True)[0]
+
+    if hasattr(solver, "solve_lu") and isinstance(solver.J, np.ndarray):
+        solver.lu, solver.solve_lu = lu, solve_lu
 
 
 class _Phase:
@@ -155,6 +193,7 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
             fun = lambda tt, yy: dv.rhs(tt, yy, model, driver, *phase.args())  # noqa: E731
             g = _switching_function(model, driver, phase)
             solver = Radau(fun, t, y, t_corner, rtol=rtol, atol=atol_vec)
+            _use_direct_lapack(solver)
             stats.n_restarts += 1
             g_old = g(t, y)
             switched = False
@@ -187,7 +226,8 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
                             f"by t = {t:.4f} s")
                     switched = True
                     break
-                emit(t_new, solver.dense_output(), inclusive=True)
+                if k_out < n_out and t_out[k_out] <= t_new:
+                    emit(t_new, solver.dense_output(), inclusive=True)
                 g_old = g_new
             stats.n_rhs += solver.nfev
             stats.n_jac += solver.njev
