@@ -336,6 +336,7 @@ class Outcome:
     stdout: str
     named: Path
     written: tuple[str, ...]
+    exception: str = ""  # an exception the command let escape (a traceback for a user)
 
 
 def missing_command(case: Case) -> str | None:
@@ -388,8 +389,12 @@ def run_case(case: Case, scratch: Path) -> Outcome:
     written = _listing(scratch) - before
     if target is not None and target.is_dir() and not any(target.iterdir()):
         written.discard(target.name)  # an empty --out directory holds nothing
+    escaped = result.exception
+    if isinstance(escaped, SystemExit):
+        escaped = None
     return Outcome(result.exit_code, result.stderr, result.stdout, named,
-                   tuple(sorted(written)))
+                   tuple(sorted(written)), f"{type(escaped).__name__}: {escaped}"[:200]
+                   if escaped is not None else "")
 
 
 def error_lines(outcome: Outcome) -> list[str]:

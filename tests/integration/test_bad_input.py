@@ -33,6 +33,7 @@ def test_bad_input_gives_one_error_line_and_exit_2(case, tmp_path):
     _skip_if_unbuilt(case)
     outcome = run_case(case, tmp_path)
     lines = error_lines(outcome)
+    assert outcome.exception == "", outcome.exception
     assert outcome.exit_code == 2, (outcome.exit_code, outcome.stderr, outcome.stdout)
     assert len(lines) == 1, outcome.stderr
     line = lines[0]
