@@ -29,7 +29,8 @@ from clutch_judder.physics.driveline import build_driveline
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.linear import assess_judder
 from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scoring import score_signals, takeup_window, verdict
+from clutch_judder.scoring import (ScoringSettings, Thresholds, score_signals, takeup_window,
+                                   verdict)
 
 # Points at which the local gradient is sampled over the reached slip range.
 GRADIENT_SAMPLES = 201
@@ -77,14 +78,24 @@ def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
 
 
 def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
-    """Every score of one engagement (README "Archive columns")."""
+    """Every score of one engagement (README "Archive columns"), with the run's settings."""
+    return score_take_up(eng, vehicle, curve, spec.scoring, spec.thresholds)
+
+
+def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve,
+                  scoring: ScoringSettings = ScoringSettings(),
+                  thresholds: Thresholds = Thresholds()) -> dict:
+    """Every score of one engagement (README "Archive columns"), without a ``RunSpec``.
+
+    ``scoring`` gives the judder band [Hz], ``thresholds`` the verdict's limits.
+    """
     ts = eng.timeseries
     t = ts["time_s"].to_numpy()
     start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"].to_numpy(),
                                            ts["stuck"].to_numpy())
     signals = score_signals(t, ts["vehicle_accel_m_s2"].to_numpy(),
                             ts["gearbox_speed_rpm"].to_numpy(), (start_s, end_s, locked),
-                            spec.scoring.band_hz)
+                            scoring.band_hz)
     inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
     slip = np.abs(ts["slip_speed_m_s"].to_numpy()[inside])
     clamp = ts["clamp_load_n"].to_numpy()[inside]
@@ -112,7 +123,7 @@ def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSp
         "linear_frequency_hz": linear.frequency_hz, "damping_ratio": linear.damping_ratio,
         "critical_dmu_dv_s_m": linear.critical_dmu_dv_s_m,
         "critical_margin_s_m": linear.margin_s_m,
-        "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, spec.thresholds),
+        "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, thresholds),
         "n_steps": stats.n_steps, "n_rhs": stats.n_rhs, "n_events": stats.n_events,
     }
 
@@ -165,22 +176,31 @@ def open_writer(campaign: Campaign, out_root: Path, resume_dir: Path | None):
 
 
 ProgressFn = Callable[[int, int, int, dict], None]
+StartFn = Callable[[Path, int, int], None]
+ExecuteFn = Callable[[RunSpec], tuple[dict, pd.DataFrame | None]]
 
 
 def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int | None = None,
                  resume_dir: Path | None = None, backend: str = "process",
-                 progress: ProgressFn | None = None, render: bool = True) -> CampaignResult:
+                 progress: ProgressFn | None = None, render: bool = True,
+                 on_start: StartFn | None = None, address: str | None = None,
+                 execute: ExecuteFn = execute_run) -> CampaignResult:
     """Run every missing run of a campaign into its archive; render the report.
 
-    ``progress(done, total, n_failed, record)`` is called after each archived run.
+    ``on_start(archive_dir, n_done, total)`` is called once the archive exists (before any
+    run), ``progress(done, total, n_failed, record)`` after each archived run. ``address`` is
+    the Dask scheduler (backend "dask"). ``execute`` runs one spec in a worker: a top-level
+    function like ``execute_run`` (tests swap in one that kills its worker).
     """
+    executor = make_executor(jobs, backend, address)  # bad jobs/backend: fail before writing
     writer = open_writer(campaign, Path(out_root), resume_dir)
     writer.add_materials(materials_frame(campaign))
     done = writer.completed()
     pending = [spec for spec in campaign.runs if spec.run_id not in done]
     total, n_done = len(campaign.runs), len(done)
-    executor = make_executor(jobs, backend)
-    with contextlib.closing(executor.map_unordered(execute_run, pending)) as outcomes:
+    if on_start:
+        on_start(Path(writer.directory), n_done, total)
+    with contextlib.closing(executor.map_unordered(execute, pending)) as outcomes:
         for index, outcome in outcomes:
             spec = pending[index]
             if outcome.ok:
