@@ -1,0 +1,194 @@
+"""``clutch-judder run``: run a campaign into an archive and render its report.
+
+Progress goes to stderr (a rich progress bar on a terminal, else one line per finished run),
+the summary table and the archive / report paths to stdout. Exit code 0 when every run is
+ok, 1 when any run failed, 2 on bad input (nothing written), 130 on Ctrl-C (the finished runs
+are kept; the message says how to resume).
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from pathlib import Path
+
+import typer
+
+from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
+from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
+from clutch_judder.executor import BACKENDS
+from clutch_judder.errors import InputError
+
+DEFAULT_OUT = Path("reports")
+EXIT_INTERRUPTED = 130
+
+# Summary table: (header, results column, number format).
+SUMMARY_COLUMNS = (
+    ("frequency [Hz]", "dominant_frequency_hz", "{:.2f}"),
+    ("amplitude [m/s^2]", "amplitude_m_s2", "{:.3f}"),
+    ("damping ratio", "damping_ratio", "{:+.4f}"),
+)
+
+
+def format_table(rows: list[list[str]]) -> str:
+    """Left-aligned plain-text columns, one row per line (no wrapping, pipe-friendly)."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
+                     for row in rows)
+
+
+def format_number(value, fmt: str) -> str:
+    """``fmt`` applied to a finite number, ``-`` for NaN / missing."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return "-"
+    return fmt.format(number) if math.isfinite(number) else "-"
+
+
+def dry_run_text(campaign: Campaign) -> str:
+    """The expanded run matrix of ``run --dry-run``."""
+    rows = campaign_dry_run_table(campaign)
+    header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
+    body = [[str(row[key]) if not isinstance(row[key], float) else f"{row[key]:g}"
+             for key in header] for row in rows]
+    return (format_table([header] + body)
+            + f"\n{len(rows)} runs in campaign {campaign.name!r}; nothing was run")
+
+
+def summary_text(results) -> str:
+    """One line per run: id, frequency, amplitude, damping ratio, verdict or failure reason."""
+    header = ["run_id"] + [h for h, _, _ in SUMMARY_COLUMNS] + ["verdict"]
+    body = []
+    for _, row in results.iterrows():
+        if row["status"] == "ok":
+            cells = [format_number(row[col], fmt) for _, col, fmt in SUMMARY_COLUMNS]
+            body.append([row["run_id"], *cells, row["verdict"] or "not scored"])
+        else:
+            body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
+                         f"FAILED ({row['error']})"])
+    return format_table([header] + body)
+
+
+def run_line(done: int, total: int, record: dict) -> str:
+    """``[k/n] run_id ok`` or ``[k/n] run_id FAILED (reason)``."""
+    status = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
+    return f"[{done}/{total}] {record['run_id']} {status}"
+
+
+def resume_hint(campaign_path: Path, archive_dir: Path) -> str:
+    """The command that completes an interrupted archive."""
+    return (f"clutch-judder run {shlex.quote(str(campaign_path))} "
+            f"--resume {shlex.quote(str(archive_dir))}")
+
+
+class LineProgress:
+    """Progress as one stderr line per finished run (stderr is not a terminal)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        return None
+
+    def start(self, archive_dir: Path, n_done: int, total: int) -> None:
+        if n_done:
+            typer.echo(f"resuming {archive_dir}: {n_done}/{total} runs already done", err=True)
+
+    def update(self, done: int, total: int, n_failed: int, record: dict) -> None:
+        typer.echo(run_line(done, total, record), err=True)
+
+
+class BarProgress:
+    """A rich progress bar on stderr: done/total, failures, elapsed and remaining time."""
+
+    def __init__(self):
+        from rich.console import Console
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("failed: {task.fields[failed]}"), TimeElapsedColumn(),
+            TextColumn("left:"), TimeRemainingColumn(),
+            console=Console(stderr=True), transient=False)
+        self._task = None
+
+    def __enter__(self):
+        self._progress.__enter__()
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self._progress.__exit__(*exc_info)
+
+    def start(self, archive_dir: Path, n_done: int, total: int) -> None:
+        self._task = self._progress.add_task("runs", total=total, completed=n_done,
+                                             failed=0)
+
+    def update(self, done: int, total: int, n_failed: int, record: dict) -> None:
+        self._progress.update(self._task, completed=done, failed=n_failed)
+        if record["status"] != "ok":
+            self._progress.console.print(run_line(done, total, record), markup=False,
+                                         highlight=False)
+
+
+def _check_options(backend: str, dask_address: str | None) -> None:
+    if backend not in BACKENDS:
+        raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
+                         f"{', '.join(BACKENDS)}")
+    if dask_address is not None and backend != "dask":
+        raise InputError(None, "--dask-address", "only applies with --backend dask")
+
+
+@handle_errors
+def run(
+        campaign: Path = typer.Argument(..., exists=True, file_okay=True, dir_okay=False,
+                                        readable=True, help="Campaign .toml file."),
+        out: Path = typer.Option(DEFAULT_OUT, "--out", metavar="DIR",
+                                 help="Archives go to DIR/<campaign>/<UTC stamp>/."),
+        jobs: int | None = typer.Option(None, "--jobs", min=1,
+                                        help="Parallel runs (default: one per CPU)."),
+        dry_run: bool = typer.Option(False, "--dry-run",
+                                     help="Print the expanded run matrix; run nothing."),
+        resume: Path | None = typer.Option(
+            None, "--resume", metavar="ARCHIVE_DIR", exists=True, file_okay=False,
+            dir_okay=True, help="Complete the missing runs of an interrupted archive "
+                                "(give the same campaign file)."),
+        backend: str = typer.Option("process", "--backend",
+                                    help="Executor: process, serial or dask."),
+        dask_address: str | None = typer.Option(
+            None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
+) -> None:
+    """Run a campaign: simulate every run, archive the results, render the report."""
+    _check_options(backend, dask_address)
+    loaded = load_campaign(campaign)
+    if dry_run:
+        typer.echo(dry_run_text(loaded))
+        return
+    from clutch_judder import pipeline
+    from clutch_judder.archive import read_archive
+
+    started: dict[str, Path] = {}
+    display = BarProgress() if stderr_is_tty() else LineProgress()
+
+    def on_start(archive_dir: Path, n_done: int, total: int) -> None:
+        started["archive"] = archive_dir
+        display.start(archive_dir, n_done, total)
+
+    try:
+        with display:
+            result = pipeline.run_campaign(loaded, out, jobs, resume, backend, display.update,
+                                           on_start=on_start, address=dask_address)
+    except KeyboardInterrupt:
+        if "archive" not in started:
+            raise
+        typer.echo(f"interrupted: finished runs are kept in {started['archive']}; resume with\n"
+                   f"  {resume_hint(campaign, started['archive'])}", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    typer.echo(summary_text(read_archive(result.archive_dir).results))
+    typer.echo(f"archive: {result.archive_dir}")
+    if result.report_path is not None:
+        typer.echo(f"report: {result.report_path}")
+    if result.n_failed:
+        typer.echo(f"{result.n_failed} of {result.n_ok + result.n_failed} runs failed", err=True)
+        raise typer.Exit(EXIT_FAIL)
