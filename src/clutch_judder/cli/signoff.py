@@ -79,6 +79,8 @@ def signoff(
     from clutch_judder.signoff import (PASS, load_policy, prepare_signoff, resolve_material,
                                        run_signoff)
 
+    if jobs is not None and jobs < 1:
+        raise InputError(None, "--jobs", f"must be at least 1, got {jobs}")
     loaded_policy = load_policy(policy)
     if not campaign.is_file():
         raise InputError(campaign, "--campaign", "campaign file not found")

@@ -1,0 +1,234 @@
+"""CI regression: run the reference-materials campaign and compare it with a baseline.
+
+The baseline (``tests/baseline/regression.parquet``) is a results table written by the tool
+itself (``regress --update``), never by hand. Its Parquet metadata (key ``clutch_judder``)
+holds the provenance of the run that made it (tool version, git revision, campaign text and
+hash, vehicle and material hashes) and the tolerances it is to be compared with, taken from
+the ``[regression]`` section of the sign-off policy when it was written; so a baseline and
+its tolerances always travel together.
+
+Comparison per column (``RegressionTolerances``): identity and outcome columns (ids, status,
+verdict, hashes, event counts) exactly; physical scores within ``max(abs_floor, rel |old|)``;
+NaN equals NaN and differs from any number; wall time and solver step counts not at all.
+A run missing from either side is a regression.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from clutch_judder import archive
+from clutch_judder.campaigns import load_campaign
+from clutch_judder.errors import ArchiveError, InputError
+from clutch_judder.signoff import Policy, RegressionTolerances
+
+TOLERANCES_KEY = "regression_tolerances"
+NON_DETERMINISTIC = ("wall_time_s",)  # blanked in the baseline so it holds only results
+
+
+@dataclass(frozen=True)
+class Change:
+    """One difference between the current results and the baseline.
+
+    ``kind``: ``moved`` (a score differs), ``changed`` (an exact column differs),
+    ``missing`` (a baseline run is not in the current results), ``new`` (a current run
+    is not in the baseline). ``regressed`` is False for a move within tolerance.
+    """
+
+    run_id: str
+    column: str
+    kind: str
+    baseline: object
+    current: object
+    delta: float
+    tolerance: str
+    regressed: bool
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A baseline read back: its results, provenance and tolerances."""
+
+    results: pd.DataFrame
+    provenance: dict
+    tolerances: RegressionTolerances
+    path: Path
+
+
+@dataclass(frozen=True)
+class RegressOutcome:
+    """What ``run_regress`` did: the changes found, whether it updated, where the archive is."""
+
+    changes: tuple[Change, ...]
+    updated: bool
+    baseline_path: Path
+    archive_dir: Path
+    n_runs: int
+    notes: tuple[str, ...]
+
+    @property
+    def regressed(self) -> bool:
+        return any(c.regressed for c in self.changes)
+
+
+# --------------------------------------------------------------------------- baseline file
+
+def tolerances_from_dict(doc: object, source: Path) -> RegressionTolerances:
+    """Tolerances stored in a baseline's provenance (written by ``write_baseline``)."""
+    try:
+        return RegressionTolerances(float(doc["rel"]), tuple(doc["exact"]),
+                                    tuple(doc["not_compared"]),
+                                    {str(k): float(v) for k, v in doc["abs_floor"].items()})
+    except (TypeError, KeyError, ValueError, AttributeError):
+        raise InputError(source, TOLERANCES_KEY, "missing or malformed tolerances in the "
+                                                 "baseline metadata; rewrite it with "
+                                                 "regress --update") from None
+
+
+def read_baseline(path: str | Path) -> Baseline:
+    """Read a baseline, checking it has every results column; faults are InputErrors."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, None, "baseline not found; create it with regress --update")
+    try:
+        provenance = archive.read_provenance(path)
+        table = pq.read_table(path)
+    except (ArchiveError, OSError, pa.ArrowException) as exc:
+        raise InputError(path, None, f"not a baseline: {' '.join(str(exc).split())}") from None
+    missing = [c for c in archive.RESULT_COLUMNS if c not in table.column_names]
+    if missing:
+        raise InputError(path, None, f"baseline lacks columns {missing}; rewrite it with "
+                                     "regress --update")
+    tolerances = tolerances_from_dict(provenance.get(TOLERANCES_KEY), path)
+    return Baseline(table.to_pandas(), provenance, tolerances, path)
+
+
+def write_baseline(results: pd.DataFrame, path: str | Path, provenance: dict,
+                   tolerances: RegressionTolerances) -> Path:
+    """Write ``results`` as the baseline (atomically), with provenance and tolerances."""
+    frame = results[list(archive.RESULT_COLUMNS)].copy()
+    for column in NON_DETERMINISTIC:
+        frame[column] = math.nan
+    table = pa.Table.from_pandas(frame, schema=archive.RESULT_SCHEMA, preserve_index=False)
+    meta = {**provenance, TOLERANCES_KEY: tolerances.to_dict()}
+    return archive.atomic_write_parquet(table, path, meta)
+
+
+# --------------------------------------------------------------------------- comparison
+
+def _is_nan(value: object) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
+def _compare_value(column: str, old: object, new: object, tol: RegressionTolerances
+                   ) -> tuple[bool, bool, float, str]:
+    """(differs, regressed, |delta|, tolerance text) of one cell."""
+    if column in tol.exact or not isinstance(old, (int, float)) or isinstance(old, bool):
+        same = old == new or (_is_nan(old) and _is_nan(new))
+        return not same, not same, math.nan, "exact"
+    old, new = float(old), float(new)
+    floor = tol.abs_floor.get(column, 0.0)
+    text = f"max({floor:g}, {tol.rel:g} x |baseline|)"
+    if math.isnan(old) or math.isnan(new):
+        differs = math.isnan(old) != math.isnan(new)
+        return differs, differs, math.nan, text
+    delta = abs(new - old)
+    return delta != 0.0, delta > max(floor, tol.rel * abs(old)), delta, text
+
+
+def _compared_columns(tol: RegressionTolerances) -> list[str]:
+    return [c for c in archive.RESULT_COLUMNS if c not in tol.not_compared and c != "run_id"]
+
+
+def compare_results(current: pd.DataFrame, baseline: pd.DataFrame,
+                    tolerances: RegressionTolerances) -> list[Change]:
+    """Every difference between two results tables, run by run and column by column."""
+    old = baseline.set_index("run_id", drop=False)
+    new = current.set_index("run_id", drop=False)
+    changes = [Change(r, "run", "missing", "present", "absent", math.nan, "exact", True)
+               for r in old.index if r not in new.index]
+    changes += [Change(r, "run", "new", "absent", "present", math.nan, "exact", True)
+                for r in new.index if r not in old.index]
+    for run_id in [r for r in old.index if r in new.index]:
+        for column in _compared_columns(tolerances):
+            a, b = old.at[run_id, column], new.at[run_id, column]
+            a = a.item() if hasattr(a, "item") else a
+            b = b.item() if hasattr(b, "item") else b
+            differs, regressed, delta, text = _compare_value(column, a, b, tolerances)
+            if differs:
+                kind = "moved" if text != "exact" else "changed"
+                changes.append(Change(run_id, column, kind, a, b, delta, text, regressed))
+    return changes
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.9g}"
+    return str(value)
+
+
+def changes_table(changes: list[Change]) -> str:
+    """A plain-text table: run, column, baseline, current, |delta|, tolerance, verdict."""
+    rows = [["run", "column", "baseline", "current", "|delta|", "tolerance", ""]]
+    rows += [[c.run_id, c.column, _cell(c.baseline), _cell(c.current),
+              "" if math.isnan(c.delta) else f"{c.delta:.3g}", c.tolerance,
+              "REGRESSED" if c.regressed else "within"] for c in changes]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
+                     for row in rows)
+
+
+def summary_by_material(changes: list[Change], results: pd.DataFrame) -> dict[str, int]:
+    """Regressed cells per material id (from the run ids)."""
+    material = dict(zip(results["run_id"], results["material"]))
+    counts: dict[str, int] = {}
+    for change in changes:
+        if change.regressed:
+            key = material.get(change.run_id, change.run_id.split("__")[0])
+            counts[key] = counts.get(key, 0) + 1
+    return dict(sorted(counts.items()))
+
+
+# --------------------------------------------------------------------------- orchestration
+
+def _notes(baseline: Baseline | None, provenance: dict) -> list[str]:
+    """Input differences worth saying before the table (campaign file, vehicle)."""
+    if baseline is None:
+        return ["no baseline yet: writing the first one"]
+    notes = []
+    for key, what in (("campaign_sha256", "campaign file"), ("vehicle_sha256", "vehicle")):
+        if baseline.provenance.get(key) != provenance.get(key):
+            notes.append(f"the {what} differs from the baseline's ({key})")
+    return notes
+
+
+def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Policy,
+                database_dir: str | Path | None = None, out_root: str | Path = "reports",
+                jobs: int | None = None, update: bool = False) -> RegressOutcome:
+    """Run the regression campaign; compare with, or (``update``) rewrite, the baseline.
+
+    Comparison uses the tolerances stored in the baseline; ``update`` stores those of
+    ``policy`` and reports what changed against the previous baseline, if there was one.
+    """
+    from clutch_judder.pipeline import run_campaign
+
+    baseline_path = Path(baseline_path)
+    baseline = None if update and not baseline_path.exists() else read_baseline(baseline_path)
+    campaign = load_campaign(campaign_path, database_dir)
+    done = run_campaign(campaign, Path(out_root), jobs=jobs, render=False)
+    current = archive.read_archive(done.archive_dir)
+    tolerances = policy.regression if update else baseline.tolerances
+    changes = compare_results(current.results, baseline.results, tolerances) if baseline \
+        else []
+    notes = _notes(baseline, current.provenance)
+    if update:
+        write_baseline(current.results, baseline_path,
+                       {**current.provenance, "policy_sha256": policy.sha256}, tolerances)
+    return RegressOutcome(tuple(changes), update, baseline_path, Path(done.archive_dir),
+                          len(current.results), tuple(notes))

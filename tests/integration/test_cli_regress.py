@@ -1,0 +1,67 @@
+"""``clutch-judder regress`` end to end: the CI regression users copy into their own CI."""
+
+from __future__ import annotations
+
+import shutil
+import tomllib
+from pathlib import Path
+
+import pytest
+import tomli_w
+from typer.testing import CliRunner
+
+from clutch_judder.cli.main import app
+
+REPO = Path(__file__).resolve().parents[2]
+PERTURBED = "paper-mu043-n008"
+
+
+def regress(*args) -> object:
+    return CliRunner().invoke(app, ["regress", "--jobs", "2", *[str(a) for a in args]])
+
+
+@pytest.fixture
+def in_repo(monkeypatch):
+    monkeypatch.chdir(REPO)  # the defaults are campaigns/regression.toml, tests/baseline/...
+
+
+@pytest.mark.slow
+def test_regress_holds_against_the_committed_baseline(in_repo, tmp_path):
+    result = regress("--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    assert "ok: all 8 runs hold against tests/baseline/regression.parquet" in result.stdout
+    assert "REGRESSED" not in result.stdout
+
+
+def _perturb(database: Path) -> None:
+    """mu + 0.02 at one point of the perturbed material (written as a tool would)."""
+    path = database / f"{PERTURBED}.toml"
+    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    doc["curve"]["mu"][2] += 0.02
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_a_perturbed_reference_material_is_a_regression_naming_it(in_repo, tmp_path):
+    database = tmp_path / "materials"
+    shutil.copytree(REPO / "materials", database)
+    _perturb(database)
+    result = regress("--database", database, "--out", tmp_path / "reports")
+    assert result.exit_code == 1, result.output
+    summary = [line for line in result.stdout.splitlines() if line.startswith("REGRESSION")]
+    assert len(summary) == 1 and PERTURBED in summary[0]
+    others = {"paper-mu043-flat", "paper-mu043-p008", "maucher-n0075", "stribeck-organic",
+              "lowspeed-negative"}
+    assert not any(f"{m} (" in summary[0] for m in others)
+    regressed = [line for line in result.stdout.splitlines() if line.endswith("REGRESSED")]
+    assert any("material_sha256" in line for line in regressed)
+    assert any("amplitude_m_s2" in line or "dmu_dv_s_m" in line for line in regressed)
+    assert all(line.startswith(f"{PERTURBED}__") for line in regressed)
+
+
+def test_a_missing_baseline_is_bad_input_and_runs_nothing(in_repo, tmp_path):
+    result = regress("--baseline", tmp_path / "none.parquet", "--out", tmp_path / "reports")
+    assert result.exit_code == 2
+    assert result.stderr.strip().startswith("error: ") and "baseline not found" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "reports").exists()
