@@ -122,3 +122,14 @@ def test_exit_code_1_and_a_failed_row_when_a_run_fails_in_its_worker(tmp_path):
                    if line.startswith("paper-mu043-flat__quick__overtravel"))
     assert "FAILED (SimulationError" in summary
     assert "1 of 2 runs failed" in result.stderr
+
+
+@pytest.mark.parametrize("args", [["run", "no-such-campaign.toml"],
+                                  ["run", str(QUICK), "--resume", "no-such-archive"],
+                                  ["report", "no-such-archive"]])
+def test_missing_paths_are_one_error_line_not_a_usage_box(tmp_path, args):
+    result = invoke(*args, *(["--out", tmp_path / "out"] if args[0] == "run" else []))
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "no-such" in lines[0], lines
+    assert not (tmp_path / "out").exists()

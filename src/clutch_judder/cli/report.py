@@ -25,8 +25,7 @@ def report_path(archive_dir: Path, out: Path | None) -> Path:
 
 @handle_errors
 def report(
-        archive_dir: Path = typer.Argument(..., exists=True, file_okay=False, dir_okay=True,
-                                           metavar="ARCHIVE_DIR",
+        archive_dir: Path = typer.Argument(..., metavar="ARCHIVE_DIR",
                                            help="A campaign archive directory."),
         out: Path | None = typer.Option(None, "--out", metavar="PATH",
                                         help="Report file or directory "

@@ -142,8 +142,8 @@ def _check_options(backend: str, dask_address: str | None) -> None:
 
 @handle_errors
 def run(
-        campaign: Path = typer.Argument(..., exists=True, file_okay=True, dir_okay=False,
-                                        readable=True, help="Campaign .toml file."),
+        # existence is checked by the loaders: one error line, not Click's usage box
+        campaign: Path = typer.Argument(..., help="Campaign .toml file."),
         out: Path = typer.Option(DEFAULT_OUT, "--out", metavar="DIR",
                                  help="Archives go to DIR/<campaign>/<UTC stamp>/."),
         jobs: int | None = typer.Option(None, "--jobs", min=1,
@@ -151,9 +151,9 @@ def run(
         dry_run: bool = typer.Option(False, "--dry-run",
                                      help="Print the expanded run matrix; run nothing."),
         resume: Path | None = typer.Option(
-            None, "--resume", metavar="ARCHIVE_DIR", exists=True, file_okay=False,
-            dir_okay=True, help="Complete the missing runs of an interrupted archive "
-                                "(give the same campaign file)."),
+            None, "--resume", metavar="ARCHIVE_DIR",
+            help="Complete the missing runs of an interrupted archive "
+                 "(give the same campaign file)."),
         backend: str = typer.Option("process", "--backend",
                                     help="Executor: process, serial or dask."),
         dask_address: str | None = typer.Option(
