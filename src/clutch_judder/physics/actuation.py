@@ -24,9 +24,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, root
+from scipy.optimize import brentq
 
 from clutch_judder.physics.tables import Table
+
+COVER_FIXED_POINT_STEPS = 8   # the cover is ~50x stiffer than the rest: converges to rounding
 
 
 def almen_laszlo_shape(s_m: float, cone_height_m: float, thickness_m: float) -> float:
@@ -116,18 +118,34 @@ class AxialChain:
         return a_b, a_p, a_c
 
     def static_state(self, y_cmd: float, torque_nm: float = 0.0) -> np.ndarray:
-        """Equilibrium (y_b, x_p, x_c) [m] for a held pedal command, found by root finding."""
-        def residual(z):
-            clamp = self.clamp_load(z[1], 0.0)
-            a_b, a_p, a_c = self.accelerations(y_cmd, 0.0, z[0], 0.0, z[1], z[2], 0.0, clamp,
-                                               torque_nm)
-            return [a_b * self.m_b, a_p * self.m_p, a_c * self.m_c]
+        """Equilibrium (y_b, x_p, x_c) [m] for a held pedal command (bearing stroke y_cmd).
 
-        guess = [y_cmd, self.x_p_inst + y_cmd / self.i_f, self.x_c_inst]
-        sol = root(residual, guess, method="hybr", options={"xtol": 1e-14})
-        if not sol.success or max(abs(r) for r in residual(sol.x)) > 1e-6:
-            raise ValueError(f"no static equilibrium of the actuation chain: {sol.message}")
-        return sol.x
+        Reduced to one unknown, the plate lift, and bracketed: for a trial lift the plate
+        balance fixes the spring force on the plate, the (very stiff) cover follows by fixed
+        point, the moment balance gives the bearing force that this needs, and the residual
+        is the cable force available at the bearing position that the fingers then have,
+        minus that bearing force. The chain's net stiffness is positive, so the residual falls
+        monotonically with lift and Brent's method cannot miss the root across the contact
+        kinks (cable slack, finger contact, cushion contact) that defeat a 3-D Newton solve.
+        """
+        def state_at(x_p):
+            clamp, _ = self.cushion_force(x_p)
+            f_pp = clamp + self.k_s * (self.x_strap_free - x_p) \
+                + self.strap_gain * 0.5 * torque_nm
+            x_c = self.x_c_inst
+            for _ in range(COVER_FIXED_POINT_STEPS):
+                s = self.deflection(x_p, x_c)
+                f_b = (self.p_scale * almen_laszlo_shape(s, self.h, self.t) - f_pp) / self.i_f
+                x_c = (f_pp - f_b) / self.k_c
+            y_tip = self.i_f * (self.deflection(x_p, x_c) - self.s_inst) - (x_c - self.x_c_inst)
+            y_b = y_tip + max(f_b, 0.0) / self.k_f
+            f_cable = max(self.k_cable * (y_cmd - y_b), 0.0) + self.preload_n
+            return f_cable - f_b, y_b, x_c
+
+        lo, hi = -(self.c_max + self.f_max / self.k_solid), self.x_strap_free
+        x_p = brentq(lambda x: state_at(x)[0], lo, hi, xtol=1e-15, rtol=1e-14, maxiter=200)
+        _, y_b, x_c = state_at(x_p)
+        return np.array([y_b, x_p, x_c])
 
 
 def build_axial_chain(v) -> AxialChain:

@@ -321,7 +321,11 @@ def _check_relations(path: Path, si: dict) -> None:
         raise InputError(path, "engine.max_governed_speed", "must exceed idle_speed")
     idle_friction_nm = (si["engine.friction_torque_idle"]
                         + si["engine.friction_torque_slope"] * si["engine.idle_speed"])
-    if idle_friction_nm >= max(si["engine.full_load_torque"]):
+    # A full-load curve of zeros is an engine that gives no torque at all (a rig with the
+    # engine removed, as the free-vibration checks use); any other engine must out-pull its
+    # own friction at idle.
+    full_load_nm = max(si["engine.full_load_torque"])
+    if full_load_nm > 0.0 and idle_friction_nm >= full_load_nm:
         raise InputError(path, "engine.friction_torque_idle",
                          f"friction at idle ({idle_friction_nm:g} N m) is not below the largest "
                          "full-load torque: the engine could not run")

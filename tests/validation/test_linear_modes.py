@@ -1,0 +1,107 @@
+"""Linear sub-cases: free vibration of the simulated driveline against its eigenvalues.
+
+The right-hand side of physics/driveline.py (what the solver integrates) and the matrices of
+driveline.mass_stiffness_damping (what the linear analysis uses) are written separately. A
+free vibration started in one eigenvector of the matrices must oscillate in the simulation
+at that eigenvector's natural frequency, within 1 %, for the clutch slipping (disc free of
+the engine) and locked (disc one body with the engine). Damping, engine torque and road load
+are switched off through vehicle overrides so that the undamped frequencies are exact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from clutch_judder.physics import driveline as dv
+from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.linear import undamped_frequencies_hz
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.engagement import initial_state
+
+CONSERVATIVE = {
+    "damping.modal_damping_ratio": 0.0, "damper.hysteresis_torque": 0.0,
+    "vehicle.rolling_resistance_coefficient": 0.0, "vehicle.drag_area": 0.0,
+    "engine.full_load_torque": [0.0] * 11, "engine.friction_torque_idle": 0.0,
+    "engine.friction_torque_slope": 0.0,
+}
+HELD_PRESSED = DriverProfile(start_s=1e3, pedal_release_s=1.0)      # clamp load 0
+HELD_RELEASED = DriverProfile(shape="table", table_time_s=(0.0, 1e3), table_travel=(0.0, 0.0))
+TWIST_RAD = 0.01        # keeps the disc-hub damper inside its first stage (knee 3 deg)
+
+
+def _model():
+    return dv.build_model(load_vehicle(overrides=CONSERVATIVE), FrictionCurve.linear(0.43, 0.0))
+
+
+def _modes(dl, locked: bool):
+    """Undamped frequencies [Hz] and mode shapes over the 7 torsional DOFs."""
+    M, K, _ = dv.mass_stiffness_damping(dl, dl.damper.k1_pos, locked=locked)
+    w2, vecs = np.linalg.eig(np.linalg.solve(M, K))
+    order = np.argsort(w2.real)
+    freqs = np.sqrt(np.clip(w2.real[order], 0, None)) / (2 * np.pi)
+    shapes = vecs[:, order].real
+    if locked:  # expand (engine+disc, hub, ...) to the 7 slots
+        shapes = np.vstack([shapes[0], shapes])
+    assert np.allclose(freqs, undamped_frequencies_hz(M, K))
+    return freqs, shapes
+
+
+def _zero_crossing_frequency_hz(t, x) -> float:
+    """Mean frequency [Hz] from linearly interpolated upward zero crossings."""
+    i = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    tc = t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+    return (len(tc) - 1) / (tc[-1] - tc[0])
+
+
+def _free_vibration(model, driver, mode: int, shape, duration_s: float):
+    """Integrate the model's RHS from the static state plus ``shape`` as angles."""
+    y0 = initial_state(model, driver)
+    y0[dv.W] = 0.0                       # engine at rest: no slip-speed dependence matters
+    y0[dv.UF] = 0.0
+    scale = TWIST_RAD / np.max(np.abs(np.diff(shape[1:])))  # largest relative twist
+    y0[dv.TH:dv.TH + 7] = scale * shape
+    offset = y0[dv.TH + 1] - y0[dv.TH]
+    t = np.linspace(0.0, duration_s, int(duration_s * 4000) + 1)
+    sol = solve_ivp(dv.rhs, (0.0, duration_s), y0, method="DOP853", t_eval=t,
+                    rtol=1e-10, atol=1e-12, args=(model, driver, mode, offset, 1.0))
+    assert sol.success, sol.message
+    return sol.t, sol.y
+
+
+@pytest.mark.parametrize("mode_index", [2, 3])   # two rigid-body modes come first
+def test_slipping_free_vibration_matches_eigenfrequency(mode_index):
+    model = _model()
+    freqs, shapes = _modes(model.driveline, locked=False)
+    t, y = _free_vibration(model, HELD_PRESSED, dv.SLIP, shapes[:, mode_index],
+                           duration_s=40.0 / freqs[mode_index])
+    twist = y[dv.TH + 5] - y[dv.TH + 6]          # the tyres: moves in both modes
+    if mode_index == 3:
+        twist = y[dv.TH + 2] - y[dv.TH + 3]
+    measured = _zero_crossing_frequency_hz(t, twist - twist.mean())
+    assert measured == pytest.approx(freqs[mode_index], rel=0.01)
+
+
+@pytest.mark.parametrize("mode_index", [1, 2])    # one rigid-body mode when locked
+def test_locked_free_vibration_matches_eigenfrequency(mode_index):
+    model = _model()
+    freqs, shapes = _modes(model.driveline, locked=True)
+    t, y = _free_vibration(model, HELD_RELEASED, dv.STUCK, shapes[:, mode_index],
+                           duration_s=40.0 / freqs[mode_index])
+    twist = y[dv.TH + 5] - y[dv.TH + 6] if mode_index == 1 else y[dv.TH + 2] - y[dv.TH + 3]
+    measured = _zero_crossing_frequency_hz(t, twist - twist.mean())
+    assert measured == pytest.approx(freqs[mode_index], rel=0.01)
+
+
+def test_locked_clamp_holds_the_disc_with_the_engine():
+    """With the pedal released the locked free vibration never needs more than capacity."""
+    model = _model()
+    freqs, shapes = _modes(model.driveline, locked=True)
+    t, y = _free_vibration(model, HELD_RELEASED, dv.STUCK, shapes[:, 1], 5.0 / freqs[1])
+    offset = y[dv.TH + 1, 0] - y[dv.TH, 0]
+    dl = model.driveline
+    for k in range(0, t.size, 50):
+        _, sig = dv.evaluate(t[k], y[:, k], model, HELD_RELEASED, dv.STUCK, offset, 1.0)
+        assert abs(sig[1]) < dl.faces * model.mu_static * sig[3] * dl.radius_m
