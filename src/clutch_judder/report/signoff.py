@@ -84,11 +84,16 @@ def _base_id(criterion_id: str) -> str:
 
 
 def _criteria_rows(outcome, charts: dict) -> list[dict]:
-    return [{"id": c.id, "title": c.title, "measure": c.measure, "threshold": c.threshold,
-             "unit": c.unit, "measured": _fmt(c.measured), "run_id": c.run_id,
-             "verdict": c.verdict, "detail": c.detail, "basis": c.basis,
-             "figure": _base_id(c.id) if _base_id(c.id) in charts else None}
-            for c in outcome.criteria]
+    rows, seen = [], set()
+    for c in outcome.criteria:
+        base = _base_id(c.id)
+        rows.append({"id": c.id, "base": base, "repeat": base in seen, "title": c.title,
+                     "measure": c.measure, "threshold": c.threshold,
+                     "unit": "" if c.unit == "1" else c.unit, "measured": _fmt(c.measured),
+                     "run_id": c.run_id, "verdict": c.verdict, "detail": c.detail,
+                     "basis": c.basis, "figure": base if base in charts else None})
+        seen.add(base)
+    return rows
 
 
 def _worst_run(outcome, results: pd.DataFrame) -> str | None:
