@@ -7,7 +7,8 @@ method on the step's dense output (to 1e-12 s), the state there becomes the new 
 state, and the model changes its degrees of freedom:
 
 - slipping -> stuck when the slip speed reaches zero and the torque needed to keep the disc
-  with the engine is within the static capacity ``n mu_s F_n R``; otherwise the slip reverses;
+  with the engine is within the static capacity ``n mu_s F_n R``; otherwise the slip goes on
+  in the direction of that torque (Karnopp), reversing or grazing zero;
 - stuck -> slipping when the torque needed exceeds the capacity (clamp load falling, torque
   rising); the slip starts in the direction of that torque.
 
@@ -30,10 +31,15 @@ from scipy.optimize import brentq
 from clutch_judder.errors import SimulationError
 from clutch_judder.physics import driveline as dv
 
-# Typical magnitude of each state, scaling the absolute tolerance (angles rad, speeds rad/s,
-# axial positions m, axial rates m/s, fuel fraction, energies J).
+# Scale of each state's absolute tolerance: its typical magnitude (angles rad, speeds rad/s,
+# axial positions m, fuel fraction, energies J), except the axial rates [m/s]. Scaled by
+# their magnitude (1e-2 m/s) the error estimator resolved the chain's 100-850 Hz transients
+# to 1e-10 m/s and spent 60 % of the steps on them, although such a rate error makes a
+# fraction of a micro-newton through the chain's dampers (<= 2000 N s/m); scaled by 1 m/s
+# the damper force of a rate error stays below the clamp load's own tolerance (rtol F_n)
+# and the scores of the benchmark engagements move by < 3e-6 relative (bench/README.md).
 STATE_SCALE = np.array(
-    [1.0] * 7 + [100.0] * 7 + [1e-2, 1e-2, 1e-3, 1e-2, 1e-4, 1e-2] + [1.0] + [1e3] * 5)
+    [1.0] * 7 + [100.0] * 7 + [1e-2, 1.0, 1e-3, 1.0, 1e-4, 1.0] + [1.0] + [1e3] * 5)
 MAX_SWITCHES = 500          # more mode switches than this in one run is chatter: give up
 MAX_STEPS = 2_000_000
 EVENT_XTOL_S = 1e-12
@@ -145,7 +151,11 @@ def _switch(t, y, model, driver, phase: _Phase, stats: SolverStats) -> str:
             y[dv.W + 1] = y[dv.W]
             stats.n_lock += 1
             return "lock"
-        phase.direction = -phase.direction
+        # Karnopp: the slip goes on in the direction of the torque the disc would need
+        direction = math.copysign(1.0, sig[1])
+        if direction == phase.direction:
+            return "graze"          # touched zero slip and slips on the same way
+        phase.direction = direction
         stats.n_reverse += 1
         return "reverse"
     _, sig = dv.evaluate(t, y, model, driver, *phase.args())
@@ -213,6 +223,12 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
                 if not np.all(np.isfinite(y_new)):
                     raise SimulationError(f"state diverged at t = {t_new:.6f} s")
                 g_new = g(t_new, y_new)
+                if g_old == 0.0 and g_new < 0.0:
+                    # Right after a switch the switching function starts at zero and must
+                    # rise; if it falls, the slip started against its own friction torque.
+                    raise SimulationError(
+                        f"inconsistent stick-slip switch at t = {solver.t_old:.6f} s "
+                        f"(slip moved against the direction chosen for it)")
                 if g_old > 0.0 and g_new <= 0.0:
                     dense = solver.dense_output()
                     t_ev = t_new if g_new == 0.0 else brentq(
