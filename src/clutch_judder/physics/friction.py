@@ -63,6 +63,8 @@ class FrictionCurve:
             raise ValueError("friction curve values must be finite")
         if v[0] < 0 or np.any(np.diff(v) <= 0):
             raise ValueError("slip speeds must be non-negative and strictly increasing")
+        if np.any(m < 0) or (self.mu_static is not None and self.mu_static < 0):
+            raise ValueError("friction coefficients must not be negative")
         object.__setattr__(self, "_interp", PchipInterpolator(v, m, extrapolate=False))
         object.__setattr__(self, "_deriv", self._interp.derivative())
 
