@@ -16,8 +16,8 @@ import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
 from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
-from clutch_judder.executor import BACKENDS
 from clutch_judder.errors import InputError
+from clutch_judder.executor import BACKENDS
 
 DEFAULT_OUT = Path("reports")
 EXIT_INTERRUPTED = 130
