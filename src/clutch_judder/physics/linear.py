@@ -10,6 +10,7 @@ becomes negative, and the **critical gradient** is the dmu/dv at which that rati
 from __future__ import annotations
 
 import cmath
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,8 @@ from clutch_judder.physics.friction import friction_damping_nms
 
 # Search interval for the critical gradient [s/m]; far beyond any lining's gradient.
 CRITICAL_SEARCH_S_M = (-1.0, 1.0)
+# First step of the outward search (doubling): well below any critical gradient seen (~1e-3).
+CRITICAL_FIRST_STEP_S_M = 1e-6
 # Eigenvalues below this magnitude [rad/s] are rigid-body modes, not vibration modes.
 RIGID_BODY_RAD_S = 1e-3
 
@@ -117,17 +120,31 @@ def _mac(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def critical_gradient(dl: Driveline, damper_stiffness: float, clamp_load_n: float) -> float:
-    """dmu/dv [s/m] at which the judder mode's damping ratio crosses zero (NaN if none)."""
+    """The gradient dmu/dv [s/m] nearest zero at which the judder mode's damping ratio is 0.
+
+    Far from zero the friction damping makes the mode overdamped or a real divergence and the
+    damping ratio is no longer monotone in the gradient, so a bracket over a wide interval can
+    hold several roots. The search therefore walks out from dmu/dv = 0 (where the driveline's
+    own damping makes the mode stable) in doubling steps towards negative gradients and refines
+    the first sign change: the smallest falling gradient that makes the mode self-excited.
+    NaN when the clamp load is not positive or no sign change lies within
+    ``CRITICAL_SEARCH_S_M``.
+    """
     if clamp_load_n <= 0.0:
         return float("nan")
 
     def zeta(g):
         return judder_mode(dl, damper_stiffness, clamp_load_n, g).damping_ratio
 
-    lo, hi = CRITICAL_SEARCH_S_M
-    if zeta(lo) * zeta(hi) > 0:
-        return float("nan")
-    return brentq(zeta, lo, hi, xtol=1e-9)
+    z0 = zeta(0.0)
+    limit = CRITICAL_SEARCH_S_M[0] if z0 > 0 else CRITICAL_SEARCH_S_M[1]
+    step = math.copysign(CRITICAL_FIRST_STEP_S_M, limit)
+    g_prev, g = 0.0, step
+    while abs(g) <= abs(limit):
+        if zeta(g) * z0 <= 0.0:
+            return brentq(zeta, min(g_prev, g), max(g_prev, g), xtol=1e-12)
+        g_prev, g = g, 2.0 * g
+    return float("nan")
 
 
 @dataclass(frozen=True)
