@@ -42,7 +42,7 @@ def _peak_growth_rate(t, x) -> float:
 
 @pytest.mark.parametrize("gradient_s_m", [0.008, -0.04])   # decays; grows (F_n g < -c)
 def test_one_dof_friction_oscillator_matches_eq_14(gradient_s_m):
-    curve = FrictionCurve.linear(0.43, gradient_s_m, v_max_m_s=40.0, pivot_m_s=BELT_M_S)
+    curve = FrictionCurve.linear(0.43, gradient_s_m, v_max_m_s=2 * BELT_M_S, pivot_m_s=BELT_M_S)
     x_static = CLAMP_N * curve.mu_at(BELT_M_S) / STIFFNESS_N_M
 
     def rhs(t, y):
