@@ -94,7 +94,8 @@ def test_almen_laszlo_maximum_for_h_over_t_2_2():
 
 def test_compiled_chain_refers_pedal_and_cable_to_the_bearing(vehicle, chain):
     a = lambda key: vehicle[f"actuation.{key}"]  # noqa: E731
-    assert chain.stroke_m == pytest.approx(a("pedal_travel") / (a("pedal_ratio") * a("lever_ratio")))
+    assert chain.stroke_m == pytest.approx(
+        a("pedal_travel") / (a("pedal_ratio") * a("lever_ratio")))
     assert chain.k_cable == pytest.approx(a("cable_stiffness") * a("lever_ratio") ** 2)
     assert chain.strap_gain == pytest.approx(
         a("strap_torque_sign") * math.tan(a("strap_angle")) / a("strap_radius"))
@@ -104,7 +105,8 @@ def test_installed_plate_position_compresses_the_cushion_to_the_nominal_load(veh
     cushion = PchipInterpolator(vehicle["actuation.cushion_compression"],
                                 vehicle["actuation.cushion_force"])
     nominal = vehicle["actuation.clamp_load_nominal"]
-    c_nom = brentq(lambda c: cushion(c) - nominal, 0.0, vehicle["actuation.cushion_compression"][-1])
+    c_top = vehicle["actuation.cushion_compression"][-1]
+    c_nom = brentq(lambda c: cushion(c) - nominal, 0.0, c_top)
     assert chain.x_p_inst == pytest.approx(-c_nom, rel=1e-9)
 
 

@@ -211,7 +211,8 @@ def test_explicit_static_mu_is_kept():
     curve = FrictionCurve(MONOTONE_V, MONOTONE_MU, mu_static=0.5)
     assert curve.static_mu == 0.5
     assert isinstance(curve.static_mu, float)
-    assert curve.mu_at(0.0) == pytest.approx(MONOTONE_MU[0], abs=1e-15)  # the kinetic curve is unchanged
+    # the kinetic curve is unchanged
+    assert curve.mu_at(0.0) == pytest.approx(MONOTONE_MU[0], abs=1e-15)
 
 
 # --- FrictionCurve: errors ----------------------------------------------------------------
