@@ -222,6 +222,43 @@ def rhs(t, y, m: Model, driver, mode: int, offset: float, direction: float) -> n
     return np.array(evaluate(t, y, m, driver, mode, offset, direction)[0])
 
 
+def jacobian_sparsity() -> np.ndarray:
+    """Which states each derivative of ``evaluate`` can depend on, in either clutch mode.
+
+    Returns an (``N_STATES``, ``N_STATES``) bool array: entry (i, j) is True when dy_i/dt
+    may change with y_j. The torsional rows are a banded chain; the clutch couples the
+    engine and disc rows to the plate (clamp load) and, while stuck, to the hub; the
+    straps couple the plate row back to the clutch torque. The energy integrals (the last
+    five states) feed nothing. The solver differences structurally independent columns
+    together; tests/validation/test_solver_accuracy.py probes that nothing is missing.
+    """
+    th_e, th_d, th_h, th_g, th_f, th_w, th_v = range(TH, TH + N_DOF)
+    w_e, w_d, w_h, w_g, w_f, w_w, w_v = range(W, W + N_DOF)
+    clutch_slip = (w_e, w_d, XP, VP)
+    clutch_stuck = (th_e, th_h, w_e, w_h, UF)
+    depends_on = {
+        w_e: (th_e, w_e, UF) + clutch_slip + (th_h, w_h),
+        w_d: clutch_slip + (th_d, th_h, w_h),
+        w_h: (th_e, th_d, th_h, th_g, w_e, w_d, w_h, w_g),
+        w_g: (th_h, th_g, th_f, w_h, w_g, w_f),
+        w_f: (th_g, th_f, th_w, w_g, w_f, w_w),
+        w_w: (th_f, th_w, th_v, w_f, w_w, w_v),
+        w_v: (th_w, th_v, w_w, w_v),
+        YB: (VB,), VB: (YB, VB, XP, XC),
+        XP: (VP,), VP: (YB, XP, VP, XC) + clutch_slip + clutch_stuck,
+        XC: (VC,), VC: (YB, XP, XC, VC),
+        UF: (w_e, UF),
+        E_ENG: (th_e, w_e, UF), E_FRIC: clutch_slip, E_VISC: (w_h, w_g, w_f, w_w, w_v),
+        E_HYST: (w_e, w_d, w_h), E_ROAD: (w_v,),
+    }
+    pattern = np.zeros((N_STATES, N_STATES), dtype=bool)
+    for i in range(N_DOF):
+        pattern[TH + i, W + i] = True
+    for row, cols in depends_on.items():
+        pattern[row, list(cols)] = True
+    return pattern
+
+
 def mechanical_energy(y, dl: Driveline, mode: int, offset: float) -> float:
     """Kinetic plus spring energy of the torsional system [J]."""
     th = list(y[0:7])

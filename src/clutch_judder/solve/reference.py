@@ -40,6 +40,8 @@ from clutch_judder.physics import driveline as dv
 # and the scores of the benchmark engagements move by < 3e-6 relative (bench/README.md).
 STATE_SCALE = np.array(
     [1.0] * 7 + [100.0] * 7 + [1e-2, 1.0, 1e-3, 1.0, 1e-4, 1.0] + [1.0] + [1e3] * 5)
+# Forward-difference step of the Jacobian, relative to max(|y|, STATE_SCALE).
+JAC_REL_STEP = float(np.sqrt(np.finfo(float).eps))
 MAX_SWITCHES = 500          # more mode switches than this in one run is chatter: give up
 MAX_STEPS = 2_000_000
 EVENT_XTOL_S = 1e-12
@@ -58,6 +60,7 @@ class SolverStats:
     n_break: int = 0
     n_reverse: int = 0
     n_restarts: int = 0
+    n_rhs_jac: int = 0          # RHS calls spent on Jacobians (not in n_rhs)
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -110,6 +113,59 @@ def _use_direct_lapack(solver: Radau) -> None:
 
     if hasattr(solver, "solve_lu") and isinstance(solver.J, np.ndarray):
         solver.lu, solver.solve_lu = lu, solve_lu
+
+
+def column_groups(pattern: np.ndarray) -> np.ndarray:
+    """Greedy colouring of a sparsity pattern's columns: no two columns of a group share a row.
+
+    Returns the group of each column, -1 for a column with no entries (never differenced).
+    """
+    groups = np.full(pattern.shape[1], -1)
+    rows_taken: list[np.ndarray] = []
+    for j in range(pattern.shape[1]):
+        col = pattern[:, j]
+        if not col.any():
+            continue
+        for g, taken in enumerate(rows_taken):
+            if not (taken & col).any():
+                groups[j] = g
+                taken |= col
+                break
+        else:
+            groups[j] = len(rows_taken)
+            rows_taken.append(col.copy())
+    return groups
+
+
+class GroupedJacobian:
+    """Dense forward-difference Jacobian that perturbs structurally independent columns at once.
+
+    ``jacobian_sparsity`` lets one RHS call difference a whole group of columns (10 groups
+    for 26 states, and none for the energy integrals, which feed nothing), where scipy's
+    dense differencing spends one call per column plus refinements. The step of column j
+    is ``JAC_REL_STEP * max(|y_j|, scale_j)``. ``n_calls`` counts the RHS calls.
+    """
+
+    def __init__(self, fun, pattern: np.ndarray, scale: np.ndarray):
+        self.fun, self.scale = fun, np.asarray(scale, dtype=float)
+        self.groups = column_groups(pattern)
+        self.n_groups = int(self.groups.max()) + 1
+        self.used = self.groups >= 0
+        self.mask = pattern & self.used[None, :]
+        self.n_calls = 0
+
+    def __call__(self, t, y):
+        y = np.asarray(y, dtype=float)
+        f0 = self.fun(t, y)
+        step = JAC_REL_STEP * np.maximum(np.abs(y), self.scale)
+        step = np.where(self.used, (y + step) - y, 1.0)  # the step actually representable
+        diffs = np.empty((y.size, self.n_groups))
+        for g in range(self.n_groups):
+            y_g = y + np.where(self.groups == g, step, 0.0)
+            diffs[:, g] = self.fun(t, y_g) - f0
+        self.n_calls += self.n_groups + 1
+        jac = diffs[:, np.maximum(self.groups, 0)] / step[None, :]
+        return np.where(self.mask, jac, 0.0)
 
 
 class _Phase:
@@ -179,6 +235,7 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
     """
     phase, stats = _Phase(), SolverStats()
     atol_vec = atol * STATE_SCALE
+    pattern = dv.jacobian_sparsity()
     corners = [c for c in driver.breakpoints_s() if 0.0 < c < t_end_s] + [t_end_s]
     n_out = len(t_out)
     ys = np.empty((n_out, dv.N_STATES))
@@ -202,15 +259,15 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
         while t < t_corner:
             fun = lambda tt, yy: dv.rhs(tt, yy, model, driver, *phase.args())  # noqa: E731
             g = _switching_function(model, driver, phase)
-            solver = Radau(fun, t, y, t_corner, rtol=rtol, atol=atol_vec)
+            jac = GroupedJacobian(fun, pattern, STATE_SCALE)
+            solver = Radau(fun, t, y, t_corner, rtol=rtol, atol=atol_vec, jac=jac)
             _use_direct_lapack(solver)
             stats.n_restarts += 1
             g_old = g(t, y)
             switched = False
             while solver.status == "running":
-                # While stuck, the disc's frozen slots do not influence the derivative, so
-                # scipy's finite-difference Jacobian keeps enlarging their perturbation until
-                # it overflows; that is harmless (their column is zero). A real divergence is
+                # An overflow inside a trial step (a diverging Newton iterate) is not an error
+                # by itself: Radau rejects the step and retries smaller. A real divergence is
                 # caught by the finite-state check below.
                 with np.errstate(over="ignore"):
                     message = solver.step()
@@ -247,6 +304,7 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
                 g_old = g_new
             stats.n_rhs += solver.nfev
             stats.n_jac += solver.njev
+            stats.n_rhs_jac += jac.n_calls
             stats.n_lu += solver.nlu
             if not switched:
                 t, y = solver.t, np.array(solver.y)
