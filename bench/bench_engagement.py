@@ -1,0 +1,245 @@
+"""Speed of the reference engagement, as ratios against a reference run in the same process.
+
+The reference is one take-up of the reference vehicle with material ``paper-mu043-n008``,
+the normal driver (linear 5 s release, throttle 0.18 ramped over 1 s), default
+``SimulationSettings`` (6 s, rtol 1e-7, atol 1e-8). Every other row is timed the same way
+(best of N) and printed as ``time / reference time``, so the table compares like with like
+on whatever machine runs it. The tolerance rows also give the accuracy-vs-cost table: the
+change of each headline score against the tightest tolerance run.
+
+    python bench/bench_engagement.py            # everything (a few minutes)
+    python bench/bench_engagement.py --quick    # a subset, < 1 min
+    python bench/bench_engagement.py --repeats 5 --dump /tmp/scores.json
+    python bench/bench_engagement.py --quick --compare /tmp/scores.json
+
+``--dump`` writes every row's scores and solver counts as JSON; ``--compare`` checks the
+scores of the rows in common against such a file (speed-ups must not change answers).
+Timing is never a test: nothing here asserts a speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from threadpoolctl import threadpool_limits
+
+from clutch_judder.campaigns import RunSpec, load_campaign
+from clutch_judder.engagement import SimulationSettings, simulate
+from clutch_judder.materials import load_material
+from clutch_judder.physics.driveline import N_STATES
+from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.pipeline import run_campaign, score_engagement
+from clutch_judder.scoring import ScoringSettings, Thresholds
+
+REPO = Path(__file__).resolve().parents[1]
+MATERIALS_DIR = REPO / "materials"
+CAMPAIGN_FILE = REPO / "campaigns" / "centea-1999.toml"
+
+REFERENCE_MATERIAL = "paper-mu043-n008"
+NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
+HASTY = replace(NORMAL, name="hasty", shape="hasty", pedal_release_s=1.5)
+HALF_SPEED = replace(NORMAL, name="half-speed", pedal_release_s=10.0)
+DEFAULTS = SimulationSettings()
+TIGHTEST_RTOL = 1e-9
+# atol follows rtol at the default ratio (atol = rtol / 10), so each row tightens both.
+ATOL_PER_RTOL = DEFAULTS.atol / DEFAULTS.rtol
+HEADLINE = ("amplitude_m_s2", "dominant_frequency_hz", "lockup_time_s")
+# lockup_time_s is the score (on the output grid); lockup_event_s the located switch instant.
+COMPARED = HEADLINE + ("lockup_event_s", "takeup_start_s", "peak_clamp_load_n",
+                       "slip_energy_j", "gearbox_amplitude_rpm", "relative_residual")
+COMPARE_RTOL = 1e-5
+
+
+@dataclass(frozen=True)
+class Case:
+    """One timed engagement."""
+
+    label: str
+    material_id: str = REFERENCE_MATERIAL
+    driver: DriverProfile = NORMAL
+    settings: SimulationSettings = DEFAULTS
+    tolerance_row: bool = False
+
+
+@dataclass
+class Result:
+    """Timing, solver counts and scores of one case."""
+
+    label: str
+    best_s: float
+    stats: dict
+    cpu_s: float = math.nan
+    scores: dict = field(default_factory=dict)
+    rtol: float = math.nan
+    tolerance_row: bool = False
+
+
+def tolerance_settings(rtol: float) -> SimulationSettings:
+    return replace(DEFAULTS, rtol=rtol, atol=rtol * ATOL_PER_RTOL)
+
+
+def cases(quick: bool) -> list[Case]:
+    """The reference first, then the rows of the table."""
+    ref = Case("reference (n008, 5 s, rtol 1e-7)", tolerance_row=True)
+    tol = {r: Case(f"rtol {r:.0e}", settings=tolerance_settings(r), tolerance_row=True)
+           for r in (1e-6, 1e-8, TIGHTEST_RTOL)}
+    hasty = Case("hasty 1.5 s release", driver=HASTY)
+    if quick:
+        return [ref, tol[1e-6], tol[TIGHTEST_RTOL], hasty]
+    return [ref, *tol.values(),
+            Case("flat material", material_id="paper-mu043-flat"),
+            Case("n016 material (stick-slip)", material_id="paper-mu043-n016"),
+            hasty,
+            Case("half-speed 10 s release", driver=HALF_SPEED,
+                 settings=replace(DEFAULTS, duration_s=11.0))]
+
+
+def run_case(case: Case, vehicle, repeats: int) -> Result:
+    """Best wall time of ``repeats`` simulations, with the scores of the last one."""
+    material = load_material(MATERIALS_DIR / f"{case.material_id}.toml")
+    curve = material.curve()
+    best = best_cpu = math.inf
+    for _ in range(repeats):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        eng = simulate(vehicle, curve, case.driver, case.settings)
+        best = min(best, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
+    spec = RunSpec(run_id=f"bench__{case.material_id}", campaign="bench", material=material,
+                   driver=case.driver, variant="base", vehicle_source="reference",
+                   vehicle_overrides=(), simulation=case.settings, scoring=ScoringSettings(),
+                   thresholds=Thresholds())
+    scores = score_engagement(eng, vehicle, curve, spec)
+    scores["relative_residual"] = eng.energy_j["relative_residual"]
+    scores["lockup_event_s"] = eng.lockup_time_s
+    scores = {k: float(scores[k]) for k in COMPARED}
+    return Result(case.label, best, eng.solver_stats.as_dict(), best_cpu, scores,
+                  case.settings.rtol, case.tolerance_row)
+
+
+def run_campaign_case(jobs: int, repeats: int) -> Result:
+    """Best wall time of the centea-1999 campaign (render=False) into a temporary archive."""
+    campaign = load_campaign(CAMPAIGN_FILE)
+    best = math.inf
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
+            start = time.perf_counter()
+            result = run_campaign(campaign, out_root=Path(tmp), jobs=jobs, render=False)
+            best = min(best, time.perf_counter() - start)
+        if result.n_failed:
+            raise SystemExit(f"campaign: {result.n_failed} runs failed")
+    stats = {"n_runs": len(campaign.runs)}
+    return Result(f"campaign centea-1999, jobs {jobs} ({len(campaign.runs)} runs)", best, stats)
+
+
+def _fmt(value: float, spec: str) -> str:
+    return "nan" if not math.isfinite(value) else format(value, spec)
+
+
+def print_speed_table(results: list[Result], reference_s: float) -> None:
+    print(f"\n{'case':44s} {'seconds':>8s} {'ratio':>6s} {'cpu s':>6s} {'steps':>7s} {'rhs':>7s} "
+          f"{'jac':>5s} {'jac rhs':>7s} {'lu':>6s} {'events':>6s}")
+    for r in results:
+        s = r.stats
+        # n_rhs_jac: counted since the grouped Jacobian; before, about N_STATES + 6 per jac
+        jac_rhs = s.get("n_rhs_jac", -1)
+        counts = (f"{s['n_steps']:7d} {s['n_rhs']:7d} {s['n_jac']:5d} {jac_rhs:7d} "
+                  f"{s['n_lu']:6d} {s['n_events']:6d}") if "n_steps" in s else ""
+        print(f"{r.label:44s} {r.best_s:8.2f} {r.best_s / reference_s:6.2f} "
+              f"{_fmt(r.cpu_s, '6.2f')} {counts}")
+    print(f"(seconds: wall, best of N; cpu s: this process's CPU time; rhs: the solver's RHS "
+          f"calls; jac: Jacobians; jac rhs: RHS calls spent on them, -1 = not counted: scipy's "
+          f"dense differencing, ~{N_STATES} + 6 per Jacobian)")
+
+
+def print_accuracy_table(results: list[Result]) -> None:
+    """Each tolerance row's headline scores and their change against the tightest row."""
+    rows = sorted((r for r in results if r.tolerance_row), key=lambda r: -r.rtol)
+    tight = [r for r in rows if r.rtol == TIGHTEST_RTOL]
+    if not tight:
+        return
+    ref = tight[0].scores
+    print(f"\naccuracy vs cost, against rtol {TIGHTEST_RTOL:.0e} (atol = rtol x {ATOL_PER_RTOL:g}); "
+          "lock-up: the score (output grid) and the located event")
+    print(f"{'rtol':>6s} {'seconds':>8s} {'amplitude m/s2':>15s} {'d_amp rel':>10s} "
+          f"{'freq Hz':>8s} {'d_freq Hz':>10s} {'lock-up s':>9s} {'d_lock ms':>10s} "
+          f"{'d_event ms':>10s} {'energy res':>10s}")
+    for r in rows:
+        s = r.scores
+        d_amp = (s["amplitude_m_s2"] - ref["amplitude_m_s2"]) / abs(ref["amplitude_m_s2"])
+        d_f = s["dominant_frequency_hz"] - ref["dominant_frequency_hz"]
+        d_lock = (s["lockup_time_s"] - ref["lockup_time_s"]) * 1e3
+        d_event = (s["lockup_event_s"] - ref["lockup_event_s"]) * 1e3
+        print(f"{r.rtol:6.0e} {r.best_s:8.2f} {s['amplitude_m_s2']:15.6f} {_fmt(d_amp, '10.2e')} "
+              f"{_fmt(s['dominant_frequency_hz'], '8.4f')} {_fmt(d_f, '10.2e')} "
+              f"{_fmt(s['lockup_time_s'], '9.4f')} {_fmt(d_lock, '10.2e')} "
+              f"{_fmt(d_event, '10.2e')} {s['relative_residual']:10.1e}")
+
+
+def _relative_change(new: float, old: float) -> float:
+    if math.isnan(new) and math.isnan(old):
+        return 0.0
+    return abs(new - old) / max(abs(old), 1e-300)
+
+
+def compare(results: list[Result], path: Path) -> bool:
+    """Print the largest relative score change of each row against a dump; True if all pass."""
+    saved = {row["label"]: row for row in json.loads(path.read_text())}
+    ok = True
+    print(f"\nscores against {path} (limit {COMPARE_RTOL:g} relative; energy residual < 1e-6):")
+    for r in results:
+        if r.label not in saved or not r.scores:
+            continue
+        old = saved[r.label]["scores"]
+        worst = max((k for k in COMPARED if k != "relative_residual"),
+                    key=lambda k: _relative_change(r.scores[k], old[k]))
+        change = _relative_change(r.scores[worst], old[worst])
+        good = change <= COMPARE_RTOL and abs(r.scores["relative_residual"]) < 1e-6
+        ok &= good
+        print(f"  {r.label:44s} worst {worst:24s} {change:9.2e} "
+              f"residual {r.scores['relative_residual']:8.1e} {'ok' if good else 'CHANGED'}")
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a subset that runs in < 1 min")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="best of N per engagement (default 3; 1 with --quick)")
+    parser.add_argument("--campaign-repeats", type=int, default=1,
+                        help="best of N per campaign row (default 1)")
+    parser.add_argument("--no-campaign", action="store_true", help="skip the campaign rows")
+    parser.add_argument("--dump", type=Path, help="write every row's scores as JSON here")
+    parser.add_argument("--compare", type=Path, help="compare scores with such a JSON file")
+    args = parser.parse_args(argv)
+    repeats = args.repeats or (1 if args.quick else 3)
+    vehicle = load_vehicle("reference")
+    results = []
+    with threadpool_limits(limits=1):
+        for case in cases(args.quick):
+            results.append(run_case(case, vehicle, repeats))
+            print(f"  {case.label}: {results[-1].best_s:.2f} s", file=sys.stderr, flush=True)
+    if not (args.quick or args.no_campaign):
+        for jobs in (1, 2):
+            results.append(run_campaign_case(jobs, args.campaign_repeats))
+            print(f"  {results[-1].label}: {results[-1].best_s:.2f} s", file=sys.stderr,
+                  flush=True)
+    print(f"best of {repeats} per engagement; ratio = time / reference time")
+    print_speed_table(results, results[0].best_s)
+    print_accuracy_table(results)
+    if args.dump:
+        args.dump.write_text(json.dumps([r.__dict__ for r in results], indent=1))
+    if args.compare:
+        return 0 if compare(results, args.compare) else 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
