@@ -26,17 +26,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import tomllib
 
 from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
+from clutch_judder.textfile import read_toml
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.scoring import ScoringSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
     from clutch_judder.materials import Material
 
-MAX_FILE_BYTES = 1 << 20
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 RUN_ID_SEPARATOR = "__"
 REFERENCE_VEHICLE = "reference"
@@ -123,7 +122,6 @@ _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 _KEY_PART = r'(?:[A-Za-z0-9_-]+|"[^"\\]*"|\'[^\']*\')'
 _HEADER = re.compile(rf"^\s*(\[\[?)\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*\]\]?\s*(?:#.*)?$")
 _KEY_LINE = re.compile(rf"^\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*=")
-_TOML_POSITION = re.compile(r"\s*\(at line (\d+), column \d+\)\s*$")
 
 
 def _render_field(parts: Field) -> str:
@@ -324,57 +322,6 @@ def _dataclass_kwargs(ctx: _Context, cls: type, table: Any, where: Field,
 
 
 # --------------------------------------------------------------------------- reading
-
-def _read_bytes(path: Path) -> bytes:
-    """The file's bytes, refusing anything over ``MAX_FILE_BYTES`` before reading it all."""
-    try:
-        if not path.exists():
-            raise InputError(path, None, "no such campaign file")
-        if not path.is_file():
-            raise InputError(path, None, "not a regular file")
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise InputError(path, None, f"file is larger than {MAX_FILE_BYTES} bytes")
-        with path.open("rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise InputError(path, None, f"file is larger than {MAX_FILE_BYTES} bytes")
-    return data
-
-
-def _decode(path: Path, data: bytes) -> str:
-    """UTF-8 text of a campaign file, refusing binary content."""
-    if b"\x00" in data:
-        line = data[:data.index(b"\x00")].count(b"\n") + 1
-        raise InputError(path, None, "binary content (NUL byte); expected a TOML text file",
-                         line=line)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise InputError(path, None, "not UTF-8 text", line=line) from None
-    if not text.strip():
-        raise InputError(path, None, "empty campaign file")
-    return text
-
-
-def _parse_toml(path: Path, text: str) -> dict:
-    """Parse TOML, mapping every parser failure to an ``InputError`` with its line."""
-    try:
-        document = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        message = str(exc)
-        position = _TOML_POSITION.search(message)
-        line = int(position.group(1)) if position else None
-        reason = _TOML_POSITION.sub("", message) if position else message
-        raise InputError(path, None, f"invalid TOML: {reason}", line=line) from None
-    except (ValueError, RecursionError, MemoryError) as exc:
-        raise InputError(path, None, f"invalid TOML: {type(exc).__name__}") from None
-    if not document:
-        raise InputError(path, None, "empty campaign file (no keys or tables)")
-    return document
-
 
 # --------------------------------------------------------------------------- sections
 
@@ -623,7 +570,8 @@ def _validate_vehicle(ctx: _Context, source: str, base: tuple, variants: dict) -
         except InputError as exc:
             culprit = _override_key(exc.field, own)
             detail = f"{exc.field}: {exc.reason}" if exc.field else exc.reason
-            raise ctx.error(where + culprit, f"vehicle {source!r}: {detail}") from None
+            at = f"{source}:{exc.line}" if exc.line is not None else source
+            raise ctx.error(where + culprit, f"vehicle {at}: {detail}") from None
         except (ValueError, TypeError, KeyError, OSError) as exc:
             raise ctx.error(where, f"vehicle {source!r}: {exc}") from None
 
@@ -705,9 +653,7 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
     in the file, naming the file, the dotted field, the line where known, and the reason.
     """
     path = Path(path)
-    data = _read_bytes(path)
-    text = _decode(path, data)
-    doc = _parse_toml(path, text)
+    data, text, doc = read_toml(path)
     ctx = _Context(path, text)
     _check_keys(ctx, doc, (), TOP_LEVEL_KEYS)
     name, description = _parse_header(ctx, doc)

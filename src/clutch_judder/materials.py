@@ -27,6 +27,7 @@ from typing import NoReturn
 import tomli_w
 
 from clutch_judder.errors import InputError
+from clutch_judder.textfile import MAX_FILE_BYTES, decode_text, parse_toml, read_limited
 from clutch_judder.physics.friction import FrictionCurve
 
 SCHEMA_VERSION = 1
@@ -47,7 +48,6 @@ MU_MAX = 1.0
 MAX_SLIP_SPEED_M_S = 100.0
 MIN_SPEED_STEP_M_S = 1e-6
 
-MAX_FILE_BYTES = 1024 * 1024  # refuse larger files before reading them: a curve is ~1 kB
 MIN_POINTS = 2
 GLOB_CHARS = "*?["
 
@@ -91,77 +91,6 @@ class Material:
     def curve(self) -> FrictionCurve:
         """The PCHIP mu(v) curve of this material (speeds in m/s)."""
         return FrictionCurve(self.speed_m_s, self.mu, self.mu_static)
-
-
-# --------------------------------------------------------------------------- reading bytes
-
-def _read_limited(path: Path, limit_bytes: int = MAX_FILE_BYTES) -> bytes:
-    """Read a regular file of at most ``limit_bytes``; refuse larger ones before reading."""
-    try:
-        if not path.exists():
-            raise InputError(path, None, "file not found")
-        if not path.is_file():
-            raise InputError(path, None, "not a regular file")
-        size = path.stat().st_size
-        if size > limit_bytes:
-            raise InputError(path, None, f"file is {size} bytes; the limit is {limit_bytes}")
-        with path.open("rb") as fh:
-            data = fh.read(limit_bytes + 1)
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read file: {exc.strerror or exc}") from None
-    if len(data) > limit_bytes:
-        raise InputError(path, None, f"file is larger than the limit of {limit_bytes} bytes")
-    return data
-
-
-def _line_of_offset(data: bytes | str, offset: int) -> int:
-    """1-based line number of a byte or character offset."""
-    newline = b"\n" if isinstance(data, bytes) else "\n"
-    return data.count(newline, 0, offset) + 1
-
-
-_CONTROL_CHARS = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
-
-
-def _decode_text(data: bytes, source: Path | str) -> str:
-    """UTF-8 text of a file (a leading BOM is allowed), refusing binary content."""
-    if not data.strip():
-        raise InputError(source, None, "file is empty")
-    nul = data.find(b"\x00")
-    if nul >= 0:
-        raise InputError(source, None, f"binary content (NUL byte at offset {nul})",
-                         line=_line_of_offset(data, nul))
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(source, None,
-                         f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
-                         line=_line_of_offset(data, exc.start)) from None
-    control = _CONTROL_CHARS.search(text)
-    if control:
-        raise InputError(source, None,
-                         f"binary content (control character U+{ord(control.group()):04X})",
-                         line=_line_of_offset(text, control.start()))
-    return text
-
-
-_TOML_WHERE = re.compile(r"\s*\((?:at line (\d+), column \d+|at end of document)\)\s*$")
-
-
-def _parse_toml(text: str, source: Path | str) -> dict:
-    """Parse TOML text; a syntax error becomes one InputError carrying tomllib's line."""
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        message = str(exc)
-        match = _TOML_WHERE.search(message)
-        line = None
-        if match:
-            line = int(match.group(1)) if match.group(1) else text.count("\n") + 1
-            message = message[:match.start()]
-        raise InputError(source, None, f"TOML syntax error: {message}", line=line) from None
-    except (ValueError, RecursionError) as exc:  # e.g. 5000-digit integers, deep nesting
-        raise InputError(source, None, f"TOML cannot be read: {exc}") from None
 
 
 # --------------------------------------------------------------------------- validation
@@ -359,9 +288,9 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
 def load_material(path: str | Path) -> Material:
     """Load and validate one material file; any fault raises one InputError."""
     path = Path(path)
-    data = _read_limited(path)
-    text = _decode_text(data, path)
-    doc = _parse_toml(text, path)
+    data = read_limited(path)
+    text = decode_text(data, path)
+    doc = parse_toml(text, path)
     return material_from_mapping(doc, path, text=text, stem=path.stem, path=path,
                                  sha256=hashlib.sha256(data).hexdigest())
 
@@ -523,7 +452,7 @@ def _is_number(cell: str) -> bool:
 
 def _read_csv_points(csv_path: Path, speed_column, mu_column):
     """Speeds [m/s], mu [-] and the CSV line of each point."""
-    rows = _csv_rows(_decode_text(_read_limited(csv_path), csv_path))
+    rows = _csv_rows(decode_text(read_limited(csv_path), csv_path))
     if not rows:
         raise InputError(csv_path, None, "no header row")
     header_line, header = rows[0]

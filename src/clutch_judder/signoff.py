@@ -18,7 +18,6 @@ import hashlib
 import json
 import math
 import re
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from importlib import resources
@@ -31,8 +30,9 @@ import pyarrow as pa
 from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, load_campaign, with_material
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (ID_PATTERN, Material, _decode_text, _read_limited,
-                                     import_csv, load_database, load_material)
+from clutch_judder.materials import (ID_PATTERN, Material, import_csv, load_database,
+                                     load_material)
+from clutch_judder.textfile import read_toml
 
 POLICY_SCHEMA = 1
 DEFAULT_POLICY = "signoff.toml"
@@ -342,12 +342,7 @@ def load_policy(path: str | Path | None = None) -> Policy:
     mutually contradicting thresholds, duplicate criterion ids.
     """
     path = Path(path) if path is not None else default_policy_path()
-    data = _read_limited(path)
-    text = _decode_text(data, path)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, None, f"TOML syntax error: {exc}") from None
+    data, text, doc = read_toml(path)
     ctx = _Ctx(path, text)
     _check_keys(ctx, doc, "", ("schema", "policy", "criteria", "extrapolation"),
                 ("regression",))

@@ -280,9 +280,7 @@ VEHICLE_CASES = [
              "engine.full_load_torque", "points"),
     _vehicle("clamp-beyond-cushion", _vehicle_value("actuation.clamp_load_nominal", 1e5),
              "actuation.clamp_load_nominal", "cushion"),
-    *[case if case.name != "toml-syntax-error" else dataclasses.replace(
-        case, known_gap="campaigns._validate_vehicle drops the vehicle error's line number")
-      for case in _bytes_cases("vehicle", _vehicle_doc)],
+    *_bytes_cases("vehicle", _vehicle_doc),
 ]
 
 # Campaign overrides into the (good) reference vehicle: the campaign file is the bad one.
@@ -307,16 +305,14 @@ POLICY_CASES = [
     Case("policy", "not-utf8", _raw(LATIN1), ("UTF-8",)),
     Case("policy", "enormous-file", _raw(b"# padding\n" * (HUGE_BYTES // 10 + 1)), ("1048576",)),
     Case("policy", "toml-syntax-error", _raw(b"schema = 1\n[policy\n"), ("TOML",)),
-    Case("policy", "toml-too-deep", _raw(b"x = " + b"[" * 3000 + b"]" * 3000), ("TOML",),
-         known_gap="signoff.load_policy lets tomllib's RecursionError escape (a traceback)"),
+    Case("policy", "toml-too-deep", _raw(b"x = " + b"[" * 3000 + b"]" * 3000), ("TOML",)),
     Case("policy", "missing-everything", _raw(b"schema = 1\n"), ("policy",)),
 ]
 
 MISSING_FILE_CASES = [
     Case("material", "file-missing", None, ("not found",)),
     Case("csv", "file-missing", None, ("not found",)),
-    Case("campaign", "file-missing", None, ("campaign",), known_gap=(
-        "cli/run.py declares the argument exists=True: Click prints a 5-line usage box")),
+    Case("campaign", "file-missing", None, ("not found",)),
     Case("policy", "file-missing", None, ("not found",)),
 ]
 

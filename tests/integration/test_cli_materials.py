@@ -53,8 +53,10 @@ def test_list_shows_every_material_with_gradient_and_range(database):
     assert lines[0].split()[:3] == ["id", "name", "supplier"]
     rows = {line.split()[0]: line for line in lines[1:]}
     assert sorted(rows) == sorted(p.stem for p in SHIPPED.glob("*.toml"))
-    assert "-0.0075" in rows["maucher-n0075"] and rows["maucher-n0075"].endswith("0-40")
-    assert "+0.0160" in rows["paper-mu043-p016"] and rows["paper-mu043-p016"].endswith("0-35")
+    for material_id, gradient in (("maucher-n0075", "-0.0075"), ("paper-mu043-n016", "-0.0160")):
+        m = load_material(SHIPPED / f"{material_id}.toml")
+        assert gradient in rows[material_id]
+        assert rows[material_id].endswith(f"{m.speed_m_s[0]:g}-{m.speed_m_s[-1]:g}")
 
 
 def test_list_defaults_to_materials_in_the_working_directory(database, monkeypatch):

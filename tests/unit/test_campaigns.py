@@ -13,6 +13,8 @@ import pytest
 import tomli_w
 
 from clutch_judder import campaigns
+from clutch_judder import textfile
+from clutch_judder.textfile import MAX_FILE_BYTES
 from clutch_judder.campaigns import (Campaign, campaign_dry_run_table, driver_to_dict,
                                      load_campaign, settings_to_dict, with_material)
 from clutch_judder.errors import InputError
@@ -503,7 +505,7 @@ materials = ["nope-*"]
 
 def test_toml_syntax_error_has_line(tree):
     exc = expect_error(write(tree, '[campaign]\nname = "x"\nbroken = = 1\n'), None,
-                       "invalid TOML")
+                       "TOML syntax error")
     assert exc.line == 3
     assert "(at line" not in exc.reason
 
@@ -511,12 +513,12 @@ def test_toml_syntax_error_has_line(tree):
 @pytest.mark.parametrize("content, reason", [
     (b"", "empty"),
     (b"   \n\n\t\n", "empty"),
-    (b"# only a comment\n", "empty"),
+    (b"# only a comment\n", "missing required table [campaign]"),
     (b"\xff\xfe[campaign]\n", "not UTF-8"),
     (b'[campaign]\nname = "caf\xe9"\n', "not UTF-8"),
     (b"\x00\x01\x02binary\x00junk", "binary"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
-    (b"PK\x03\x04\x14\x08junk", "invalid TOML"),
+    (b"PK\x03\x04\x14\x08junk", "binary content"),
 ])
 def test_bad_file_content(tree, content, reason):
     expect_error(write(tree, content), None, reason)
@@ -531,19 +533,21 @@ def test_file_over_one_mib_refused_before_parsing(tree, monkeypatch):
     def no_parse(*args, **kwargs):
         raise AssertionError("parsed a file over the size limit")
 
-    monkeypatch.setattr(campaigns.tomllib, "loads", no_parse)
-    path = write(tree, b"# " + b"x" * campaigns.MAX_FILE_BYTES + b"\n")
-    expect_error(path, None, "larger than")
+    monkeypatch.setattr(textfile.tomllib, "loads", no_parse)
+    path = write(tree, b"# " + b"x" * MAX_FILE_BYTES + b"\n")
+    expect_error(path, None, "the limit is")
 
 
 def test_missing_file_and_directory(tree):
-    expect_error(tree / "campaigns" / "absent.toml", None, "no such campaign file")
+    expect_error(tree / "campaigns" / "absent.toml", None, "file not found")
     expect_error(tree / "campaigns", None, "not a regular file")
 
 
 def test_huge_integer_and_deep_nesting(tree):
-    expect_error(write(tree, "[campaign]\nname = " + "9" * 5000 + "\n"), None, "invalid TOML")
-    expect_error(write(tree, "x = " + "[" * 5000 + "]" * 5000 + "\n"), None, "invalid TOML")
+    expect_error(write(tree, "[campaign]\nname = " + "9" * 5000 + "\n"), None,
+                 "TOML cannot be read")
+    expect_error(write(tree, "x = " + "[" * 5000 + "]" * 5000 + "\n"), None,
+                 "TOML cannot be read")
 
 
 def test_duplicate_run_ids_dropped_and_material_separator_rejected(tree):

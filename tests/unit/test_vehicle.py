@@ -12,8 +12,9 @@ import tomli_w
 from clutch_judder.errors import InputError
 from clutch_judder.physics.driveline import build_model
 from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import (MAX_FILE_BYTES, SCHEMA, TABLE_KEYS, Vehicle,
-                                           load_vehicle, reference_vehicle_path)
+from clutch_judder.physics.vehicle import (SCHEMA, TABLE_KEYS, Vehicle, load_vehicle,
+                                           reference_vehicle_path)
+from clutch_judder.textfile import MAX_FILE_BYTES
 
 REFERENCE_TEXT = reference_vehicle_path().read_text(encoding="utf-8")
 REFERENCE_DOC = tomllib.loads(REFERENCE_TEXT)

@@ -12,14 +12,13 @@ import difflib
 import hashlib
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from clutch_judder.errors import InputError
+from clutch_judder.textfile import read_toml
 
-MAX_FILE_BYTES = 1 << 20
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
 # 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
 # the model's powers and products of it would overflow or underflow.
@@ -119,8 +118,7 @@ def load_vehicle(source: str | Path = "reference", overrides: dict | None = None
     overrides raises one ``InputError`` naming the file, the field and the reason.
     """
     path = reference_vehicle_path() if str(source) == "reference" else Path(source)
-    raw_bytes = _read_bytes(path)
-    doc = _parse(path, raw_bytes)
+    raw_bytes, _text, doc = read_toml(path)
     entries = _entries(path, doc)
     applied = []
     for key, value in sorted((overrides or {}).items(), key=lambda item: str(item[0])):
@@ -137,55 +135,6 @@ def load_vehicle(source: str | Path = "reference", overrides: dict | None = None
     return Vehicle(name=doc.get("name", path.stem), si=si,
                    sources={k: s for k, (_v, _u, s) in entries.items()},
                    path=str(path), sha256=digest, overrides=tuple(applied))
-
-
-def _read_bytes(path: Path) -> bytes:
-    """The file's bytes; a missing, irregular or over-sized file is refused before reading."""
-    try:
-        if not path.is_file():
-            reason = "not a regular file" if path.exists() else "vehicle file not found"
-            raise InputError(path, None, reason)
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise InputError(path, None, f"file is {size} bytes; the limit is {MAX_FILE_BYTES}")
-        with path.open("rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read vehicle file ({exc.strerror or exc})") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise InputError(path, None, f"file is larger than the limit of {MAX_FILE_BYTES} bytes")
-    return data
-
-
-_TOML_WHERE = re.compile(r"\s*\((?:at line (\d+), column \d+|at end of document)\)\s*$")
-
-
-def _parse(path: Path, raw: bytes) -> dict:
-    """TOML document of the file; empty, binary, non-UTF-8 or malformed text is refused."""
-    if not raw.strip():
-        raise InputError(path, None, "file is empty")
-    nul = raw.find(b"\x00")
-    if nul >= 0:
-        raise InputError(path, None, f"binary content (NUL byte at offset {nul})",
-                         line=raw.count(b"\n", 0, nul) + 1)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, None, f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
-                                     f"{exc.start})", line=raw.count(b"\n", 0, exc.start) + 1
-                         ) from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        message = str(exc)
-        where = _TOML_WHERE.search(message)
-        line = None
-        if where:
-            line = int(where.group(1)) if where.group(1) else text.count("\n") + 1
-            message = message[:where.start()]
-        raise InputError(path, None, f"TOML syntax error: {message}", line=line) from None
-    except (ValueError, RecursionError) as exc:  # 5000-digit integers, deep nesting
-        raise InputError(path, None, f"TOML cannot be read: {type(exc).__name__}") from None
 
 
 def _entries(path: Path, doc: dict) -> dict:
