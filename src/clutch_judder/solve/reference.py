@@ -37,7 +37,8 @@ from clutch_judder.physics import driveline as dv
 # to 1e-10 m/s and spent 60 % of the steps on them, although such a rate error makes a
 # fraction of a micro-newton through the chain's dampers (<= 2000 N s/m); scaled by 1 m/s
 # the damper force of a rate error stays below the clamp load's own tolerance (rtol F_n)
-# and the scores of the benchmark engagements move by < 3e-6 relative (bench/README.md).
+# and the scores of the benchmark engagements at rtol 1e-6 to 1e-9 move by < 6e-7 relative
+# (3.5e-5 at rtol 1e-5, where the solver is itself 1e-4 off; bench/README.md).
 STATE_SCALE = np.array(
     [1.0] * 7 + [100.0] * 7 + [1e-2, 1.0, 1e-3, 1.0, 1e-4, 1.0] + [1.0] + [1e3] * 5)
 # Forward-difference step of the Jacobian, relative to max(|y|, STATE_SCALE).
