@@ -192,13 +192,16 @@ def _kill(pool: ProcessPoolExecutor) -> None:
 
 
 class DaskExecutor:
-    """Tasks on a dask.distributed cluster (``address`` None = a local cluster).
+    """Tasks on a dask.distributed cluster.
+
+    ``address`` None starts a local cluster of ``jobs`` single-threaded worker processes on
+    loopback (no dashboard); otherwise the scheduler at ``address`` is used as it is.
 
     A worker lost mid-task is retried by Dask and, if it keeps dying, reported by Dask as a
     ``KilledWorker`` exception, which becomes a failed Outcome here.
     """
 
-    def __init__(self, address: str | None = None):
+    def __init__(self, address: str | None = None, jobs: int | None = None):
         try:
             from dask import distributed
         except ImportError:
@@ -206,11 +209,20 @@ class DaskExecutor:
                                     "`pip install 'clutch-judder[dask]'`") from None
         self._distributed = distributed
         self.address = address
+        self.jobs = jobs
+
+    def _client(self):
+        if self.address is not None:
+            return self._distributed.Client(self.address)
+        cluster = self._distributed.LocalCluster(
+            n_workers=self.jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+            host="127.0.0.1", dashboard_address=None)
+        return self._distributed.Client(cluster)
 
     def map_unordered(self, fn: Callable[[T], Any],
                       tasks: Sequence[T]) -> Iterator[tuple[int, Outcome]]:
         call = functools.partial(call_safely, fn)
-        with self._distributed.Client(self.address) as client:
+        with self._client() as client:
             futures = client.map(call, list(tasks), pure=False)
             index_of = {future.key: i for i, future in enumerate(futures)}
             try:
@@ -232,7 +244,7 @@ def make_executor(jobs: int | None = None, backend: str = "process",
         raise InputError(None, "backend", f"unknown executor {backend!r}; "
                          f"choose one of {', '.join(BACKENDS)}")
     if backend == "dask":
-        return DaskExecutor(address)
+        return DaskExecutor(address, jobs)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise InputError(None, "jobs", f"must be at least 1, got {jobs}")

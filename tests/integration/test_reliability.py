@@ -117,3 +117,11 @@ def test_two_jobs_give_the_same_bits_as_one(reference_archive, tmp_path):
     result = invoke("run", QUICK, "--jobs", "2", "--out", tmp_path)
     assert result.exit_code == 0, result.output
     assert_same_archive(archive_dir_of(result.stdout), reference_archive)
+
+
+def test_the_dask_backend_gives_the_same_bits_as_the_process_pool(reference_archive, tmp_path):
+    """A local dask.distributed cluster (loopback only) runs the same archive."""
+    pytest.importorskip("dask.distributed")
+    result = invoke("run", QUICK, "--backend", "dask", "--jobs", "2", "--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    assert_same_archive(archive_dir_of(result.stdout), reference_archive)
