@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import sys
 import signal
 import threading
 import time
@@ -129,11 +130,9 @@ def test_make_executor_choices():
         make_executor(2, backend="threads")
 
 
-def test_dask_backend_without_dask_is_a_clear_error():
-    try:
-        import dask.distributed  # noqa: F401
-    except ImportError:
-        with pytest.raises(ClutchJudderError, match="pip install"):
-            make_executor(2, backend="dask")
-    else:
-        pytest.skip("dask is installed")
+def test_dask_backend_without_dask_is_a_clear_error(monkeypatch):
+    # None in sys.modules makes the import fail as if dask were not installed
+    monkeypatch.setitem(sys.modules, "dask", None)
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(ClutchJudderError, match="pip install"):
+        make_executor(2, backend="dask")
