@@ -90,7 +90,7 @@ def cases(quick: bool) -> list[Case]:
     """The reference first, then the rows of the table."""
     ref = Case("reference (n008, 5 s, rtol 1e-7)", tolerance_row=True)
     tol = {r: Case(f"rtol {r:.0e}", settings=tolerance_settings(r), tolerance_row=True)
-           for r in (1e-6, 1e-8, TIGHTEST_RTOL)}
+           for r in (1e-5, 1e-6, 1e-8, TIGHTEST_RTOL)}
     hasty = Case("hasty 1.5 s release", driver=HASTY)
     if quick:
         return [ref, tol[1e-6], tol[TIGHTEST_RTOL], hasty]
@@ -140,7 +140,8 @@ def run_campaign_case(jobs: int, repeats: int) -> Result:
 
 
 def _fmt(value: float, spec: str) -> str:
-    return "nan" if not math.isfinite(value) else format(value, spec)
+    width = int(spec.split(".")[0] or 0)
+    return f"{'nan':>{width}s}" if not math.isfinite(value) else format(value, spec)
 
 
 def print_speed_table(results: list[Result], reference_s: float) -> None:
@@ -226,12 +227,18 @@ def main(argv: list[str] | None = None) -> int:
         for case in cases(args.quick):
             results.append(run_case(case, vehicle, repeats))
             print(f"  {case.label}: {results[-1].best_s:.2f} s", file=sys.stderr, flush=True)
+        # Time the reference again at the end, so that a burst of load on a shared machine
+        # at the start does not skew every ratio: its time is the best of both batches.
+        again = run_case(cases(args.quick)[0], vehicle, repeats)
+        results[0].best_s = min(results[0].best_s, again.best_s)
+        results[0].cpu_s = min(results[0].cpu_s, again.cpu_s)
     if not (args.quick or args.no_campaign):
         for jobs in (1, 2):
             results.append(run_campaign_case(jobs, args.campaign_repeats))
             print(f"  {results[-1].label}: {results[-1].best_s:.2f} s", file=sys.stderr,
                   flush=True)
-    print(f"best of {repeats} per engagement; ratio = time / reference time")
+    print(f"best of {repeats} per engagement (the reference: of {2 * repeats}, first and last); "
+          "ratio = wall time / reference wall time")
     print_speed_table(results, results[0].best_s)
     print_accuracy_table(results)
     if args.dump:
