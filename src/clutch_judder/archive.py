@@ -25,7 +25,6 @@ import json
 import math
 import os
 import re
-import secrets
 import subprocess
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -38,6 +37,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import clutch_judder
+from clutch_judder.atomicfile import (atomic_file, atomic_write_text, fsync_dir,  # noqa: F401
+                                      remove_stale_temp_files)
 from clutch_judder.errors import ArchiveError
 
 ARCHIVE_SCHEMA_VERSION = 1
@@ -196,38 +197,6 @@ def _metadata_bytes(metadata: Mapping[str, Any] | None) -> dict[bytes, bytes]:
 
 # ------------------------------------------------------------------------------ atomic writing
 
-def _fsync_dir(directory: Path) -> None:
-    with contextlib.suppress(OSError):  # not supported on every platform / file system
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-@contextlib.contextmanager
-def _atomic_file(path: str | Path) -> Iterator[Any]:
-    """Yield a binary file; on success it is fsync'ed and atomically replaces ``path``.
-
-    On any exception (including KeyboardInterrupt) the temporary file is removed and the
-    previous ``path``, if any, is left untouched.
-    """
-    path = Path(path)
-    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
 def _as_table(table_or_df: pa.Table | pd.DataFrame) -> pa.Table:
     if isinstance(table_or_df, pd.DataFrame):
         return pa.Table.from_pandas(table_or_df, preserve_index=False)
@@ -246,29 +215,10 @@ def atomic_write_parquet(table_or_df: pa.Table | pd.DataFrame, path: str | Path,
     ``metadata`` (plain JSON data) is stored as the ``clutch_judder`` key-value metadata.
     """
     table = _with_metadata(_as_table(table_or_df), metadata)
-    with _atomic_file(path) as handle:
+    with atomic_file(path) as handle:
         pq.write_table(table, handle, compression=PARQUET_COMPRESSION)
     return Path(path)
 
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
-    with _atomic_file(path) as handle:
-        handle.write(text.encode("utf-8"))
-    return Path(path)
-
-
-def remove_stale_temp_files(directory: str | Path) -> list[Path]:
-    """Delete temporary files left by writes that were killed before ``os.replace``."""
-    removed = []
-    for tmp in Path(directory).glob(".*.tmp"):
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-            removed.append(tmp)
-    return removed
-
-
-# ------------------------------------------------------------------------------- paths and rows
 
 def validate_run_id(run_id: Any) -> str:
     """Return ``run_id`` if it is safe to use in a file name, else raise ArchiveError."""
@@ -576,7 +526,7 @@ class ArchiveWriter:
         """Write the consolidated ``timeseries.parquet`` (one row group per run, planned order),
         ``materials.parquet`` and ``results.parquet``; returns the archive directory."""
         schema = TIMESERIES_SCHEMA.with_metadata(_metadata_bytes(self.provenance))
-        with _atomic_file(self.directory / TIMESERIES_NAME) as handle:
+        with atomic_file(self.directory / TIMESERIES_NAME) as handle:
             with pq.ParquetWriter(handle, schema, compression=PARQUET_COMPRESSION) as out:
                 for run_id in self.planned_run_ids:
                     path = run_file(self.directory, run_id, "timeseries")

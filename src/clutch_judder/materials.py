@@ -15,9 +15,7 @@ import fnmatch
 import hashlib
 import io
 import math
-import os
 import re
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -26,6 +24,7 @@ from typing import NoReturn
 
 import tomli_w
 
+from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
 from clutch_judder.textfile import MAX_FILE_BYTES, decode_text, parse_toml, read_limited
 from clutch_judder.physics.friction import FrictionCurve
@@ -384,17 +383,7 @@ def write_material(material: Material, path: str | Path, overwrite: bool = False
         raise InputError(path, None, "file exists; refusing to overwrite it")
     text = material_to_toml(material)
     material_from_mapping(tomllib.loads(text), path, text=text, stem=path.stem)  # validate
-    data = text.encode("utf-8")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, text)
     return path
 
 

@@ -10,8 +10,6 @@ same archive renders to the same bytes.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 
@@ -20,6 +18,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import detrend
 
+from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.archive import read_archive
 from clutch_judder.report import figures
 from clutch_judder.scoring import ScoringSettings
@@ -179,7 +178,7 @@ def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame) -> dict:
     }
 
 
-def _provenance_rows(provenance: dict) -> list[tuple[str, str]]:
+def provenance_rows(provenance: dict) -> list[tuple[str, str]]:
     keys = ("tool_version", "git_revision", "created_utc", "schema_version",
             "campaign_sha256", "vehicle_sha256")
     rows = [(key, _text(provenance.get(key))) for key in keys if key in provenance]
@@ -201,7 +200,7 @@ def build_context(archive, spectra: dict | None = None) -> dict:
         _text(results["campaign"].iloc[0]) if len(results) else "")
     return {
         "campaign": _text(campaign),
-        "provenance": _provenance_rows(provenance),
+        "provenance": provenance_rows(provenance),
         "campaign_toml": _text(provenance.get("campaign_toml")),
         "band_hz": band_hz,
         "n_runs": len(results), "n_ok": int((results["status"] == "ok").sum()),
@@ -218,7 +217,7 @@ def build_context(archive, spectra: dict | None = None) -> dict:
 
 # --- rendering ----------------------------------------------------------------------------
 
-def _environment() -> jinja2.Environment:
+def environment() -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.PackageLoader("clutch_judder.report", "templates"),
         autoescape=True, undefined=jinja2.StrictUndefined,
@@ -227,21 +226,7 @@ def _environment() -> jinja2.Environment:
 
 def render_html(context: dict) -> str:
     """The report HTML for a context from ``build_context``."""
-    return _environment().get_template("campaign.html.j2").render(**context)
-
-
-def _write_atomically(text: str, out_path: Path) -> None:
-    fd, tmp_name = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.name}.",
-                                    suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, out_path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    return environment().get_template("campaign.html.j2").render(**context)
 
 
 def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None,
@@ -260,5 +245,5 @@ def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None 
     archive_dir = Path(archive_dir)
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
     html = render_html(build_context(read_archive(archive_dir), spectra))
-    _write_atomically(html, out)
+    atomic_write_text(out, html)
     return out

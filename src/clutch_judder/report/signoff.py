@@ -19,8 +19,9 @@ import matplotlib.style
 
 from clutch_judder.archive import read_archive
 from clutch_judder.report import figures
-from clutch_judder.report.render import (_environment, _provenance_rows, _write_atomically,
-                                         takeup_spectrum, takeup_window)
+from clutch_judder.atomicfile import atomic_write_text
+from clutch_judder.report.render import (environment, provenance_rows, takeup_spectrum,
+                                         takeup_window)
 
 REPORT_NAME = "signoff.html"
 _BAR_HEIGHT_IN = 0.22
@@ -178,7 +179,7 @@ def build_signoff_context(archive, outcome, band_hz: tuple[float, float]) -> dic
         "worst_run": worst or "", "worst": _worst_figures(archive, results, worst, band_hz),
         "n_runs": len(results),
         "n_material_runs": int((results["material"] == outcome.material.id).sum()),
-        "provenance": _provenance_rows(provenance),
+        "provenance": provenance_rows(provenance),
         "campaign": str(provenance.get("campaign", "")),
         "campaign_toml": str(provenance.get("campaign_toml", "")),
     }
@@ -186,7 +187,7 @@ def build_signoff_context(archive, outcome, band_hz: tuple[float, float]) -> dic
 
 def render_signoff_html(context: dict) -> str:
     """The sign-off HTML for a context from ``build_signoff_context``."""
-    return _environment().get_template("signoff.html.j2").render(**context)
+    return environment().get_template("signoff.html.j2").render(**context)
 
 
 def render_signoff_report(archive_dir: str | Path, outcome, band_hz: tuple[float, float],
@@ -196,5 +197,5 @@ def render_signoff_report(archive_dir: str | Path, outcome, band_hz: tuple[float
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
     html = render_signoff_html(build_signoff_context(read_archive(archive_dir), outcome,
                                                      tuple(band_hz)))
-    _write_atomically(html, out)
+    atomic_write_text(out, html)
     return out
