@@ -21,6 +21,7 @@ handled once, by the parent.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import multiprocessing
 import os
@@ -211,13 +212,18 @@ class DaskExecutor:
         self.address = address
         self.jobs = jobs
 
+    @contextlib.contextmanager
     def _client(self):
+        """A client of the given scheduler, or of a local cluster closed with it."""
         if self.address is not None:
-            return self._distributed.Client(self.address)
-        cluster = self._distributed.LocalCluster(
-            n_workers=self.jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-            host="127.0.0.1", dashboard_address=None)
-        return self._distributed.Client(cluster)
+            with self._distributed.Client(self.address) as client:
+                yield client
+            return
+        with self._distributed.LocalCluster(
+                n_workers=self.jobs or os.cpu_count() or 1, threads_per_worker=1,
+                processes=True, host="127.0.0.1", dashboard_address=None) as cluster, \
+                self._distributed.Client(cluster) as client:
+            yield client
 
     def map_unordered(self, fn: Callable[[T], Any],
                       tasks: Sequence[T]) -> Iterator[tuple[int, Outcome]]:
