@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import importlib
-
 import typer
+
+from clutch_judder.cli import materials, regress, report, run, signoff, simulate
 
 app = typer.Typer(
     name="clutch-judder",
@@ -13,34 +13,12 @@ app = typer.Typer(
     pretty_exceptions_show_locals=False,
     add_completion=False,
 )
-
-# (module, attribute, name): a Typer sub-app or a command function.
-_COMMANDS = [
-    ("simulate", "simulate", "simulate"),
-    ("run", "run", "run"),
-    ("report", "report", "report"),
-    ("materials", "app", "materials"),
-    ("signoff", "signoff", "signoff"),
-    ("regress", "regress", "regress"),
-]
-
-
-def _register() -> None:
-    for module_name, attr, name in _COMMANDS:
-        try:
-            module = importlib.import_module(f"clutch_judder.cli.{module_name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"clutch_judder.cli.{module_name}":
-                continue  # command not built yet
-            raise
-        obj = getattr(module, attr)
-        if isinstance(obj, typer.Typer):
-            app.add_typer(obj, name=name)
-        else:
-            app.command(name=name)(obj)
-
-
-_register()
+app.command(name="run")(run.run)
+app.command(name="report")(report.report)
+app.command(name="simulate")(simulate.simulate)
+app.add_typer(materials.app, name="materials")
+app.command(name="signoff")(signoff.signoff)
+app.command(name="regress")(regress.regress)
 
 if __name__ == "__main__":
     app()
