@@ -25,11 +25,20 @@ _SHADE = {"color": "tab:orange", "alpha": 0.15, "lw": 0}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
+# Fixed margins [in] instead of constrained layout, whose solver was 40 % of a report's time.
+_MARGIN_IN = {"left": 0.95, "right": 0.2, "bottom": 0.55, "top": 0.4}
+
+
 def _new_figure(size_in: tuple[float, float], nrows: int = 1,
                 sharex: bool = False) -> tuple[Figure, np.ndarray]:
     """A figure with ``nrows`` stacked axes, sized in inches, on an Agg canvas."""
-    fig = Figure(figsize=size_in, dpi=DPI, layout="constrained")
+    fig = Figure(figsize=size_in, dpi=DPI)
     FigureCanvasAgg(fig)
+    width_in, height_in = size_in
+    fig.subplots_adjust(left=_MARGIN_IN["left"] / width_in,
+                        right=1.0 - _MARGIN_IN["right"] / width_in,
+                        bottom=_MARGIN_IN["bottom"] / height_in,
+                        top=1.0 - _MARGIN_IN["top"] / height_in, hspace=0.12)
     axes = fig.subplots(nrows, 1, sharex=sharex, squeeze=False)[:, 0]
     for ax in axes:
         ax.grid(True, lw=0.5, alpha=0.5)
@@ -86,7 +95,7 @@ def time_history(ts_one_run: pd.DataFrame, takeup_start_s: float, lockup_time_s:
     ax_disc.plot(t_s, engine_rpm, lw=0.8, color="0.7", label="flywheel")
     ax_disc.plot(t_s, ts_one_run["disc_speed_rpm"], lw=1.0, color="tab:purple", label="disc")
     ax_disc.set_ylabel("disc [rpm]")
-    ax_disc.legend(loc="best", fontsize="small")
+    ax_disc.legend(loc="lower right", fontsize="small")  # "best" scans every point: slow
     ax_clamp.plot(t_s, ts_one_run["clamp_load_n"], lw=1.0, color="tab:green")
     ax_clamp.set_ylabel("clamp load [N]")
     ax_accel.plot(t_s, ts_one_run["vehicle_accel_m_s2"], lw=0.8, color="tab:red")
