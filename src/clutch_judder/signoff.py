@@ -451,7 +451,7 @@ def _completed(runs: pd.DataFrame) -> CriterionResult:
     if runs.empty:
         detail = "the material has no runs in the results"
     return CriterionResult(RUNS_COMPLETED, "Every run of the material simulated", "status",
-                           "== ok", "", float(len(failed)), run_id,
+                           "== 0", "failed runs", float(len(failed)), run_id,
                            len(failed) == 0 and not runs.empty, detail,
                            "a sign-off passes on evidence: a run that failed shows nothing",
                            len(runs))
