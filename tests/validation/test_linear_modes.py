@@ -71,27 +71,22 @@ def _free_vibration(model, driver, mode: int, shape, duration_s: float):
     return sol.t, sol.y
 
 
-@pytest.mark.parametrize("mode_index", [2, 3])   # two rigid-body modes come first
-def test_slipping_free_vibration_matches_eigenfrequency(mode_index):
-    model = _model()
-    freqs, shapes = _modes(model.driveline, locked=False)
-    t, y = _free_vibration(model, HELD_PRESSED, dv.SLIP, shapes[:, mode_index],
-                           duration_s=40.0 / freqs[mode_index])
-    twist = y[dv.TH + 5] - y[dv.TH + 6]          # the tyres: moves in both modes
-    if mode_index == 3:
-        twist = y[dv.TH + 2] - y[dv.TH + 3]
-    measured = _zero_crossing_frequency_hz(t, twist - twist.mean())
-    assert measured == pytest.approx(freqs[mode_index], rel=0.01)
+# (clutch locked?, mode index, the twist that moves in that mode): slipping has two rigid-body
+# modes (engine alone, driveline alone), locked has one.
+CASES = [(False, 2, "tyres"), (False, 3, "gearbox"), (True, 1, "tyres"), (True, 2, "gearbox")]
+TWIST_DOFS = {"tyres": (5, 6), "gearbox": (2, 3)}
 
 
-@pytest.mark.parametrize("mode_index", [1, 2])    # one rigid-body mode when locked
-def test_locked_free_vibration_matches_eigenfrequency(mode_index):
+@pytest.mark.parametrize("locked, mode_index, twist", CASES)
+def test_free_vibration_matches_eigenfrequency(locked, mode_index, twist):
     model = _model()
-    freqs, shapes = _modes(model.driveline, locked=True)
-    t, y = _free_vibration(model, HELD_RELEASED, dv.STUCK, shapes[:, mode_index],
+    freqs, shapes = _modes(model.driveline, locked=locked)
+    driver, mode = (HELD_RELEASED, dv.STUCK) if locked else (HELD_PRESSED, dv.SLIP)
+    t, y = _free_vibration(model, driver, mode, shapes[:, mode_index],
                            duration_s=40.0 / freqs[mode_index])
-    twist = y[dv.TH + 5] - y[dv.TH + 6] if mode_index == 1 else y[dv.TH + 2] - y[dv.TH + 3]
-    measured = _zero_crossing_frequency_hz(t, twist - twist.mean())
+    a, b = TWIST_DOFS[twist]
+    angle = y[dv.TH + a] - y[dv.TH + b]
+    measured = _zero_crossing_frequency_hz(t, angle - angle.mean())
     assert measured == pytest.approx(freqs[mode_index], rel=0.01)
 
 
