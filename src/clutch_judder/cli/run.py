@@ -8,7 +8,6 @@ are kept; the message says how to resume).
 
 from __future__ import annotations
 
-import math
 import shlex
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campa
 from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
 from clutch_judder.errors import InputError
 from clutch_judder.executor import BACKENDS
+from clutch_judder.report.render import format_number
 
 DEFAULT_OUT = Path("reports")
 EXIT_INTERRUPTED = 130
@@ -37,14 +37,6 @@ def format_table(rows: list[list[str]]) -> str:
                      for row in rows)
 
 
-def format_number(value, fmt: str) -> str:
-    """``fmt`` applied to a finite number, ``-`` for NaN / missing."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return "-"
-    return fmt.format(number) if math.isfinite(number) else "-"
-
 
 def dry_run_text(campaign: Campaign) -> str:
     """The expanded run matrix of ``run --dry-run``."""
@@ -62,7 +54,7 @@ def summary_text(results) -> str:
     body = []
     for _, row in results.iterrows():
         if row["status"] == "ok":
-            cells = [format_number(row[col], fmt) for _, col, fmt in SUMMARY_COLUMNS]
+            cells = [format_number(row[col], fmt, missing="-") for _, col, fmt in SUMMARY_COLUMNS]
             body.append([row["run_id"], *cells, row["verdict"] or "not scored"])
         else:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),

@@ -108,12 +108,13 @@ def _campaign_band_hz(provenance: dict) -> tuple[float, float]:
 
 # --- context ------------------------------------------------------------------------------
 
-def _number(value, fmt: str) -> str:
+def format_number(value, fmt: str, missing: str = "–") -> str:
+    """``fmt`` applied to a finite number; ``missing`` for NaN or a non-number."""
     try:
         number = float(value)
     except (TypeError, ValueError):
-        return "–"
-    return fmt.format(number) if math.isfinite(number) else "–"
+        return missing
+    return fmt.format(number) if math.isfinite(number) else missing
 
 
 def _text(value) -> str:
@@ -124,7 +125,7 @@ def _text(value) -> str:
 
 def _summary_row(row: pd.Series) -> dict:
     ok = row["status"] == "ok"
-    cells = [_number(row.get(col), fmt) if ok else "–" for _, col, fmt, _ in SUMMARY_COLUMNS]
+    cells = [format_number(row.get(col), fmt) if ok else "–" for _, col, fmt, _ in SUMMARY_COLUMNS]
     if ok and not np.isfinite(float(row.get("lockup_time_s", math.nan))):
         cells[-1] = "no lock-up"
     return {"run_id": _text(row["run_id"]), "material": _text(row["material"]),
