@@ -31,6 +31,7 @@ from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
 from clutch_judder.textfile import read_toml
 from clutch_judder.physics.driver import SHAPES, DriverProfile
+from clutch_judder.physics.vehicle import load_vehicle
 from clutch_judder.scoring import ScoringSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -554,14 +555,7 @@ def _check_durations(ctx: _Context, blocks: list[_Block], drivers: dict,
 # --------------------------------------------------------------------------- vehicle
 
 def _validate_vehicle(ctx: _Context, source: str, base: tuple, variants: dict) -> None:
-    """Load the vehicle with the campaign's overrides, then with each variant's on top.
-
-    Skipped while the vehicle loader does not exist yet (the runs would then fail).
-    """
-    try:
-        from clutch_judder.physics.vehicle import load_vehicle
-    except ImportError:
-        return
+    """Load the vehicle with the campaign's overrides, then with each variant's on top."""
     checks = [(("vehicle", "overrides") if base else ("vehicle",), base, base)]
     checks += [(("variants", name), base + own, own) for name, own in variants.items() if own]
     for where, overrides, own in checks:

@@ -73,13 +73,9 @@ class ScoringSettings:
 
     Attributes:
         band_hz: judder band (low, high) [Hz]; the paper's 5-20 Hz by default.
-        primary_signal: time-history column scored for the headline amplitude.
-        secondary_signal: second scored column (gearbox input speed).
     """
 
     band_hz: tuple[float, float] = (5.0, 20.0)
-    primary_signal: str = "vehicle_accel_m_s2"
-    secondary_signal: str = "gearbox_speed_rpm"
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,8 @@ BOUNDS = ("min", "max")
 RUNS_COMPLETED = "runs-completed"
 EXTRAPOLATION = "extrapolation"
 
-TOP_KEYS = ("schema", "policy", "criteria", "extrapolation", "regression")
+TOP_REQUIRED = ("schema", "policy", "criteria", "extrapolation")
+TOP_OPTIONAL = ("regression",)
 POLICY_KEYS = ("name", "version", "description")
 CRITERION_REQUIRED = ("id", "title", "column", "bound", "threshold", "unit", "basis")
 CRITERION_OPTIONAL = ("subtract", "reference", "floor", "drivers", "per_driver")
@@ -344,8 +345,7 @@ def load_policy(path: str | Path | None = None) -> Policy:
     path = Path(path) if path is not None else default_policy_path()
     data, text, doc = read_toml(path)
     ctx = _Ctx(path, text)
-    _check_keys(ctx, doc, "", ("schema", "policy", "criteria", "extrapolation"),
-                ("regression",))
+    _check_keys(ctx, doc, "", TOP_REQUIRED, TOP_OPTIONAL)
     if doc["schema"] != POLICY_SCHEMA or isinstance(doc["schema"], bool):
         raise ctx.error("schema", f"unsupported schema {doc['schema']!r}; this tool reads "
                                   f"{POLICY_SCHEMA}", "schema")

@@ -5,8 +5,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import pickle
-import sys
-import types
 from pathlib import Path
 
 import pytest
@@ -14,6 +12,7 @@ import tomli_w
 
 from clutch_judder import campaigns
 from clutch_judder import textfile
+from clutch_judder.physics.vehicle import load_vehicle as real_load_vehicle
 from clutch_judder.textfile import MAX_FILE_BYTES
 from clutch_judder.campaigns import (Campaign, campaign_dry_run_table, driver_to_dict,
                                      load_campaign, settings_to_dict, with_material)
@@ -69,9 +68,7 @@ def fake_vehicle(monkeypatch):
                 raise InputError("reference.toml", key, "must be positive")
         return object()
 
-    module = types.ModuleType("clutch_judder.physics.vehicle")
-    module.load_vehicle = load_vehicle
-    monkeypatch.setitem(sys.modules, "clutch_judder.physics.vehicle", module)
+    monkeypatch.setattr(campaigns, "load_vehicle", load_vehicle)
     return calls
 
 
@@ -217,12 +214,6 @@ def test_vehicle_is_validated_per_variant(tree, fake_vehicle):
     assert ("reference", {"driveline.gear_ratio": 3.89}) in fake_vehicle
 
 
-def test_vehicle_validation_skipped_without_loader(tree, monkeypatch):
-    monkeypatch.setitem(sys.modules, "clutch_judder.physics.vehicle", None)
-    doc = mutated(lambda d: d["variants"]["low"].update({"no.such_key": 1.0}))
-    assert load_campaign(write(tree, doc)).runs
-
-
 def test_vehicle_path_resolved_relative_to_campaign(tree):
     (tree / "campaigns" / "truck.toml").write_text("# vehicle\n")
     doc = mutated(lambda d: d["vehicle"].__setitem__("file", "truck.toml"))
@@ -309,8 +300,8 @@ CASES = [
      ("expected an array",)),
     ("band-item-string", _set("scoring", "band_hz", [5.0, "x"]), "scoring.band_hz[1]",
      ("expected a number",)),
-    ("empty-signal", _set("scoring", "primary_signal", ""), "scoring.primary_signal",
-     ("empty",)),
+    ("signal-is-not-a-setting", _set("scoring", "primary_signal", "x"),
+     "scoring.primary_signal", ("unknown key",)),
     ("throttle-high", _set("drivers", "normal", "throttle", 1.5), "drivers.normal.throttle",
      ("[0, 1]",)),
     ("throttle-negative", _set("drivers", "normal", "throttle", -0.1),
@@ -676,6 +667,6 @@ def _load_with_stand_in(name: str, tmp_path: Path) -> Campaign:
 def test_shipped_campaign_with_real_materials_and_vehicle(name, monkeypatch):
     if not _shipped_materials_present(name):
         pytest.skip(f"materials/ does not hold every material {name}.toml names yet")
-    monkeypatch.delitem(sys.modules, "clutch_judder.physics.vehicle", raising=False)
+    monkeypatch.setattr(campaigns, "load_vehicle", real_load_vehicle)
     campaign = load_campaign(REPO / "campaigns" / f"{name}.toml")
     assert campaign.runs and all(r.material.path is not None for r in campaign.runs)

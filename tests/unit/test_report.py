@@ -15,7 +15,7 @@ import pytest
 from clutch_judder.errors import ArchiveError
 from clutch_judder.report import figures
 from clutch_judder.report.render import (
-    _campaign_band_hz, render_campaign_report, takeup_window, window_spectrum,
+    _campaign_band_hz, render_campaign_report, takeup_spectrum, takeup_window,
 )
 from tests.fixtures_archive import (
     FAILURE_REASON, JUDDER_FREQUENCY_HZ, write_synthetic_archive,
@@ -206,20 +206,16 @@ def test_missing_archive_is_an_archive_error(tmp_path):
 
 # --- helpers -----------------------------------------------------------------------------
 
-def test_window_spectrum_finds_a_sine_on_a_ramp():
+def test_report_spectrum_is_the_scorers_and_finds_a_sine_on_a_ramp():
     rate_hz, amplitude = 500.0, 0.4
     t_s = np.arange(0.0, 4.0, 1.0 / rate_hz)
-    signal = 2.0 * t_s + amplitude * np.sin(2 * np.pi * 7.25 * t_s)
-    freq_hz, amp, dominant_hz = window_spectrum(t_s, signal, (5.0, 20.0))
+    window = pd.DataFrame({"time_s": t_s,
+                           "vehicle_accel_m_s2": 2.0 * t_s
+                           + amplitude * np.sin(2 * np.pi * 7.25 * t_s)})
+    freq_hz, amp, dominant_hz = takeup_spectrum(window, (5.0, 20.0), math.nan)
     assert dominant_hz == pytest.approx(7.25, abs=0.25)
     assert amp.max() == pytest.approx(amplitude, rel=0.15)
-    assert freq_hz[-1] == pytest.approx(rate_hz / 2)
-
-
-def test_window_spectrum_without_band_bins_has_no_dominant_frequency():
-    t_s = np.arange(0.0, 1.0, 0.01)
-    assert math.isnan(window_spectrum(t_s, np.sin(t_s), (200.0, 300.0))[2])
-    assert math.isnan(window_spectrum(t_s[:2], t_s[:2], (5.0, 20.0))[2])
+    assert freq_hz.size == amp.size
 
 
 def test_takeup_window_runs_to_the_end_without_lockup():

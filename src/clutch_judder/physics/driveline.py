@@ -47,7 +47,6 @@ TH, W = 0, 7
 YB, VB, XP, VP, XC, VC, UF = 14, 15, 16, 17, 18, 19, 20
 E_ENG, E_FRIC, E_VISC, E_HYST, E_ROAD = 21, 22, 23, 24, 25
 N_STATES = 26
-DOF_NAMES = ("engine", "disc", "hub", "gearbox", "differential", "wheels", "vehicle")
 
 
 @dataclass(frozen=True)

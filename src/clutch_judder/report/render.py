@@ -16,12 +16,11 @@ from pathlib import Path
 import jinja2
 import numpy as np
 import pandas as pd
-from scipy.signal import detrend
 
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.archive import read_archive
 from clutch_judder.report import figures
-from clutch_judder.scoring import ScoringSettings
+from clutch_judder.scoring import ScoringSettings, band_spectrum
 
 REPORT_NAME = "report.html"
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
@@ -39,27 +38,6 @@ SUMMARY_COLUMNS = (
 
 # --- spectra --------------------------------------------------------------------------------
 
-def window_spectrum(time_s, signal, band_hz: tuple[float, float]):
-    """Single-sided amplitude spectrum of ``signal`` sampled at ``time_s`` [s].
-
-    Linear detrend, Hann window, rfft; amplitude is scaled so a sine of amplitude A shows
-    a peak of about A. Returns ``(freq_hz, amp, dominant_hz)`` where ``dominant_hz`` is the
-    frequency of the largest amplitude inside ``band_hz`` [Hz] (NaN if the band holds no bin).
-    Stand-in for ``scoring.band_spectrum``.
-    """
-    time_s = np.asarray(time_s, float)
-    signal = np.asarray(signal, float)
-    if time_s.size < 4:
-        return np.zeros(0), np.zeros(0), math.nan
-    step_s = float(np.median(np.diff(time_s)))
-    window = np.hanning(signal.size)
-    amp = 2.0 * np.abs(np.fft.rfft(detrend(signal) * window)) / window.sum()
-    freq_hz = np.fft.rfftfreq(signal.size, step_s)
-    in_band = (freq_hz >= band_hz[0]) & (freq_hz <= band_hz[1])
-    dominant_hz = float(freq_hz[in_band][np.argmax(amp[in_band])]) if in_band.any() else math.nan
-    return freq_hz, amp, dominant_hz
-
-
 def as_spectrum_triplet(spectrum) -> tuple[np.ndarray, np.ndarray, float]:
     """``(freq_hz, amp, dominant_hz)`` from a triplet or a ``scoring.BandSpectrum``."""
     if hasattr(spectrum, "frequency_hz"):
@@ -70,17 +48,10 @@ def as_spectrum_triplet(spectrum) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
-    """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``.
-
-    Uses ``scoring.band_spectrum`` (the same detrending as the score) when it exists, else
-    the local ``window_spectrum``.
-    """
+    """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``,
+    by ``scoring.band_spectrum`` (the same detrending as the score)."""
     time_s = window["time_s"].to_numpy(float)
     signal = window[SPECTRUM_SIGNAL].to_numpy(float)
-    try:
-        from clutch_judder.scoring import band_spectrum
-    except ImportError:
-        return window_spectrum(time_s, signal, band_hz)
     lockup = lockup_time_s if np.isfinite(lockup_time_s) else None
     return as_spectrum_triplet(band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup))
 
