@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 
-from clutch_judder.engagement import SimulationSettings
+from clutch_judder.engagement import SOLVERS, SimulationSettings
 from clutch_judder.errors import InputError
 from clutch_judder.textfile import read_toml
 from clutch_judder.physics.driver import SHAPES, DriverProfile
@@ -443,8 +443,11 @@ def _parse_drivers(ctx: _Context, doc: dict) -> dict[str, DriverProfile]:
 
 def _parse_simulation(ctx: _Context, table: Any, where: Field,
                       base: SimulationSettings) -> SimulationSettings:
-    settings = dataclasses.replace(base, **_dataclass_kwargs(ctx, SimulationSettings, table,
-                                                              where))
+    kwargs = _dataclass_kwargs(ctx, SimulationSettings, table, where)
+    if kwargs.get("solver", base.solver) not in SOLVERS:
+        raise ctx.error(where + ("solver",), f"must be one of {', '.join(SOLVERS)}, "
+                        f"got {kwargs['solver']!r}")
+    settings = dataclasses.replace(base, **kwargs)
     if settings.rtol >= 1.0:
         raise ctx.error(where + ("rtol",), f"must be below 1, got {settings.rtol:g}")
     return settings

@@ -2,7 +2,9 @@
 
 The vehicle starts at rest in first gear with the pedal held at the driver's initial travel,
 the engine at its governed idle and the actuation chain in static equilibrium; the run
-integrates the model of ``physics.driveline`` with the reference solver.
+integrates the model of ``physics.driveline`` with the solver that ``SimulationSettings.solver``
+names: ``"reference"`` (scipy's Radau on the Python right-hand side, the oracle) or
+``"fast"`` (compiled, solve/fast.py). Both return the same ``Trajectory``.
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ from clutch_judder.errors import SimulationError
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.solve.reference import SolverStats, integrate
+from clutch_judder.solve import reference
+from clutch_judder.solve.trajectory import SolverStats, Trajectory
 
 RPM_PER_RAD_S = 30.0 / math.pi
+SOLVERS = ("reference", "fast")
 
 # The columns of an engagement's time histories, in order (units in the names).
 COLUMNS = (
@@ -40,12 +44,19 @@ class SimulationSettings:
         output_rate_hz: sample rate of the stored time histories [Hz].
         rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
             for a state of unit magnitude and is scaled per state (solve/reference.py).
+        solver: the integrator, one of ``SOLVERS``; the fast solver sets its own
+            tolerances (solve/fast.py) and ignores rtol and atol.
     """
 
     duration_s: float = 6.0
     output_rate_hz: float = 1000.0
     rtol: float = 1e-7
     atol: float = 1e-8
+    solver: str = "reference"
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r}; expected one of {SOLVERS}")
 
 
 @dataclass
@@ -97,13 +108,23 @@ def simulate(vehicle, curve: FrictionCurve, driver: DriverProfile,
     dt = 1.0 / settings.output_rate_hz
     t_out = np.arange(0.0, settings.duration_s + 0.5 * dt, dt)
     start = time.perf_counter()
-    traj = integrate(model, driver, y0, settings.duration_s, t_out, settings.rtol, settings.atol)
+    traj = _integrate(settings, model, driver, y0, t_out)
     wall = time.perf_counter() - start
-    ts = _signals(traj, model, driver)
+    ts = _timeseries(traj, model, driver)
     return Engagement(
         timeseries=ts, takeup_start_s=_first(ts, ts["clamp_load_n"] > 0.0),
         lockup_time_s=_final_lockup(traj.switches), switches=traj.switches,
         solver_stats=traj.stats, energy_j=energy_balance(traj, model, y0), wall_time_s=wall)
+
+
+def _integrate(settings: SimulationSettings, model: dv.Model, driver: DriverProfile,
+               y0: np.ndarray, t_out: np.ndarray) -> Trajectory:
+    """Run the solver that ``settings.solver`` names."""
+    if settings.solver == "fast":
+        from clutch_judder.solve import fast  # numba compiles on first use: load it lazily
+        return fast.integrate(model, driver, y0, settings.duration_s, t_out)
+    return reference.integrate(model, driver, y0, settings.duration_s, t_out, settings.rtol,
+                               settings.atol)
 
 
 def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:
@@ -121,16 +142,27 @@ def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:
     return {k: float(v) for k, v in out.items()}
 
 
-def _signals(traj, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
-    """The ``COLUMNS`` from the sampled states (internal signals re-evaluated per sample)."""
-    dl = model.driveline
-    n = len(traj.t)
-    sig = np.empty((n, 6))
-    for k in range(n):
+def sampled_signals(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> np.ndarray:
+    """The ``driveline.Signals`` at every sample, (n, len(SIGNAL_NAMES)).
+
+    Taken from the trajectory when its solver computed them, else re-evaluated per sample
+    with the Python model.
+    """
+    if traj.signals is not None:
+        return traj.signals
+    sig = np.empty((len(traj.t), len(dv.SIGNAL_NAMES)))
+    for k in range(len(traj.t)):
         y = traj.y[k]
         offset = y[dv.TH + 1] - y[dv.TH]
         sig[k] = dv.evaluate(traj.t[k], y, model, driver, int(traj.mode[k]), offset,
                              float(traj.direction[k]))[1]
+    return sig
+
+
+def _timeseries(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
+    """The ``COLUMNS`` from the sampled states and signals."""
+    dl = model.driveline
+    sig = dict(zip(dv.SIGNAL_NAMES, sampled_signals(traj, model, driver).T))
     w = traj.y[:, dv.W:dv.W + 7]
     r_over_i = dl.wheel_over_ratio_m
     data = {
@@ -138,17 +170,17 @@ def _signals(traj, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
         "pedal_travel": np.array([driver.pedal_travel(t) for t in traj.t]),
         "throttle": np.array([driver.throttle_at(t) for t in traj.t]),
         "plate_lift_mm": traj.y[:, dv.XP] * 1e3,
-        "clamp_load_n": sig[:, 3],
+        "clamp_load_n": sig["clamp_load_n"],
         "engine_speed_rpm": w[:, 0] * RPM_PER_RAD_S,
         "disc_speed_rpm": w[:, 1] * RPM_PER_RAD_S,
         "gearbox_speed_rpm": w[:, 2] * RPM_PER_RAD_S,
         "wheel_speed_rpm": w[:, 5] * RPM_PER_RAD_S / dl.overall_ratio,
         "vehicle_speed_m_s": w[:, 6] * r_over_i,
-        "vehicle_accel_m_s2": sig[:, 5] * r_over_i,
+        "vehicle_accel_m_s2": sig["vehicle_accel_rad_s2"] * r_over_i,
         "slip_speed_m_s": dl.radius_m * (w[:, 0] - w[:, 1]),
-        "friction_torque_nm": sig[:, 1],
-        "engine_torque_nm": sig[:, 0],
-        "damper_torque_nm": sig[:, 2],
+        "friction_torque_nm": sig["clutch_torque_nm"],
+        "engine_torque_nm": sig["engine_torque_nm"],
+        "damper_torque_nm": sig["damper_torque_nm"],
         "stuck": traj.mode.astype(np.int8),
     }
     return pd.DataFrame(data, columns=list(COLUMNS))

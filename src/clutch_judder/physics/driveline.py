@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -47,6 +48,33 @@ TH, W = 0, 7
 YB, VB, XP, VP, XC, VC, UF = 14, 15, 16, 17, 18, 19, 20
 E_ENG, E_FRIC, E_VISC, E_HYST, E_ROAD = 21, 22, 23, 24, 25
 N_STATES = 26
+
+# The state layout by name (the index constants above, in order; units in the names).
+STATE_NAMES = (
+    "angle_engine_rad", "angle_disc_rad", "angle_hub_rad", "angle_gearbox_rad",
+    "angle_differential_rad", "angle_wheels_rad", "angle_vehicle_rad",
+    "speed_engine_rad_s", "speed_disc_rad_s", "speed_hub_rad_s", "speed_gearbox_rad_s",
+    "speed_differential_rad_s", "speed_wheels_rad_s", "speed_vehicle_rad_s",
+    "bearing_stroke_m", "bearing_rate_m_s", "plate_lift_m", "plate_rate_m_s",
+    "cover_deflection_m", "cover_rate_m_s", "fuel_fraction",
+    "engine_work_j", "clutch_friction_loss_j", "viscous_loss_j", "damper_hysteresis_loss_j",
+    "road_load_work_j",
+)
+assert len(STATE_NAMES) == N_STATES
+
+
+class Signals(NamedTuple):
+    """The internal signals of the model at one instant (``evaluate``'s second result)."""
+
+    engine_torque_nm: float
+    clutch_torque_nm: float          # friction torque on the disc (engine to disc)
+    damper_torque_nm: float          # disc to hub, spring plus hysteresis
+    clamp_load_n: float
+    road_load_nm: float              # at the input shaft
+    vehicle_accel_rad_s2: float      # referred vehicle acceleration
+
+
+SIGNAL_NAMES = Signals._fields
 
 
 @dataclass(frozen=True)
@@ -142,6 +170,26 @@ def stuck_clutch_torque(dl: Driveline, engine_torque_nm: float, damper_torque_nm
     return (j_d * engine_torque_nm + j_e * damper_torque_nm) / (j_e + j_d)
 
 
+def clutch_coupling(m: Model, mode: int, direction: float, w_e: float, w_d: float,
+                    clamp_n: float, t_eng: float, t_dmp: float):
+    """The clutch between engine and disc: (torque [N m], dw_e, dw_d [rad/s^2], power [W]).
+
+    Slipping: ``n mu(v) F_n R`` with the sign of the slip phase, not of the instantaneous
+    slip, so the right-hand side stays smooth up to the slip reversal, which the solver
+    locates as an event (mu is held at mu(0) for the few stage points beyond it). Stuck:
+    the torque that keeps both inertias together; the disc slot's derivative is zero.
+    """
+    dl = m.driveline
+    j_e, j_d = dl.inertia[0], dl.inertia[1]
+    if mode == SLIP:
+        v_slip = direction * dl.radius_m * (w_e - w_d)
+        t_clutch = direction * dl.faces * m.mu.value(v_slip) * clamp_n * dl.radius_m
+        return t_clutch, (t_eng - t_clutch) / j_e, (t_clutch - t_dmp) / j_d, \
+            t_clutch * (w_e - w_d)
+    t_clutch = stuck_clutch_torque(dl, t_eng, t_dmp)
+    return t_clutch, (t_eng - t_dmp) / (j_e + j_d), 0.0, 0.0
+
+
 def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float):
     """State derivative and the internal signals at one instant.
 
@@ -151,8 +199,7 @@ def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float)
         direction: sign of the slip (+1 engine faster than disc) while slipping.
 
     Returns:
-        (dydt list, signals tuple (engine_torque, clutch_torque, damper_torque, clamp_load,
-        road_load, vehicle_accel_rad_s2)).
+        (dydt list, ``Signals``).
     """
     # Python floats, not numpy scalars: the arithmetic below is the same IEEE double
     # arithmetic (identical results) at about half the cost per operation.
@@ -183,20 +230,8 @@ def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float)
     t_road = road_load_nm(dl, w_v)
 
     clamp = ch.clamp_load(y[XP], y[VP])
-    if mode == SLIP:
-        # The sign of the friction torque is that of the slip phase, not of the instantaneous
-        # slip: the right-hand side stays smooth up to the slip reversal, which the solver
-        # locates as an event (mu is held at mu(0) for the few stage points beyond it).
-        v_slip = direction * dl.radius_m * (w_e - w_d)
-        t_clutch = direction * dl.faces * m.mu.value(v_slip) * clamp * dl.radius_m
-        dw_e = (t_eng - t_clutch) / j_e
-        dw_d = (t_clutch - t_dmp) / j_d
-        p_fric = t_clutch * (w_e - w_d)
-    else:
-        t_clutch = stuck_clutch_torque(dl, t_eng, t_dmp)
-        dw_e = (t_eng - t_dmp) / (j_e + j_d)
-        dw_d = 0.0
-        p_fric = 0.0
+    t_clutch, dw_e, dw_d, p_fric = clutch_coupling(m, mode, direction, w_e, w_d, clamp,
+                                                   t_eng, t_dmp)
     dw_v = (t4 - t_road) / j_v
 
     stroke = ch.stroke_m
@@ -213,7 +248,7 @@ def evaluate(t, y, m: Model, driver, mode: int, offset: float, direction: float)
         c1 * d1 * d1 + c2 * d2 * d2 + c3 * d3 * d3 + c4 * d4 * d4,
         t_hys * rel_w, t_road * w_v,
     ]
-    return dydt, (t_eng, t_clutch, t_dmp, clamp, t_road, dw_v)
+    return dydt, Signals(t_eng, t_clutch, t_dmp, clamp, t_road, dw_v)
 
 
 def rhs(t, y, m: Model, driver, mode: int, offset: float, direction: float) -> np.ndarray:

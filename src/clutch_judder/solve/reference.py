@@ -1,24 +1,16 @@
 """Reference integration of one engagement: stiff implicit steps, exact stick-slip switching.
 
 scipy's ``Radau`` (implicit Runge-Kutta, order 5, L-stable: the axial chain's modes sit at
-100-700 Hz while the judder mode is at 7 Hz) is stepped by hand. After every step the mode's
-switching function is checked; on a sign change the switching instant is found by Brent's
+100-700 Hz while the judder mode is at 7 Hz) is stepped by hand on the Python right-hand side
+``driveline.rhs``. After every step the mode's switching function (``solve/hybrid.py``, shared
+with the fast solver) is checked; on a sign change the switching instant is found by Brent's
 method on the step's dense output (to 1e-12 s), the state there becomes the new initial
-state, and the model changes its degrees of freedom:
-
-- slipping -> stuck when the slip speed reaches zero and the torque needed to keep the disc
-  with the engine is within the static capacity ``n mu_s F_n R``; otherwise the slip goes on
-  in the direction of that torque (Karnopp), reversing or grazing zero;
-- stuck -> slipping when the torque needed exceeds the capacity (clamp load falling, torque
-  rising); the slip starts in the direction of that torque.
-
-Integration also restarts at every corner of the driver's pedal and throttle history, so no
-step straddles a discontinuity of the inputs.
+state, and ``hybrid.switch`` decides the new mode (lock, Karnopp reversal, breakaway).
+Integration also restarts at every corner of the driver's pedal and throttle history.
 """
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 
@@ -30,6 +22,8 @@ from scipy.optimize import brentq
 
 from clutch_judder.errors import SimulationError
 from clutch_judder.physics import driveline as dv
+from clutch_judder.solve import hybrid
+from clutch_judder.solve.trajectory import SolverStats, Trajectory
 
 # Scale of each state's absolute tolerance: its typical magnitude (angles rad, speeds rad/s,
 # axial positions m, fuel fraction, energies J), except the axial rates [m/s]. Scaled by
@@ -43,42 +37,7 @@ STATE_SCALE = np.array(
     [1.0] * 7 + [100.0] * 7 + [1e-2, 1.0, 1e-3, 1.0, 1e-4, 1.0] + [1.0] + [1e3] * 5)
 # Forward-difference step of the Jacobian, relative to max(|y|, STATE_SCALE).
 JAC_REL_STEP = float(np.sqrt(np.finfo(float).eps))
-MAX_SWITCHES = 500          # more mode switches than this in one run is chatter: give up
 MAX_STEPS = 2_000_000
-EVENT_XTOL_S = 1e-12
-
-
-@dataclass
-class SolverStats:
-    """Counts of one integration."""
-
-    n_steps: int = 0
-    n_rhs: int = 0
-    n_jac: int = 0
-    n_lu: int = 0
-    n_events: int = 0
-    n_lock: int = 0
-    n_break: int = 0
-    n_reverse: int = 0
-    n_restarts: int = 0
-    n_rhs_jac: int = 0          # RHS calls spent on Jacobians (not in n_rhs)
-
-    def as_dict(self) -> dict:
-        return dict(self.__dict__)
-
-
-@dataclass
-class Trajectory:
-    """Samples of the solution on the output grid, with the clutch mode at each sample."""
-
-    t: np.ndarray
-    y: np.ndarray                 # (n_samples, N_STATES), disc slots valid in both modes
-    mode: np.ndarray              # SLIP / STUCK per sample
-    direction: np.ndarray         # slip direction per sample
-    switches: list = field(default_factory=list)   # (t, kind) with kind lock/break/reverse
-    stats: SolverStats = field(default_factory=SolverStats)
-    final_energy_j: float = 0.0   # mechanical energy at the end (for the balance)
-    final_y: np.ndarray | None = None
 
 
 # LAPACK's LU factorisation and solve, real and complex: the routines scipy.linalg's
@@ -169,59 +128,111 @@ class GroupedJacobian:
         return np.where(self.mask, jac, 0.0)
 
 
-class _Phase:
-    """The discrete state of the clutch: mode, slip direction, locked angle offset."""
+class _Samples:
+    """The output grid being filled: states, mode, direction and offset per sample."""
 
-    def __init__(self):
-        self.mode = dv.SLIP
-        self.direction = 1.0
-        self.offset = 0.0
+    def __init__(self, t_out: np.ndarray):
+        self.t_out = t_out
+        self.k = 0
+        n = len(t_out)
+        self.y = np.empty((n, dv.N_STATES))
+        self.mode = np.empty(n, dtype=np.int8)
+        self.direction = np.empty(n)
+        self.offset = np.zeros(n)
 
-    def args(self):
-        return self.mode, self.offset, self.direction
+    def pending(self, upto: float) -> bool:
+        """Whether an output sample lies at or before ``upto`` [s]."""
+        return self.k < len(self.t_out) and self.t_out[self.k] <= upto
+
+    def emit(self, upto: float, interp, inclusive: bool, phase: hybrid.Phase) -> None:
+        """Fill the samples before ``upto`` (and at it, if ``inclusive``) from ``interp(t)``."""
+        t_out, n = self.t_out, len(self.t_out)
+        while self.k < n and (t_out[self.k] < upto or (inclusive and t_out[self.k] == upto)):
+            k = self.k
+            self.y[k] = interp(t_out[k])
+            self.mode[k], self.direction[k], self.offset[k] = phase.mode, phase.direction, \
+                phase.offset
+            self.k += 1
+
+    def trajectory(self, model, y, switches, stats) -> Trajectory:
+        """The filled samples as a ``Trajectory``, the disc slots of stuck samples written."""
+        stuck = self.mode == dv.STUCK  # frozen disc slots: the disc moves with the engine
+        self.y[stuck, dv.TH + 1] = self.y[stuck, dv.TH] + self.offset[stuck]
+        self.y[stuck, dv.W + 1] = self.y[stuck, dv.W]
+        return Trajectory(t=np.asarray(self.t_out, dtype=float), y=self.y, mode=self.mode,
+                          direction=self.direction, switches=switches, stats=stats,
+                          final_energy_j=dv.mechanical_energy(y, model.driveline, dv.SLIP, 0.0),
+                          final_y=y)
 
 
-def _switching_function(model, driver, phase: _Phase):
-    """g(t, y): slip speed times direction while slipping; spare capacity while stuck."""
-    dl = model.driveline
-    if phase.mode == dv.SLIP:
-        return lambda t, y: phase.direction * (y[dv.W] - y[dv.W + 1])
+def _checked_step(solver: Radau, stats: SolverStats) -> None:
+    """One Radau step; a failed or diverged step, or too many steps, is a SimulationError."""
+    # An overflow inside a trial step (a diverging Newton iterate) is not an error by
+    # itself: Radau rejects the step and retries smaller. A real divergence is caught by
+    # the finite-state check below.
+    with np.errstate(over="ignore"):
+        message = solver.step()
+    stats.n_steps += 1
+    if solver.status == "failed":
+        raise SimulationError(f"integration failed at t = {solver.t:.6f} s: {message}")
+    if stats.n_steps > MAX_STEPS:
+        raise SimulationError(f"more than {MAX_STEPS} steps by t = {solver.t:.4f} s")
+    if not np.all(np.isfinite(solver.y)):
+        raise SimulationError(f"state diverged at t = {solver.t:.6f} s")
 
-    def spare_capacity(t, y):
-        _, sig = dv.evaluate(t, y, model, driver, *phase.args())
-        capacity = dl.faces * model.mu_static * sig[3] * dl.radius_m
-        return capacity - abs(sig[1])
 
-    return spare_capacity
+def _add_counts(stats: SolverStats, solver: Radau, jac: GroupedJacobian) -> None:
+    stats.n_rhs += solver.nfev
+    stats.n_jac += solver.njev
+    stats.n_rhs_jac += jac.n_calls
+    stats.n_lu += solver.nlu
 
 
-def _switch(t, y, model, driver, phase: _Phase, stats: SolverStats) -> str:
-    """Apply the mode change at a located switching instant; return its kind."""
-    dl = model.driveline
-    stats.n_events += 1
-    if phase.mode == dv.SLIP:
-        offset = y[dv.TH + 1] - y[dv.TH]
-        _, sig = dv.evaluate(t, y, model, driver, dv.STUCK, offset, phase.direction)
-        capacity = dl.faces * model.mu_static * sig[3] * dl.radius_m
-        if abs(sig[1]) <= capacity:
-            phase.mode, phase.offset = dv.STUCK, offset
-            y[dv.W + 1] = y[dv.W]
-            stats.n_lock += 1
-            return "lock"
-        # Karnopp: the slip goes on in the direction of the torque the disc would need
-        direction = math.copysign(1.0, sig[1])
-        if direction == phase.direction:
-            return "graze"          # touched zero slip and slips on the same way
-        phase.direction = direction
-        stats.n_reverse += 1
-        return "reverse"
-    _, sig = dv.evaluate(t, y, model, driver, *phase.args())
-    y[dv.TH + 1] = y[dv.TH] + phase.offset
-    y[dv.W + 1] = y[dv.W]
-    phase.mode = dv.SLIP
-    phase.direction = math.copysign(1.0, sig[1]) if sig[1] != 0.0 else 1.0
-    stats.n_break += 1
-    return "break"
+@dataclass
+class _Run:
+    """What the segments of one integration share."""
+
+    model: dv.Model
+    driver: object
+    samples: _Samples
+    rtol: float
+    atol: np.ndarray
+    pattern: np.ndarray = field(default_factory=dv.jacobian_sparsity)
+    switches: list = field(default_factory=list)
+    stats: SolverStats = field(default_factory=SolverStats)
+
+
+def _segment(run: _Run, phase: hybrid.Phase, t: float, y: np.ndarray, t_corner: float):
+    """Integrate from (t, y) to ``t_corner`` or the first switch; return the new (t, y)."""
+    model, driver, samples, switches, stats = run.model, run.driver, run.samples, \
+        run.switches, run.stats
+    fun = lambda tt, yy: dv.rhs(tt, yy, model, driver, *phase.args())  # noqa: E731
+    g = hybrid.switching_function(model, driver, phase)
+    jac = GroupedJacobian(fun, run.pattern, STATE_SCALE)
+    solver = Radau(fun, t, y, t_corner, rtol=run.rtol, atol=run.atol, jac=jac)
+    _use_direct_lapack(solver)
+    stats.n_restarts += 1
+    g_old = g(t, y)
+    while solver.status == "running":
+        _checked_step(solver, stats)
+        t_new, y_new = solver.t, solver.y
+        g_new = g(t_new, y_new)
+        hybrid.check_departure(g_old, g_new, solver.t_old)
+        if g_old > 0.0 and g_new <= 0.0:
+            dense = solver.dense_output()
+            t_ev = t_new if g_new == 0.0 else brentq(
+                lambda s: g(s, dense(s)), solver.t_old, t_new, xtol=hybrid.EVENT_XTOL_S)
+            samples.emit(t_ev, dense, False, phase)
+            y_ev = np.array(dense(t_ev))
+            hybrid.record_switch(switches, t_ev,
+                                 hybrid.switch(t_ev, y_ev, model, driver, phase, stats))
+            _add_counts(stats, solver, jac)
+            return t_ev, y_ev
+        if samples.pending(t_new):
+            samples.emit(t_new, solver.dense_output(), True, phase)
+        g_old = g_new
+    _add_counts(stats, solver, jac)
+    return solver.t, np.array(solver.y)
 
 
 def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
@@ -234,87 +245,12 @@ def integrate(model, driver, y0, t_end_s: float, t_out: np.ndarray, rtol: float,
         rtol: relative tolerance; atol: absolute tolerance for a state of unit magnitude
             (scaled per state by ``STATE_SCALE``).
     """
-    phase, stats = _Phase(), SolverStats()
-    atol_vec = atol * STATE_SCALE
-    pattern = dv.jacobian_sparsity()
-    corners = [c for c in driver.breakpoints_s() if 0.0 < c < t_end_s] + [t_end_s]
-    n_out = len(t_out)
-    ys = np.empty((n_out, dv.N_STATES))
-    modes = np.empty(n_out, dtype=np.int8)
-    dirs = np.empty(n_out)
-    offsets = np.zeros(n_out)
-    switches = []
-    k_out = 0
+    phase, samples = hybrid.Phase(), _Samples(t_out)
+    run = _Run(model, driver, samples, rtol, atol * STATE_SCALE)
     t, y = 0.0, np.array(y0, dtype=float)
-
-    def emit(upto, interp, inclusive):
-        nonlocal k_out
-        while k_out < n_out and (t_out[k_out] < upto or (inclusive and t_out[k_out] == upto)):
-            ys[k_out] = interp(t_out[k_out])
-            modes[k_out], dirs[k_out], offsets[k_out] = phase.mode, phase.direction, phase.offset
-            k_out += 1
-
-    while k_out < n_out and t_out[k_out] <= 0.0:
-        emit(0.0, lambda _t: y, inclusive=True)
-    for t_corner in corners:
+    samples.emit(0.0, lambda _t: y, True, phase)
+    for t_corner in hybrid.segment_ends(driver, t_end_s):
         while t < t_corner:
-            fun = lambda tt, yy: dv.rhs(tt, yy, model, driver, *phase.args())  # noqa: E731
-            g = _switching_function(model, driver, phase)
-            jac = GroupedJacobian(fun, pattern, STATE_SCALE)
-            solver = Radau(fun, t, y, t_corner, rtol=rtol, atol=atol_vec, jac=jac)
-            _use_direct_lapack(solver)
-            stats.n_restarts += 1
-            g_old = g(t, y)
-            switched = False
-            while solver.status == "running":
-                # An overflow inside a trial step (a diverging Newton iterate) is not an error
-                # by itself: Radau rejects the step and retries smaller. A real divergence is
-                # caught by the finite-state check below.
-                with np.errstate(over="ignore"):
-                    message = solver.step()
-                stats.n_steps += 1
-                if solver.status == "failed":
-                    raise SimulationError(f"integration failed at t = {solver.t:.6f} s: {message}")
-                if stats.n_steps > MAX_STEPS:
-                    raise SimulationError(f"more than {MAX_STEPS} steps by t = {solver.t:.4f} s")
-                t_new, y_new = solver.t, solver.y
-                if not np.all(np.isfinite(y_new)):
-                    raise SimulationError(f"state diverged at t = {t_new:.6f} s")
-                g_new = g(t_new, y_new)
-                if g_old == 0.0 and g_new < 0.0:
-                    # Right after a switch the switching function starts at zero and must
-                    # rise; if it falls, the slip started against its own friction torque.
-                    raise SimulationError(
-                        f"inconsistent stick-slip switch at t = {solver.t_old:.6f} s "
-                        f"(slip moved against the direction chosen for it)")
-                if g_old > 0.0 and g_new <= 0.0:
-                    dense = solver.dense_output()
-                    t_ev = t_new if g_new == 0.0 else brentq(
-                        lambda s: g(s, dense(s)), solver.t_old, t_new, xtol=EVENT_XTOL_S)
-                    emit(t_ev, dense, inclusive=False)
-                    t, y = t_ev, np.array(dense(t_ev))
-                    switches.append((t, _switch(t, y, model, driver, phase, stats)))
-                    if len(switches) > MAX_SWITCHES:
-                        raise SimulationError(
-                            f"clutch chatter: more than {MAX_SWITCHES} stick-slip switches "
-                            f"by t = {t:.4f} s")
-                    switched = True
-                    break
-                if k_out < n_out and t_out[k_out] <= t_new:
-                    emit(t_new, solver.dense_output(), inclusive=True)
-                g_old = g_new
-            stats.n_rhs += solver.nfev
-            stats.n_jac += solver.njev
-            stats.n_rhs_jac += jac.n_calls
-            stats.n_lu += solver.nlu
-            if not switched:
-                t, y = solver.t, np.array(solver.y)
-    if phase.mode == dv.STUCK:
-        y[dv.TH + 1], y[dv.W + 1] = y[dv.TH] + phase.offset, y[dv.W]
-    stuck = modes == dv.STUCK  # frozen disc slots: the disc moves with the engine
-    ys[stuck, dv.TH + 1] = ys[stuck, dv.TH] + offsets[stuck]
-    ys[stuck, dv.W + 1] = ys[stuck, dv.W]
-    return Trajectory(t=np.asarray(t_out, dtype=float), y=ys, mode=modes, direction=dirs,
-                      switches=switches, stats=stats,
-                      final_energy_j=dv.mechanical_energy(y, model.driveline, dv.SLIP, 0.0),
-                      final_y=y)
+            t, y = _segment(run, phase, t, y, t_corner)
+    hybrid.lock_disc_slots(y, phase)
+    return samples.trajectory(model, y, run.switches, run.stats)
