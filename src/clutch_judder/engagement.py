@@ -142,8 +142,8 @@ def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:
     return {k: float(v) for k, v in out.items()}
 
 
-def sampled_signals(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> np.ndarray:
-    """The ``driveline.Signals`` at every sample, (n, len(SIGNAL_NAMES)).
+def sampled_signals(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> dict:
+    """The ``driveline.Signals`` at every sample, by name (arrays of the samples).
 
     Taken from the trajectory when its solver computed them, else re-evaluated per sample
     with the Python model.
@@ -156,19 +156,21 @@ def sampled_signals(traj: Trajectory, model: dv.Model, driver: DriverProfile) ->
         offset = y[dv.TH + 1] - y[dv.TH]
         sig[k] = dv.evaluate(traj.t[k], y, model, driver, int(traj.mode[k]), offset,
                              float(traj.direction[k]))[1]
-    return sig
+    return dict(zip(dv.SIGNAL_NAMES, sig.T))
 
 
 def _timeseries(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
     """The ``COLUMNS`` from the sampled states and signals."""
     dl = model.driveline
-    sig = dict(zip(dv.SIGNAL_NAMES, sampled_signals(traj, model, driver).T))
+    sig = sampled_signals(traj, model, driver)
     w = traj.y[:, dv.W:dv.W + 7]
     r_over_i = dl.wheel_over_ratio_m
     data = {
         "time_s": traj.t,
-        "pedal_travel": np.array([driver.pedal_travel(t) for t in traj.t]),
-        "throttle": np.array([driver.throttle_at(t) for t in traj.t]),
+        "pedal_travel": sig["pedal_travel"] if "pedal_travel" in sig
+        else np.array([driver.pedal_travel(t) for t in traj.t]),
+        "throttle": sig["throttle"] if "throttle" in sig
+        else np.array([driver.throttle_at(t) for t in traj.t]),
         "plate_lift_mm": traj.y[:, dv.XP] * 1e3,
         "clamp_load_n": sig["clamp_load_n"],
         "engine_speed_rpm": w[:, 0] * RPM_PER_RAD_S,

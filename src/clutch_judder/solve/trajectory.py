@@ -38,4 +38,6 @@ class Trajectory:
     stats: SolverStats = field(default_factory=SolverStats)
     final_energy_j: float = 0.0   # mechanical energy at the end (for the balance)
     final_y: np.ndarray | None = None
-    signals: np.ndarray | None = None   # (n_samples, len(SIGNAL_NAMES)) if the solver has them
+    # per sample, if the solver computed them: driveline.SIGNAL_NAMES (+ "pedal_travel",
+    # "throttle") -> array
+    signals: dict | None = None

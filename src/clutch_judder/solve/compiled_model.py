@@ -1,0 +1,267 @@
+"""The driveline right-hand side compiled by numba, on the arrays of ``solve.packed``.
+
+A line-by-line transcription of ``physics.driveline.evaluate`` and the functions it calls
+(``Table.value``, ``DamperCurve.torque``, ``AxialChain.clamp_load``/``accelerations``,
+``Engine.torque``/``fuel_command``, ``DriverProfile.pedal_travel``/``pedal_rate``/
+``throttle_at``, ``road_load_nm``), in the same order of operations, so that it agrees with
+the Python model to rounding; ``tests/unit/test_compiled_model.py`` checks that over random
+states in both clutch modes and every pedal shape. The Python model stays the definition
+(and the reference solver's); change both together. Units as there: SI throughout.
+Compiled once per machine (``cache=True`` keeps the machine code on disk).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from clutch_judder.physics import driveline as dv
+from clutch_judder.solve.packed import D, P
+
+# slots of the signal rows written by ``evaluate``: driveline.SIGNAL_NAMES, then the inputs
+N_SIGNALS = len(dv.SIGNAL_NAMES)
+PEDAL, THROTTLE = N_SIGNALS, N_SIGNALS + 1
+N_OUTPUT_SIGNALS = N_SIGNALS + 2
+SLIP, STUCK = dv.SLIP, dv.STUCK
+TH, W, YB, VB, XP, VP, XC, VC, UF = dv.TH, dv.W, dv.YB, dv.VB, dv.XP, dv.VP, dv.XC, dv.VC, dv.UF
+SHAPE_HASTY, SHAPE_SLOW, SHAPE_DWELL, SHAPE_TABLE = 1, 2, 3, 4   # driver.SHAPES order
+RAMP_FLOOR_S = 1e-9           # as DriverProfile.throttle_at
+
+
+@njit(cache=True)
+def table_value(tab, xq):
+    """PCHIP table at xq, held flat outside its breakpoints (``Table.value``)."""
+    x, c, ends = tab
+    if xq <= x[0]:
+        return ends[0]
+    if xq >= x[-1]:
+        return ends[1]
+    i = np.searchsorted(x, xq, side="right") - 1
+    h = xq - x[i]
+    return ((c[i, 0] * h + c[i, 1]) * h + c[i, 2]) * h + c[i, 3]
+
+
+@njit(cache=True)
+def table_slope(tab, xq):
+    """Its derivative, zero outside the breakpoints (``Table.slope``)."""
+    x, c, _ = tab
+    if xq <= x[0] or xq >= x[-1]:
+        return 0.0
+    i = np.searchsorted(x, xq, side="right") - 1
+    h = xq - x[i]
+    return (3.0 * c[i, 0] * h + 2.0 * c[i, 1]) * h + c[i, 2]
+
+
+@njit(cache=True)
+def _release_time(d, t_s):
+    """Time into the release [s] with a dwell's pause taken out (``pedal_travel``)."""
+    t = t_s - d[D.start_s]
+    if int(d[D.shape]) == SHAPE_DWELL:
+        t_dwell = (1.0 - d[D.dwell_travel]) * d[D.pedal_release_s]
+        if t > t_dwell:
+            t = max(t_dwell, t - d[D.dwell_s])
+    return t
+
+
+@njit(cache=True)
+def pedal_travel(m, t_s):
+    """Pedal travel fraction (``DriverProfile.pedal_travel``)."""
+    d = m.driver
+    shape = int(d[D.shape])
+    if shape == SHAPE_TABLE:
+        return np.interp(t_s, m.driver_time_s, m.driver_travel)
+    tau = min(max(_release_time(d, t_s) / d[D.pedal_release_s], 0.0), 1.0)
+    if shape == SHAPE_HASTY:
+        return 1.0 - tau * tau
+    if shape == SHAPE_SLOW:
+        return (1.0 - tau) * (1.0 - tau)
+    return 1.0 - tau
+
+
+@njit(cache=True)
+def pedal_rate(m, t_s):
+    """Pedal rate [1/s] (``DriverProfile.pedal_rate``)."""
+    d = m.driver
+    shape = int(d[D.shape])
+    if shape == SHAPE_TABLE:
+        times, travel = m.driver_time_s, m.driver_travel
+        for i in range(times.size - 1):
+            if times[i] <= t_s < times[i + 1]:
+                return (travel[i + 1] - travel[i]) / (times[i + 1] - times[i])
+        return 0.0
+    release = d[D.pedal_release_s]
+    t = t_s - d[D.start_s]
+    if shape == SHAPE_DWELL:
+        t_dwell = (1.0 - d[D.dwell_travel]) * release
+        if t_dwell < t <= t_dwell + d[D.dwell_s]:
+            return 0.0
+        if t > t_dwell:
+            t -= d[D.dwell_s]
+    if not 0.0 <= t < release:
+        return 0.0
+    tau = t / release
+    rate = 1.0
+    if shape == SHAPE_HASTY:
+        rate = 2.0 * tau
+    elif shape == SHAPE_SLOW:
+        rate = 2.0 * (1.0 - tau)
+    return -rate / release
+
+
+@njit(cache=True)
+def throttle_at(m, t_s):
+    """Accelerator position (``DriverProfile.throttle_at``)."""
+    d = m.driver
+    if d[D.throttle] == 0.0:
+        return 0.0
+    ramp = (t_s - d[D.throttle_start_s]) / max(d[D.throttle_ramp_s], RAMP_FLOOR_S)
+    return d[D.throttle] * min(max(ramp, 0.0), 1.0)
+
+
+@njit(cache=True)
+def damper_torque(p, theta):
+    """Two-stage damper spring torque [N m] (``DamperCurve.torque``)."""
+    if theta >= 0.0:
+        if theta <= p[P.dmp_knee_pos]:
+            return p[P.dmp_k1_pos] * theta
+        return p[P.dmp_k1_pos] * p[P.dmp_knee_pos] \
+            + p[P.dmp_k2_pos] * (theta - p[P.dmp_knee_pos])
+    if theta >= -p[P.dmp_knee_neg]:
+        return p[P.dmp_k1_neg] * theta
+    return -p[P.dmp_k1_neg] * p[P.dmp_knee_neg] \
+        + p[P.dmp_k2_neg] * (theta + p[P.dmp_knee_neg])
+
+
+@njit(cache=True)
+def engine_torque(m, w, fuel, crank_angle):
+    """Net engine torque [N m] (``Engine.torque``)."""
+    p = m.p
+    fric = (p[P.fric_idle_nm] + p[P.fric_slope_nms] * abs(w)) \
+        * math.tanh(w / p[P.fric_speed])
+    t = fuel * table_value(m.full_load, w) - fric
+    if p[P.ripple_nm] != 0.0:
+        t += p[P.ripple_nm] * math.sin(p[P.ripple_order] * crank_angle)
+    return t
+
+
+@njit(cache=True)
+def fuel_command(p, w, accelerator):
+    """Governor fuel command in [0, 1] (``Engine.fuel_command``)."""
+    w_set = p[P.w_idle] + accelerator * (p[P.w_max] - p[P.w_idle])
+    u = p[P.gain] * (w_set - w) / w_set
+    return 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+
+
+@njit(cache=True)
+def road_load_nm(p, w_v):
+    """Road-load torque at the input shaft [N m] (``driveline.road_load_nm``)."""
+    v = w_v * p[P.wheel_over_ratio_m]
+    force = p[P.rolling_n] * math.tanh(v / p[P.rolling_v_m_s]) + p[P.grade_n] \
+        + p[P.aero_n_s2_m2] * v * abs(v)
+    return force * p[P.wheel_over_ratio_m]
+
+
+@njit(cache=True)
+def clamp_load(m, x_p, v_p):
+    """Clamp load F_n [N], never negative (``AxialChain.clamp_load``)."""
+    p = m.p
+    c = -x_p
+    if c <= 0.0:
+        f_cush, k_cush = 0.0, 0.0
+    elif c >= p[P.c_max]:
+        f_cush = p[P.f_max] + p[P.k_solid] * (c - p[P.c_max])
+        k_cush = p[P.k_solid]
+    else:
+        f_cush, k_cush = table_value(m.cushion, c), table_slope(m.cushion, c)
+    clamp = f_cush - p[P.c_cush] * (k_cush / p[P.k_cush_nom]) * v_p
+    return clamp if clamp > 0.0 else 0.0
+
+
+@njit(cache=True)
+def chain_accelerations(p, y_cmd, v_cmd, y, clamp_n, torque_nm):
+    """Accelerations of bearing, plate and cover [m/s^2] (``AxialChain.accelerations``)."""
+    f_cable = p[P.k_cable] * (y_cmd - y[YB]) + p[P.c_cable] * (v_cmd - y[VB])
+    f_cable = (f_cable if f_cable > 0.0 else 0.0) + p[P.preload_n]
+    s = p[P.s_inst] + (y[XP] - p[P.x_p_inst]) - (y[XC] - p[P.x_c_inst])
+    y_tip = p[P.i_f] * (s - p[P.s_inst]) - (y[XC] - p[P.x_c_inst])
+    f_b = p[P.k_f] * (y[YB] - y_tip)
+    if f_b < 0.0:
+        f_b = 0.0
+    h, t = p[P.h], p[P.t]
+    shape = s * ((h - s) * (h - 0.5 * s) * t + t**3)
+    f_pp = p[P.p_scale] * shape - p[P.i_f] * f_b
+    f_strap = p[P.k_s] * (p[P.x_strap_free] - y[XP]) + p[P.strap_gain] * 0.5 * torque_nm
+    a_b = (f_cable - f_b - p[P.c_b] * y[VB]) / p[P.m_b]
+    a_p = (clamp_n - f_pp + f_strap) / p[P.m_p]
+    a_c = (f_pp - f_b - p[P.k_c] * y[XC] - p[P.c_c] * y[VC]) / p[P.m_c]
+    return a_b, a_p, a_c
+
+
+@njit(cache=True)
+def _clutch(m, mode, direction, w_e, w_d, clamp, t_eng, t_dmp):
+    """(torque, dw_e, dw_d, friction power) (``driveline.clutch_coupling``)."""
+    p = m.p
+    j_e, j_d = p[P.j_e], p[P.j_d]
+    if mode == SLIP:
+        v_slip = direction * p[P.radius_m] * (w_e - w_d)
+        t_clutch = direction * p[P.faces] * table_value(m.mu, v_slip) * clamp \
+            * p[P.radius_m]
+        return t_clutch, (t_eng - t_clutch) / j_e, (t_clutch - t_dmp) / j_d, \
+            t_clutch * (w_e - w_d)
+    t_clutch = (j_d * t_eng + j_e * t_dmp) / (j_e + j_d)
+    return t_clutch, (t_eng - t_dmp) / (j_e + j_d), 0.0, 0.0
+
+
+@njit(cache=True)
+def evaluate(t, y, m, mode, offset, direction, dydt, sig):
+    """dy/dt into ``dydt`` and the ``driveline.Signals`` into ``sig[:N_SIGNALS]``."""
+    p = m.p
+    th_e, th_d, th_h, th_g, th_f, th_w, th_v = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
+    w_e, w_d, w_h, w_g, w_f, w_w, w_v = y[7], y[8], y[9], y[10], y[11], y[12], y[13]
+    if mode == STUCK:
+        th_d, w_d = th_e + offset, w_e
+    fuel = y[UF]
+    t_eng = engine_torque(m, w_e, fuel, th_e)
+    dfuel = (fuel_command(p, w_e, throttle_at(m, t)) - fuel) / p[P.tau_s]
+    rel_w = w_d - w_h
+    t_hys = p[P.hysteresis_nm] * math.tanh(rel_w / p[P.hysteresis_w])
+    t_dmp = damper_torque(p, th_d - th_h) + t_hys
+    d1, d2, d3, d4 = w_h - w_g, w_g - w_f, w_f - w_w, w_w - w_v
+    c1, c2, c3, c4 = p[P.c1], p[P.c2], p[P.c3], p[P.c4]
+    t1 = p[P.k1] * (th_h - th_g) + c1 * d1
+    t2 = p[P.k2] * (th_g - th_f) + c2 * d2
+    t3 = p[P.k3] * (th_f - th_w) + c3 * d3
+    t4 = p[P.k4] * (th_w - th_v) + c4 * d4
+    t_road = road_load_nm(p, w_v)
+    clamp = clamp_load(m, y[XP], y[VP])
+    t_clutch, dw_e, dw_d, p_fric = _clutch(m, mode, direction, w_e, w_d, clamp, t_eng, t_dmp)
+    dw_v = (t4 - t_road) / p[P.j_v]
+    stroke = p[P.stroke_m]
+    a_b, a_p, a_c = chain_accelerations(p, pedal_travel(m, t) * stroke,
+                                        pedal_rate(m, t) * stroke, y, clamp, t_clutch)
+    dydt[0], dydt[1], dydt[2], dydt[3] = w_e, (w_d if mode == SLIP else 0.0), w_h, w_g
+    dydt[4], dydt[5], dydt[6], dydt[7], dydt[8] = w_f, w_w, w_v, dw_e, dw_d
+    dydt[9] = (t_dmp - t1) / p[P.j_h]
+    dydt[10] = (t1 - t2) / p[P.j_g]
+    dydt[11] = (t2 - t3) / p[P.j_f]
+    dydt[12] = (t3 - t4) / p[P.j_w]
+    dydt[13] = dw_v
+    dydt[14], dydt[15], dydt[16], dydt[17], dydt[18], dydt[19] = y[VB], a_b, y[VP], a_p, \
+        y[VC], a_c
+    dydt[20], dydt[21], dydt[22] = dfuel, t_eng * w_e, p_fric
+    dydt[23] = c1 * d1 * d1 + c2 * d2 * d2 + c3 * d3 * d3 + c4 * d4 * d4
+    dydt[24], dydt[25] = t_hys * rel_w, t_road * w_v
+    sig[0], sig[1], sig[2], sig[3], sig[4], sig[5] = t_eng, t_clutch, t_dmp, clamp, t_road, dw_v
+
+
+@njit(cache=True)
+def switching_value(t, y, m, mode, offset, direction, dydt, sig):
+    """g of the mode (``hybrid.slip_switching_value`` / ``stuck_switching_value``)."""
+    if mode == SLIP:
+        return direction * (y[W] - y[W + 1])
+    evaluate(t, y, m, mode, offset, direction, dydt, sig)
+    p = m.p
+    capacity = p[P.faces] * p[P.mu_static] * sig[3] * p[P.radius_m]
+    return capacity - abs(sig[1])

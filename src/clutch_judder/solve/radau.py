@@ -1,0 +1,472 @@
+"""A compiled Radau IIA (order 5) stepper with event location, for one engagement segment.
+
+The method and its step-size, Newton and Jacobian-reuse rules are those of scipy's ``Radau``
+(Hairer & Wanner's RADAU5: the step is kept when the proposed change is below 1.2 so the LU
+factors are reused, the Jacobian is refreshed only when Newton converges slowly), transcribed
+to numba so that a whole segment between two switches runs without entering Python. Two
+changes of implementation, not of method:
+
+- the five energy integrals (the last states) feed nothing, so the Jacobian's columns for
+  them are zero and ``(mu/h) I - J`` is block lower triangular: only its leading 21 x 21
+  block is factorised, the energy rows are solved by substitution (exact);
+- the Jacobian is a forward difference in compiled code, one column at a time.
+
+After each accepted step the mode's switching function (``compiled_model.switching_value``)
+is checked; a sign change from positive to non-positive is located on the step's collocation
+polynomial by the Illinois method to ``EVENT_XTOL_S`` and the segment ends there. Output
+samples inside the step are taken from the same polynomial, with their signals.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from clutch_judder.physics import driveline as dv
+from clutch_judder.solve import compiled_model as cm
+from clutch_judder.solve.hybrid import EVENT_XTOL_S
+from clutch_judder.solve.reference import STATE_SCALE
+
+N = dv.N_STATES
+N_IMPLICIT = dv.E_ENG                 # the states before the energy integrals
+S6 = 6.0 ** 0.5
+C = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])
+E = np.array([-13.0 - 7.0 * S6, -13.0 + 7.0 * S6, -1.0]) / 3.0
+MU_REAL = 3.0 + 3.0 ** (2.0 / 3.0) - 3.0 ** (1.0 / 3.0)
+MU_COMPLEX = (3.0 + 0.5 * (3.0 ** (1.0 / 3.0) - 3.0 ** (2.0 / 3.0))
+              - 0.5j * (3.0 ** (5.0 / 6.0) + 3.0 ** (7.0 / 6.0)))
+T = np.array([[0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
+              [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
+              [1.0, 1.0, 0.0]])
+TI = np.array([[4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
+               [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
+               [0.50287263494578682, -2.57192694985560522, 0.59603920482822492]])
+P_DENSE = np.array([[13.0 / 3.0 + 7.0 * S6 / 3.0, -23.0 / 3.0 - 22.0 * S6 / 3.0, 10.0 / 3.0 + 5.0 * S6],
+                    [13.0 / 3.0 - 7.0 * S6 / 3.0, -23.0 / 3.0 + 22.0 * S6 / 3.0, 10.0 / 3.0 - 5.0 * S6],
+                    [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0]])
+NEWTON_MAXITER = 6
+MIN_FACTOR, MAX_FACTOR = 0.2, 10.0
+JAC_REL_STEP = float(np.sqrt(np.finfo(float).eps))
+EPS = float(np.finfo(float).eps)
+MAX_EVENT_ITERATIONS = 200
+# statuses returned by integrate_segment
+DONE, EVENT, STEP_TOO_SMALL, DIVERGED, BAD_SWITCH, TOO_MANY_STEPS = 0, 1, -1, -2, -3, -4
+# slots of the counts array
+N_STEPS, N_RHS, N_JAC, N_LU, N_RHS_JAC = 0, 1, 2, 3, 4
+
+
+@njit(cache=True)
+def _lu_factor(a, piv):
+    """In-place LU with partial pivoting of the leading N_IMPLICIT block of ``a``."""
+    n = N_IMPLICIT
+    for k in range(n):
+        p, big = k, abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                p, big = i, abs(a[i, k])
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+        if a[k, k] == 0.0:
+            continue
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+
+
+@njit(cache=True)
+def _block_solve(lu, piv, jac, mu_h, b):
+    """Solve ((mu/h) I - J) x = b in place: LU on the leading block, energies by substitution."""
+    n = N_IMPLICIT
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= lu[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= lu[i, j] * b[j]
+        b[i] = s / lu[i, i]
+    for e in range(n, N):
+        s = b[e]
+        for j in range(n):
+            s += jac[e, j] * b[j]
+        b[e] = s / mu_h
+
+
+@njit(cache=True)
+def _factorise(jac, h, lu_r, piv_r, lu_c, piv_c):
+    """LU factors of (MU_REAL/h) I - J and (MU_COMPLEX/h) I - J (leading blocks)."""
+    n = N_IMPLICIT
+    mr, mc = MU_REAL / h, MU_COMPLEX / h
+    for i in range(n):
+        for j in range(n):
+            lu_r[i, j] = -jac[i, j]
+            lu_c[i, j] = -jac[i, j]
+        lu_r[i, i] += mr
+        lu_c[i, i] += mc
+    _lu_factor(lu_r, piv_r)
+    _lu_factor(lu_c, piv_c)
+
+
+@njit(cache=True)
+def _rms(x):
+    s = 0.0
+    for v in x.flat:
+        s += v * v
+    return math.sqrt(s / x.size)
+
+
+@njit(cache=True)
+def _jacobian(t, y, f0, m, disc, scale, jac, counts):
+    """Forward-difference Jacobian of the implicit states' columns (energy columns zero)."""
+    mode, offset, direction = disc
+    yp = y.copy()
+    f1 = np.empty(N)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    jac[:, :] = 0.0
+    for j in range(N_IMPLICIT):
+        step = JAC_REL_STEP * max(abs(y[j]), scale[j])
+        step = (y[j] + step) - y[j]
+        yp[j] = y[j] + step
+        cm.evaluate(t, yp, m, mode, offset, direction, f1, sig)
+        yp[j] = y[j]
+        for i in range(N):
+            jac[i, j] = (f1[i] - f0[i]) / step
+    counts[N_JAC] += 1
+    counts[N_RHS_JAC] += N_IMPLICIT
+
+
+@njit(cache=True)
+def _newton(t, y, h, z0, scale, tol, m, disc, fac, z):
+    """Simplified Newton on the collocation system (scipy's ``solve_collocation_system``).
+
+    ``fac`` = (jac, lu_r, piv_r, lu_c, piv_c). Writes the stage increments into ``z``
+    (3, N); returns (converged, iterations, last contraction rate or NaN, RHS calls).
+    """
+    jac, lu_r, piv_r, lu_c, piv_c = fac
+    mode, offset, direction = disc
+    mr, mc = MU_REAL / h, MU_COMPLEX / h
+    w = TI @ z0
+    z[:, :] = z0
+    f = np.empty((3, N))
+    yi = np.empty(N)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    dw = np.empty((3, N))
+    fr = np.empty(N)
+    fc = np.empty(N, dtype=np.complex128)
+    dw_norm_old, rate, n_rhs = -1.0, math.nan, 0
+    for k in range(NEWTON_MAXITER):
+        for i in range(3):
+            for j in range(N):
+                yi[j] = y[j] + z[i, j]
+            cm.evaluate(t + h * C[i], yi, m, mode, offset, direction, f[i], sig)
+        n_rhs += 3
+        if not np.all(np.isfinite(f)):
+            return False, k + 1, rate, n_rhs
+        for j in range(N):
+            fr[j] = f[0, j] * TI[0, 0] + f[1, j] * TI[0, 1] + f[2, j] * TI[0, 2] - mr * w[0, j]
+            fc[j] = (f[0, j] * (TI[1, 0] + 1j * TI[2, 0]) + f[1, j] * (TI[1, 1] + 1j * TI[2, 1])
+                     + f[2, j] * (TI[1, 2] + 1j * TI[2, 2])) - mc * (w[1, j] + 1j * w[2, j])
+        _block_solve(lu_r, piv_r, jac, mr, fr)
+        _block_solve(lu_c, piv_c, jac, mc, fc)
+        for j in range(N):
+            dw[0, j], dw[1, j], dw[2, j] = fr[j], fc[j].real, fc[j].imag
+        dw_norm = _rms(dw / scale)
+        if dw_norm_old >= 0.0:
+            rate = dw_norm / dw_norm_old
+            if rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dw_norm > tol:
+                return False, k + 1, rate, n_rhs
+        w += dw
+        z[:, :] = T @ w
+        if dw_norm == 0.0 or (dw_norm_old >= 0.0 and rate / (1.0 - rate) * dw_norm < tol):
+            return True, k + 1, rate, n_rhs
+        dw_norm_old = dw_norm
+    return False, NEWTON_MAXITER, rate, n_rhs
+
+
+@njit(cache=True)
+def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old):
+    """Step-size factor from the error (Gustafsson's predictive control, as scipy)."""
+    if math.isnan(error_norm_old) or math.isnan(h_abs_old) or error_norm == 0.0:
+        multiplier = 1.0
+    else:
+        multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** 0.25
+    if error_norm == 0.0:
+        return math.inf
+    return min(1.0, multiplier) * error_norm ** -0.25
+
+
+@njit(cache=True)
+def dense_value(dense, tq, out):
+    """The collocation polynomial of the last step at time tq into ``out``.
+
+    ``dense`` = (t_old, h, y_old, q) with q = Z^T P (N, 3).
+    """
+    t_old, h, y_old, q = dense
+    x = (tq - t_old) / h
+    x2 = x * x
+    x3 = x2 * x
+    for j in range(N):
+        out[j] = y_old[j] + q[j, 0] * x + q[j, 1] * x2 + q[j, 2] * x3
+
+
+@njit(cache=True)
+def _initial_step(t0, y0, f0, t_bound, m, disc, rtol, atol, counts):
+    """First step size [s] (scipy's ``select_initial_step`` with error order 3)."""
+    interval = abs(t_bound - t0)
+    scale = atol + np.abs(y0) * rtol
+    d0, d1 = _rms(y0 / scale), _rms(f0 / scale)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    f1 = np.empty(N)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    cm.evaluate(t0 + h0, y0 + h0 * f0, m, disc[0], disc[1], disc[2], f1, sig)
+    counts[N_RHS] += 1
+    d2 = _rms((f1 - f0) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 4.0)
+    return min(100.0 * h0, h1, interval)
+
+
+# slots of the stepper's scalar state
+H_ABS, H_ABS_OLD, ERR_OLD, T_OLD, H_DENSE, HAVE_DENSE, HAVE_LU, CURRENT_JAC = range(8)
+
+
+@njit(cache=True)
+def _trial(t, y, h, m, disc, rtol, atol, newton_tol, work, counts):
+    """Newton on one trial step of size h, refreshing Jacobian and LU as RADAU5 does.
+
+    Returns (converged, iterations, rate); the stage increments are in work's z.
+    """
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
+    z0 = np.zeros((3, N))
+    if sc[HAVE_DENSE] != 0.0:
+        ybuf = np.empty(N)
+        for i in range(3):
+            dense_value((sc[T_OLD], sc[H_DENSE], y_old, q), t + h * C[i], ybuf)
+            z0[i] = ybuf - y
+    scale = atol + np.abs(y) * rtol
+    while True:
+        if sc[HAVE_LU] == 0.0:
+            _factorise(jac, h, lu_r, piv_r, lu_c, piv_c)
+            counts[N_LU] += 2
+            sc[HAVE_LU] = 1.0
+        ok, n_iter, rate, n_rhs = _newton(t, y, h, z0, scale, newton_tol, m, disc,
+                                          (jac, lu_r, piv_r, lu_c, piv_c), z)
+        counts[N_RHS] += n_rhs
+        if ok or sc[CURRENT_JAC] != 0.0:
+            return ok, n_iter, rate
+        _jacobian(t, y, f, m, disc, STATE_SCALE, jac, counts)
+        sc[CURRENT_JAC], sc[HAVE_LU] = 1.0, 0.0
+
+
+@njit(cache=True)
+def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
+    """One accepted Radau step from (t, y) (scipy's ``Radau._step_impl``); returns t_new.
+
+    Returns NaN if the step size fell below the resolution of t.
+    """
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    h_abs, h_abs_old, err_old = sc[H_ABS], sc[H_ABS_OLD], sc[ERR_OLD]
+    if h_abs < min_step:
+        h_abs, h_abs_old, err_old = min_step, math.nan, math.nan
+    rejected = False
+    while True:
+        if h_abs < min_step:
+            return math.nan
+        t_new = min(t + h_abs, t_bound)
+        h = t_new - t
+        h_abs = abs(h)
+        ok, n_iter, rate = _trial(t, y, h, m, disc, rtol, atol, newton_tol, work, counts)
+        if not ok:
+            h_abs *= 0.5
+            sc[HAVE_LU] = 0.0
+            continue
+        y_new[:] = y + z[2]
+        ze = (z.T @ E) / h
+        error = f + ze
+        _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
+        scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+        error_norm = _rms(error / scale)
+        safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+        if rejected and error_norm > 1.0:
+            f_err = np.empty(N)
+            sig = np.empty(cm.N_OUTPUT_SIGNALS)
+            cm.evaluate(t, y + error, m, disc[0], disc[1], disc[2], f_err, sig)
+            counts[N_RHS] += 1
+            error = f_err + ze
+            _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
+            error_norm = _rms(error / scale)
+        if error_norm <= 1.0:
+            break
+        factor = _predict_factor(h_abs, h_abs_old, error_norm, err_old)
+        h_abs *= max(MIN_FACTOR, safety * factor)
+        sc[HAVE_LU] = 0.0
+        rejected = True
+    _accept(t, y, t_new, (h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety),
+            m, disc, work, counts, y_new)
+    return t_new
+
+
+@njit(cache=True)
+def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
+    """Bookkeeping after an accepted step: next step size, Jacobian reuse, dense output.
+
+    ``ctl`` = (h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety) of the step.
+    """
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
+    h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety = ctl
+    recompute_jac = n_iter > 2 and rate > 1e-3
+    factor = _predict_factor(h_abs, h_abs_old, error_norm, err_old)
+    factor = min(MAX_FACTOR, safety * factor)
+    if not recompute_jac and factor < 1.2:
+        factor = 1.0
+    else:
+        sc[HAVE_LU] = 0.0
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    y_old[:] = y
+    cm.evaluate(t_new, y_new, m, disc[0], disc[1], disc[2], f, sig)
+    counts[N_RHS] += 1
+    if recompute_jac:
+        _jacobian(t_new, y_new, f, m, disc, STATE_SCALE, jac, counts)
+        sc[CURRENT_JAC] = 1.0
+    else:
+        sc[CURRENT_JAC] = 0.0
+    sc[H_ABS_OLD], sc[ERR_OLD], sc[H_ABS] = sc[H_ABS], error_norm, h_abs * factor
+    sc[T_OLD], sc[H_DENSE], sc[HAVE_DENSE] = t, h, 1.0
+    q[:, :] = z.T @ P_DENSE
+
+
+@njit(cache=True)
+def sample(tq, y, m, disc, out_y, out_sig):
+    """One output sample: the state (disc slots written while stuck), signals and inputs."""
+    mode, offset, direction = disc
+    out_y[:] = y
+    if mode == cm.STUCK:
+        out_y[dv.TH + 1] = out_y[dv.TH] + offset
+        out_y[dv.W + 1] = out_y[dv.W]
+    dydt = np.empty(N)
+    cm.evaluate(tq, out_y, m, mode, offset, direction, dydt, out_sig)
+    out_sig[cm.PEDAL] = cm.pedal_travel(m, tq)
+    out_sig[cm.THROTTLE] = cm.throttle_at(m, tq)
+
+
+@njit(cache=True)
+def _emit(dense, upto, inclusive, m, disc, out, k):
+    """Fill the output samples before ``upto`` (and at it if ``inclusive``); return next k."""
+    t_out, out_y, out_sig = out
+    ybuf = np.empty(N)
+    while k < t_out.size and (t_out[k] < upto or (inclusive and t_out[k] == upto)):
+        dense_value(dense, t_out[k], ybuf)
+        sample(t_out[k], ybuf, m, disc, out_y[k], out_sig[k])
+        k += 1
+    return k
+
+
+@njit(cache=True)
+def _locate(lo, g_lo, hi, g_hi, dense, m, disc):
+    """Root of g on the step's polynomial in [lo, hi], g(lo) > 0 >= g(hi) (Illinois).
+
+    Returns the bracket's non-positive end once the bracket is below ``EVENT_XTOL_S``.
+    """
+    ybuf, dydt = np.empty(N), np.empty(N)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    side = 0
+    for _ in range(MAX_EVENT_ITERATIONS):
+        if hi - lo <= EVENT_XTOL_S or g_hi == 0.0:
+            break
+        c = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        if not lo < c < hi:
+            c = 0.5 * (lo + hi)
+        dense_value(dense, c, ybuf)
+        g_c = cm.switching_value(c, ybuf, m, disc[0], disc[1], disc[2], dydt, sig)
+        if g_c > 0.0:
+            lo, g_lo = c, g_c
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+        else:
+            hi, g_hi = c, g_c
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+    return hi
+
+
+@njit(cache=True)
+def new_work():
+    """The stepper's arrays: scalars, Jacobian, LU factors, dense output, last f, stages."""
+    return (np.zeros(8), np.zeros((N, N)), np.zeros((N, N)), np.zeros(N, dtype=np.int64),
+            np.zeros((N, N), dtype=np.complex128), np.zeros(N, dtype=np.int64),
+            np.zeros((N, 3)), np.zeros(N), np.zeros(N), np.zeros((3, N)))
+
+
+@njit(cache=True)
+def _start(t0, y0, t_end, m, disc, rtol, atol, counts):
+    """A fresh stepper at (t0, y0): f, Jacobian, first step size (scipy's ``Radau.__init__``)."""
+    work = new_work()
+    sc, jac, f = work[0], work[1], work[8]
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    cm.evaluate(t0, y0, m, disc[0], disc[1], disc[2], f, sig)
+    counts[N_RHS] += 1
+    _jacobian(t0, y0, f, m, disc, STATE_SCALE, jac, counts)
+    sc[H_ABS] = _initial_step(t0, y0, f, t_end, m, disc, rtol, atol, counts)
+    sc[H_ABS_OLD], sc[ERR_OLD], sc[CURRENT_JAC] = math.nan, math.nan, 1.0
+    return work
+
+
+@njit(cache=True)
+def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_end):
+    """Integrate from (t0, y0) to t_end or the first switch, filling output samples.
+
+    Args: m: a ``PackedModel``; disc: (mode, offset, direction); tol: (rtol, atol vector);
+    out: (t_out, out_y, out_sig); k: the next output sample; counts: int64 counters
+    (N_STEPS...); y_end: receives the final state. Returns (status, t [s], next k).
+    """
+    rtol, atol = tol
+    newton_tol = max(10.0 * EPS / rtol, min(0.03, rtol ** 0.5))
+    work = _start(t0, y0, t_end, m, disc, rtol, atol, counts)
+    ybuf, dydt = np.empty(N), np.empty(N)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    t, y, y_new = t0, y0.copy(), np.empty(N)
+    g_old = cm.switching_value(t, y, m, disc[0], disc[1], disc[2], dydt, sig)
+    while t < t_end:
+        t_new = _step(t, y, t_end, m, disc, rtol, atol, newton_tol, work, counts, y_new)
+        counts[N_STEPS] += 1
+        if math.isnan(t_new):
+            y_end[:] = y
+            return STEP_TOO_SMALL, t, k
+        if counts[N_STEPS] > max_steps:
+            return TOO_MANY_STEPS, t_new, k
+        if not np.all(np.isfinite(y_new)):
+            return DIVERGED, t_new, k
+        g_new = cm.switching_value(t_new, y_new, m, disc[0], disc[1], disc[2], dydt, sig)
+        if g_old == 0.0 and g_new < 0.0:
+            return BAD_SWITCH, t, k
+        dense = (t, t_new - t, work[7], work[6])
+        if g_old > 0.0 and g_new <= 0.0:
+            t_ev = t_new if g_new == 0.0 else _locate(t, g_old, t_new, g_new, dense, m, disc)
+            k = _emit(dense, t_ev, False, m, disc, out, k)
+            dense_value(dense, t_ev, y_end)
+            return EVENT, t_ev, k
+        k = _emit(dense, t_new, True, m, disc, out, k)
+        t, g_old = t_new, g_new
+        y[:] = y_new
+    y_end[:] = y
+    return DONE, t, k
