@@ -124,6 +124,23 @@ class BarProgress:
                                          highlight=False)
 
 
+def with_solver(campaign: Campaign, solver: str | None) -> Campaign:
+    """The campaign with every run's (and the campaign-wide) solver set to ``solver``."""
+    from dataclasses import replace
+
+    from clutch_judder.engagement import SOLVERS
+
+    if solver is None:
+        return campaign
+    if solver not in SOLVERS:
+        raise InputError(None, "--solver", f"unknown solver {solver!r}; choose one of "
+                         f"{', '.join(SOLVERS)}")
+    runs = tuple(replace(r, simulation=replace(r.simulation, solver=solver))
+                 for r in campaign.runs)
+    return replace(campaign, runs=runs,
+                   simulation=replace(campaign.simulation, solver=solver))
+
+
 def _check_options(backend: str, dask_address: str | None) -> None:
     if backend not in BACKENDS:
         raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
@@ -150,10 +167,12 @@ def run(
                                     help="Executor: process, serial or dask."),
         dask_address: str | None = typer.Option(
             None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
+        solver: str | None = typer.Option(
+            None, "--solver", help="reference or fast (default: the campaign's setting)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
     _check_options(backend, dask_address)
-    loaded = load_campaign(campaign)
+    loaded = with_solver(load_campaign(campaign), solver)
     if dry_run:
         typer.echo(dry_run_text(loaded))
         return

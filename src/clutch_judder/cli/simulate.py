@@ -68,16 +68,20 @@ def make_driver(shape: str, pedal_release_s: float, throttle: float, throttle_ra
                          throttle=throttle, throttle_ramp_s=throttle_ramp_s)
 
 
-def make_settings(duration_s: float, rate_hz: float, release_end_s: float):
+def make_settings(duration_s: float, rate_hz: float, release_end_s: float,
+                  solver: str = "fast"):
     """``SimulationSettings`` from the options; the run must outlast the pedal release."""
-    from clutch_judder.engagement import SimulationSettings
+    from clutch_judder.engagement import SOLVERS, SimulationSettings
 
+    if solver not in SOLVERS:
+        raise InputError(None, "--solver", f"unknown solver {solver!r}; choose one of "
+                         f"{', '.join(SOLVERS)}")
     if not (math.isfinite(rate_hz) and rate_hz > 0.0):
         raise InputError(None, "--rate-hz", f"must be a positive rate, got {rate_hz:g}")
     if not (math.isfinite(duration_s) and duration_s >= release_end_s):
         raise InputError(None, "--duration-s", f"{duration_s:g} s ends before the pedal is "
                          f"released at {release_end_s:g} s")
-    return SimulationSettings(duration_s=duration_s, output_rate_hz=rate_hz)
+    return SimulationSettings(duration_s=duration_s, output_rate_hz=rate_hz, solver=solver)
 
 
 # --------------------------------------------------------------------------- outputs
@@ -190,6 +194,7 @@ def simulate(
         rate_hz: float = typer.Option(1000.0, "--rate-hz", help="Output sample rate [Hz]."),
         out: Path | None = typer.Option(None, "--out", metavar="DIR",
                                         help="Default: reports/simulate/<material>/."),
+        solver: str = typer.Option("fast", "--solver", help="fast or reference."),
 ) -> None:
     """Simulate one take-up; write its time histories and plot, print a summary."""
     from clutch_judder.archive import atomic_write_parquet
@@ -199,7 +204,7 @@ def simulate(
 
     chosen = resolve_material(material, database)
     driver = make_driver(shape, pedal_release_s, throttle, throttle_ramp_s)
-    settings = make_settings(duration_s, rate_hz, driver.release_end_s)
+    settings = make_settings(duration_s, rate_hz, driver.release_end_s, solver)
     car = load_vehicle(vehicle)
     curve = chosen.curve()
     eng = simulate_engagement(car, curve, driver, settings)

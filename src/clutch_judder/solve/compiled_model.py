@@ -30,49 +30,81 @@ SHAPE_HASTY, SHAPE_SLOW, SHAPE_DWELL, SHAPE_TABLE = 1, 2, 3, 4   # driver.SHAPES
 RAMP_FLOOR_S = 1e-9           # as DriverProfile.throttle_at
 
 
-@njit(cache=True)
-def table_value(tab, xq):
-    """PCHIP table at xq, held flat outside its breakpoints (``Table.value``)."""
-    x, c, ends = tab
-    if xq <= x[0]:
-        return ends[0]
-    if xq >= x[-1]:
-        return ends[1]
-    i = np.searchsorted(x, xq, side="right") - 1
-    h = xq - x[i]
-    return ((c[i, 0] * h + c[i, 1]) * h + c[i, 2]) * h + c[i, 3]
+@njit(cache=True, error_model="numpy", inline="always")
+def _segment(p, x_at, n, xq):
+    """i with x_i <= xq < x_(i+1) for breakpoints p[x_at : x_at + n] (x_0 < xq < x_(n-1))."""
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if p[x_at + mid] <= xq:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
-@njit(cache=True)
-def table_slope(tab, xq):
+@njit(cache=True, error_model="numpy", inline="always")
+def table_value(p, at, xq):
+    """PCHIP table packed at ``at``, held flat outside its breakpoints (``Table.value``)."""
+    n = int(p[at])
+    x_at = at + 1
+    if xq <= p[x_at]:
+        return p[x_at + 5 * n - 4]
+    if xq >= p[x_at + n - 1]:
+        return p[x_at + 5 * n - 3]
+    i = _segment(p, x_at, n, xq)
+    h = xq - p[x_at + i]
+    c = x_at + n + 4 * i
+    return ((p[c] * h + p[c + 1]) * h + p[c + 2]) * h + p[c + 3]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def table_slope(p, at, xq):
     """Its derivative, zero outside the breakpoints (``Table.slope``)."""
-    x, c, _ = tab
-    if xq <= x[0] or xq >= x[-1]:
+    n = int(p[at])
+    x_at = at + 1
+    if xq <= p[x_at] or xq >= p[x_at + n - 1]:
         return 0.0
-    i = np.searchsorted(x, xq, side="right") - 1
-    h = xq - x[i]
-    return (3.0 * c[i, 0] * h + 2.0 * c[i, 1]) * h + c[i, 2]
+    i = _segment(p, x_at, n, xq)
+    h = xq - p[x_at + i]
+    c = x_at + n + 4 * i
+    return (3.0 * p[c] * h + 2.0 * p[c + 1]) * h + p[c + 2]
 
 
-@njit(cache=True)
-def _release_time(d, t_s):
+@njit(cache=True, error_model="numpy", inline="always")
+def _pedal_table(p, t_s):
+    """Linear interpolation of the driver's pedal table, held at its ends (``np.interp``)."""
+    at = int(p[P.pedal_table_at])
+    n = int(p[at])
+    t_at, v_at = at + 1, at + 1 + n
+    if t_s <= p[t_at]:
+        return p[v_at]
+    if t_s >= p[t_at + n - 1]:
+        return p[v_at + n - 1]
+    i = _segment(p, t_at, n, t_s)
+    slope = (p[v_at + i + 1] - p[v_at + i]) / (p[t_at + i + 1] - p[t_at + i])
+    return slope * (t_s - p[t_at + i]) + p[v_at + i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _release_time(p, d, t_s):
     """Time into the release [s] with a dwell's pause taken out (``pedal_travel``)."""
-    t = t_s - d[D.start_s]
-    if int(d[D.shape]) == SHAPE_DWELL:
-        t_dwell = (1.0 - d[D.dwell_travel]) * d[D.pedal_release_s]
+    t = t_s - p[d + D.start_s]
+    if int(p[d + D.shape]) == SHAPE_DWELL:
+        t_dwell = (1.0 - p[d + D.dwell_travel]) * p[d + D.pedal_release_s]
         if t > t_dwell:
-            t = max(t_dwell, t - d[D.dwell_s])
+            t = max(t_dwell, t - p[d + D.dwell_s])
     return t
 
 
-@njit(cache=True)
-def pedal_travel(m, t_s):
+@njit(cache=True, error_model="numpy", inline="always")
+def pedal_travel(p, t_s):
     """Pedal travel fraction (``DriverProfile.pedal_travel``)."""
-    d = m.driver
-    shape = int(d[D.shape])
+    d = int(p[P.driver_at])
+    shape = int(p[d + D.shape])
     if shape == SHAPE_TABLE:
-        return np.interp(t_s, m.driver_time_s, m.driver_travel)
-    tau = min(max(_release_time(d, t_s) / d[D.pedal_release_s], 0.0), 1.0)
+        return _pedal_table(p, t_s)
+    tau = min(max(_release_time(p, d, t_s) / p[d + D.pedal_release_s], 0.0), 1.0)
     if shape == SHAPE_HASTY:
         return 1.0 - tau * tau
     if shape == SHAPE_SLOW:
@@ -80,25 +112,27 @@ def pedal_travel(m, t_s):
     return 1.0 - tau
 
 
-@njit(cache=True)
-def pedal_rate(m, t_s):
+@njit(cache=True, error_model="numpy", inline="always")
+def pedal_rate(p, t_s):
     """Pedal rate [1/s] (``DriverProfile.pedal_rate``)."""
-    d = m.driver
-    shape = int(d[D.shape])
+    d = int(p[P.driver_at])
+    shape = int(p[d + D.shape])
     if shape == SHAPE_TABLE:
-        times, travel = m.driver_time_s, m.driver_travel
-        for i in range(times.size - 1):
-            if times[i] <= t_s < times[i + 1]:
-                return (travel[i + 1] - travel[i]) / (times[i + 1] - times[i])
+        at = int(p[P.pedal_table_at])
+        n = int(p[at])
+        t_at, v_at = at + 1, at + 1 + n
+        for i in range(n - 1):
+            if p[t_at + i] <= t_s < p[t_at + i + 1]:
+                return (p[v_at + i + 1] - p[v_at + i]) / (p[t_at + i + 1] - p[t_at + i])
         return 0.0
-    release = d[D.pedal_release_s]
-    t = t_s - d[D.start_s]
+    release = p[d + D.pedal_release_s]
+    t = t_s - p[d + D.start_s]
     if shape == SHAPE_DWELL:
-        t_dwell = (1.0 - d[D.dwell_travel]) * release
-        if t_dwell < t <= t_dwell + d[D.dwell_s]:
+        t_dwell = (1.0 - p[d + D.dwell_travel]) * release
+        if t_dwell < t <= t_dwell + p[d + D.dwell_s]:
             return 0.0
         if t > t_dwell:
-            t -= d[D.dwell_s]
+            t -= p[d + D.dwell_s]
     if not 0.0 <= t < release:
         return 0.0
     tau = t / release
@@ -110,17 +144,17 @@ def pedal_rate(m, t_s):
     return -rate / release
 
 
-@njit(cache=True)
-def throttle_at(m, t_s):
+@njit(cache=True, error_model="numpy", inline="always")
+def throttle_at(p, t_s):
     """Accelerator position (``DriverProfile.throttle_at``)."""
-    d = m.driver
-    if d[D.throttle] == 0.0:
+    d = int(p[P.driver_at])
+    if p[d + D.throttle] == 0.0:
         return 0.0
-    ramp = (t_s - d[D.throttle_start_s]) / max(d[D.throttle_ramp_s], RAMP_FLOOR_S)
-    return d[D.throttle] * min(max(ramp, 0.0), 1.0)
+    ramp = (t_s - p[d + D.throttle_start_s]) / max(p[d + D.throttle_ramp_s], RAMP_FLOOR_S)
+    return p[d + D.throttle] * min(max(ramp, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def damper_torque(p, theta):
     """Two-stage damper spring torque [N m] (``DamperCurve.torque``)."""
     if theta >= 0.0:
@@ -134,19 +168,18 @@ def damper_torque(p, theta):
         + p[P.dmp_k2_neg] * (theta + p[P.dmp_knee_neg])
 
 
-@njit(cache=True)
-def engine_torque(m, w, fuel, crank_angle):
+@njit(cache=True, error_model="numpy", inline="always")
+def engine_torque(p, w, fuel, crank_angle):
     """Net engine torque [N m] (``Engine.torque``)."""
-    p = m.p
     fric = (p[P.fric_idle_nm] + p[P.fric_slope_nms] * abs(w)) \
         * math.tanh(w / p[P.fric_speed])
-    t = fuel * table_value(m.full_load, w) - fric
+    t = fuel * table_value(p, int(p[P.full_load_at]), w) - fric
     if p[P.ripple_nm] != 0.0:
         t += p[P.ripple_nm] * math.sin(p[P.ripple_order] * crank_angle)
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def fuel_command(p, w, accelerator):
     """Governor fuel command in [0, 1] (``Engine.fuel_command``)."""
     w_set = p[P.w_idle] + accelerator * (p[P.w_max] - p[P.w_idle])
@@ -154,7 +187,7 @@ def fuel_command(p, w, accelerator):
     return 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def road_load_nm(p, w_v):
     """Road-load torque at the input shaft [N m] (``driveline.road_load_nm``)."""
     v = w_v * p[P.wheel_over_ratio_m]
@@ -163,10 +196,9 @@ def road_load_nm(p, w_v):
     return force * p[P.wheel_over_ratio_m]
 
 
-@njit(cache=True)
-def clamp_load(m, x_p, v_p):
+@njit(cache=True, error_model="numpy", inline="always")
+def clamp_load(p, x_p, v_p):
     """Clamp load F_n [N], never negative (``AxialChain.clamp_load``)."""
-    p = m.p
     c = -x_p
     if c <= 0.0:
         f_cush, k_cush = 0.0, 0.0
@@ -174,12 +206,13 @@ def clamp_load(m, x_p, v_p):
         f_cush = p[P.f_max] + p[P.k_solid] * (c - p[P.c_max])
         k_cush = p[P.k_solid]
     else:
-        f_cush, k_cush = table_value(m.cushion, c), table_slope(m.cushion, c)
+        at = int(p[P.cushion_at])
+        f_cush, k_cush = table_value(p, at, c), table_slope(p, at, c)
     clamp = f_cush - p[P.c_cush] * (k_cush / p[P.k_cush_nom]) * v_p
     return clamp if clamp > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def chain_accelerations(p, y_cmd, v_cmd, y, clamp_n, torque_nm):
     """Accelerations of bearing, plate and cover [m/s^2] (``AxialChain.accelerations``)."""
     f_cable = p[P.k_cable] * (y_cmd - y[YB]) + p[P.c_cable] * (v_cmd - y[VB])
@@ -199,14 +232,13 @@ def chain_accelerations(p, y_cmd, v_cmd, y, clamp_n, torque_nm):
     return a_b, a_p, a_c
 
 
-@njit(cache=True)
-def _clutch(m, mode, direction, w_e, w_d, clamp, t_eng, t_dmp):
+@njit(cache=True, error_model="numpy", inline="always")
+def _clutch(p, mode, direction, w_e, w_d, clamp, t_eng, t_dmp):
     """(torque, dw_e, dw_d, friction power) (``driveline.clutch_coupling``)."""
-    p = m.p
     j_e, j_d = p[P.j_e], p[P.j_d]
     if mode == SLIP:
         v_slip = direction * p[P.radius_m] * (w_e - w_d)
-        t_clutch = direction * p[P.faces] * table_value(m.mu, v_slip) * clamp \
+        t_clutch = direction * p[P.faces] * table_value(p, int(p[P.mu_at]), v_slip) * clamp \
             * p[P.radius_m]
         return t_clutch, (t_eng - t_clutch) / j_e, (t_clutch - t_dmp) / j_d, \
             t_clutch * (w_e - w_d)
@@ -214,17 +246,19 @@ def _clutch(m, mode, direction, w_e, w_d, clamp, t_eng, t_dmp):
     return t_clutch, (t_eng - t_dmp) / (j_e + j_d), 0.0, 0.0
 
 
-@njit(cache=True)
-def evaluate(t, y, m, mode, offset, direction, dydt, sig):
-    """dy/dt into ``dydt`` and the ``driveline.Signals`` into ``sig[:N_SIGNALS]``."""
-    p = m.p
+@njit(cache=True, error_model="numpy")
+def evaluate(t, y, p, mode, offset, direction, dydt, sig):
+    """dy/dt into ``dydt`` and the ``driveline.Signals`` into ``sig[:N_SIGNALS]``.
+
+    ``p``: the vector of ``packed.pack_model``.
+    """
     th_e, th_d, th_h, th_g, th_f, th_w, th_v = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
     w_e, w_d, w_h, w_g, w_f, w_w, w_v = y[7], y[8], y[9], y[10], y[11], y[12], y[13]
     if mode == STUCK:
         th_d, w_d = th_e + offset, w_e
     fuel = y[UF]
-    t_eng = engine_torque(m, w_e, fuel, th_e)
-    dfuel = (fuel_command(p, w_e, throttle_at(m, t)) - fuel) / p[P.tau_s]
+    t_eng = engine_torque(p, w_e, fuel, th_e)
+    dfuel = (fuel_command(p, w_e, throttle_at(p, t)) - fuel) / p[P.tau_s]
     rel_w = w_d - w_h
     t_hys = p[P.hysteresis_nm] * math.tanh(rel_w / p[P.hysteresis_w])
     t_dmp = damper_torque(p, th_d - th_h) + t_hys
@@ -235,12 +269,12 @@ def evaluate(t, y, m, mode, offset, direction, dydt, sig):
     t3 = p[P.k3] * (th_f - th_w) + c3 * d3
     t4 = p[P.k4] * (th_w - th_v) + c4 * d4
     t_road = road_load_nm(p, w_v)
-    clamp = clamp_load(m, y[XP], y[VP])
-    t_clutch, dw_e, dw_d, p_fric = _clutch(m, mode, direction, w_e, w_d, clamp, t_eng, t_dmp)
+    clamp = clamp_load(p, y[XP], y[VP])
+    t_clutch, dw_e, dw_d, p_fric = _clutch(p, mode, direction, w_e, w_d, clamp, t_eng, t_dmp)
     dw_v = (t4 - t_road) / p[P.j_v]
     stroke = p[P.stroke_m]
-    a_b, a_p, a_c = chain_accelerations(p, pedal_travel(m, t) * stroke,
-                                        pedal_rate(m, t) * stroke, y, clamp, t_clutch)
+    a_b, a_p, a_c = chain_accelerations(p, pedal_travel(p, t) * stroke,
+                                        pedal_rate(p, t) * stroke, y, clamp, t_clutch)
     dydt[0], dydt[1], dydt[2], dydt[3] = w_e, (w_d if mode == SLIP else 0.0), w_h, w_g
     dydt[4], dydt[5], dydt[6], dydt[7], dydt[8] = w_f, w_w, w_v, dw_e, dw_d
     dydt[9] = (t_dmp - t1) / p[P.j_h]
@@ -256,12 +290,11 @@ def evaluate(t, y, m, mode, offset, direction, dydt, sig):
     sig[0], sig[1], sig[2], sig[3], sig[4], sig[5] = t_eng, t_clutch, t_dmp, clamp, t_road, dw_v
 
 
-@njit(cache=True)
-def switching_value(t, y, m, mode, offset, direction, dydt, sig):
+@njit(cache=True, error_model="numpy")
+def switching_value(t, y, p, mode, offset, direction, dydt, sig):
     """g of the mode (``hybrid.slip_switching_value`` / ``stuck_switching_value``)."""
     if mode == SLIP:
         return direction * (y[W] - y[W + 1])
-    evaluate(t, y, m, mode, offset, direction, dydt, sig)
-    p = m.p
+    evaluate(t, y, p, mode, offset, direction, dydt, sig)
     capacity = p[P.faces] * p[P.mu_static] * sig[3] * p[P.radius_m]
     return capacity - abs(sig[1])

@@ -25,7 +25,7 @@ from clutch_judder.solve.packed import pack_model
 from clutch_judder.solve.reference import MAX_STEPS, STATE_SCALE
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
 
-RTOL = 1e-6
+RTOL = 1e-5
 ATOL_PER_RTOL = 0.1          # the reference's default ratio (atol 1e-8 at rtol 1e-7)
 SIGNAL_COLUMNS = dv.SIGNAL_NAMES + ("pedal_travel", "throttle")
 _FAILURES = {
@@ -72,8 +72,12 @@ def _initial_samples(m, y0: np.ndarray, out: _Output, phase: hybrid.Phase) -> No
 
 
 def integrate(model: dv.Model, driver, y0, t_end_s: float, t_out: np.ndarray,
-              rtol: float = RTOL) -> Trajectory:
-    """Integrate one engagement from ``y0`` at t = 0 to ``t_end_s`` (see the module doc)."""
+              rtol: float | None = None) -> Trajectory:
+    """Integrate one engagement from ``y0`` at t = 0 to ``t_end_s`` (see the module doc).
+
+    ``rtol`` defaults to ``RTOL`` (read at call time, so a benchmark can vary it).
+    """
+    rtol = RTOL if rtol is None else rtol
     m = pack_model(model, driver)
     phase, stats, switches, out = hybrid.Phase(), SolverStats(), [], _Output(t_out)
     tol = (float(rtol), rtol * ATOL_PER_RTOL * STATE_SCALE)

@@ -1,16 +1,18 @@
-"""The model and the driver as flat float arrays, for the compiled right-hand side.
+"""The model and the driver as one flat float vector, for the compiled right-hand side.
 
-``pack_model`` copies every parameter that ``driveline.evaluate`` reads into one vector whose
-slots are named by ``PARAMETER_NAMES`` (the index of a name is ``P.name``), and every PCHIP
-table (``physics.tables.Table``) into breakpoints, cubic coefficients and end values, the
-same numbers the Python ``Table`` evaluates. ``pack_driver`` does the same for a
-``DriverProfile``. Nothing here computes physics: it only moves numbers.
+``pack_model`` copies every parameter that ``driveline.evaluate`` reads into the slots named
+by ``PARAMETER_NAMES`` (the index of a name is ``P.name``), the driver's settings into the
+slots ``DRIVER_NAMES`` after them (``D.name`` relative to ``P.driver_at``), and appends every
+PCHIP table (``physics.tables.Table``) as ``[n, x_1..x_n, c (n-1 rows of 4, highest power
+first), y_1, y_n]`` and the driver's pedal table as ``[n, t_1..t_n, travel_1..travel_n]``,
+their offsets in the ``*_at`` slots. One vector, not a tuple of arrays: the compiled code then
+passes a single array between its functions. Nothing here computes physics: it only moves
+numbers.
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
-from typing import NamedTuple
 
 import numpy as np
 
@@ -29,6 +31,7 @@ PARAMETER_NAMES = (
     "c_cush", "k_cush_nom", "k_solid", "c_max", "f_max", "x_p_inst", "x_c_inst",
     "w_idle", "w_max", "gain", "tau_s", "fric_idle_nm", "fric_slope_nms", "fric_speed",
     "ripple_nm", "ripple_order", "mu_static",
+    "mu_at", "cushion_at", "full_load_at", "driver_at", "pedal_table_at",
 )
 P = namedtuple("ParameterSlots", PARAMETER_NAMES)(*range(len(PARAMETER_NAMES)))
 DRIVER_NAMES = ("shape", "start_s", "pedal_release_s", "throttle", "throttle_start_s",
@@ -36,30 +39,10 @@ DRIVER_NAMES = ("shape", "start_s", "pedal_release_s", "throttle", "throttle_sta
 D = namedtuple("DriverSlots", DRIVER_NAMES)(*range(len(DRIVER_NAMES)))
 
 
-class PackedTable(NamedTuple):
-    """A PCHIP ``Table``: breakpoints, coefficients (n-1, 4) highest power first, (y0, yn)."""
-
-    x: np.ndarray
-    c: np.ndarray
-    ends: np.ndarray
-
-
-class PackedModel(NamedTuple):
-    """Everything the compiled right-hand side reads (a tuple numba passes as one argument)."""
-
-    p: np.ndarray
-    mu: PackedTable
-    cushion: PackedTable
-    full_load: PackedTable
-    driver: np.ndarray
-    driver_time_s: np.ndarray
-    driver_travel: np.ndarray
-
-
-def pack_table(table: Table) -> PackedTable:
-    """The breakpoints, Horner coefficients and end values of a ``Table``."""
-    return PackedTable(np.array(table.x, dtype=float), np.array(table.c, dtype=float),
-                       np.array([table.y0, table.yn]))
+def pack_table(table: Table) -> list[float]:
+    """``[n, x..., c..., y_1, y_n]`` of a ``Table`` (the numbers its ``value`` uses)."""
+    return [float(len(table.x)), *table.x, *(v for row in table.c for v in row),
+            table.y0, table.yn]
 
 
 def _parameters(model: dv.Model) -> dict:
@@ -78,13 +61,19 @@ def _parameters(model: dv.Model) -> dict:
     return values
 
 
-def pack_model(model: dv.Model, driver: DriverProfile) -> PackedModel:
-    """The model and the driver as arrays for ``solve.compiled_model``."""
+def pack_model(model: dv.Model, driver: DriverProfile) -> np.ndarray:
+    """The model and the driver as one vector for ``solve.compiled_model``."""
     values = _parameters(model)
-    p = np.array([float(values[name]) for name in PARAMETER_NAMES])
-    drv = np.array([float(SHAPES.index(driver.shape))]
-                   + [float(getattr(driver, name)) for name in DRIVER_NAMES[1:]])
-    return PackedModel(p, pack_table(model.mu), pack_table(model.chain.cushion),
-                       pack_table(model.engine.full_load), drv,
-                       np.array(driver.table_time_s, dtype=float).reshape(-1),
-                       np.array(driver.table_travel, dtype=float).reshape(-1))
+    blocks = {
+        "mu_at": pack_table(model.mu), "cushion_at": pack_table(model.chain.cushion),
+        "full_load_at": pack_table(model.engine.full_load),
+        "driver_at": [float(SHAPES.index(driver.shape))]
+        + [float(getattr(driver, name)) for name in DRIVER_NAMES[1:]],
+        "pedal_table_at": [float(len(driver.table_time_s)), *driver.table_time_s,
+                           *driver.table_travel],
+    }
+    tail: list[float] = []
+    for name, block in blocks.items():
+        values[name] = len(PARAMETER_NAMES) + len(tail)
+        tail += block
+    return np.array([float(values[name]) for name in PARAMETER_NAMES] + tail)

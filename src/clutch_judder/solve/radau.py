@@ -20,6 +20,7 @@ samples inside the step are taken from the same polynomial, with their signals.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from numba import njit
@@ -57,15 +58,21 @@ DONE, EVENT, STEP_TOO_SMALL, DIVERGED, BAD_SWITCH, TOO_MANY_STEPS = 0, 1, -1, -2
 N_STEPS, N_RHS, N_JAC, N_LU, N_RHS_JAC = 0, 1, 2, 3, 4
 
 
+@njit(cache=True, inline="always")
+def _magnitude(v):
+    """|Re v| + |Im v|: a pivot size as good as |v| and cheaper for complex v."""
+    return abs(v.real) + abs(v.imag)
+
+
 @njit(cache=True)
 def _lu_factor(a, piv):
     """In-place LU with partial pivoting of the leading N_IMPLICIT block of ``a``."""
     n = N_IMPLICIT
     for k in range(n):
-        p, big = k, abs(a[k, k])
+        p, big = k, _magnitude(a[k, k])
         for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                p, big = i, abs(a[i, k])
+            if _magnitude(a[i, k]) > big:
+                p, big = i, _magnitude(a[i, k])
         piv[k] = p
         if p != k:
             for j in range(n):
@@ -122,6 +129,31 @@ def _factorise(jac, h, lu_r, piv_r, lu_c, piv_c):
 
 
 @njit(cache=True)
+def _scaled_rms(x, scale):
+    """RMS of x / scale over all entries; x is (N,) or (3, N), scale (N,)."""
+    s = 0.0
+    if x.ndim == 1:
+        for j in range(x.size):
+            v = x.flat[j] / scale[j]
+            s += v * v
+    else:
+        for i in range(x.shape[0]):
+            for j in range(scale.size):
+                v = x[i, j] / scale[j]
+                s += v * v
+    return math.sqrt(s / x.size)
+
+
+@njit(cache=True)
+def _mix(a, b, out):
+    """out = a @ b for a (3, 3) and b (3, N), without a BLAS call (too small to pay)."""
+    for j in range(b.shape[1]):
+        b0, b1, b2 = b[0, j], b[1, j], b[2, j]
+        for i in range(3):
+            out[i, j] = a[i, 0] * b0 + a[i, 1] * b1 + a[i, 2] * b2
+
+
+@njit(cache=True)
 def _rms(x):
     s = 0.0
     for v in x.flat:
@@ -159,7 +191,8 @@ def _newton(t, y, h, z0, scale, tol, m, disc, fac, z):
     jac, lu_r, piv_r, lu_c, piv_c = fac
     mode, offset, direction = disc
     mr, mc = MU_REAL / h, MU_COMPLEX / h
-    w = TI @ z0
+    w = np.empty((3, N))
+    _mix(TI, z0, w)
     z[:, :] = z0
     f = np.empty((3, N))
     yi = np.empty(N)
@@ -184,13 +217,13 @@ def _newton(t, y, h, z0, scale, tol, m, disc, fac, z):
         _block_solve(lu_c, piv_c, jac, mc, fc)
         for j in range(N):
             dw[0, j], dw[1, j], dw[2, j] = fr[j], fc[j].real, fc[j].imag
-        dw_norm = _rms(dw / scale)
+        dw_norm = _scaled_rms(dw, scale)
         if dw_norm_old >= 0.0:
             rate = dw_norm / dw_norm_old
             if rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * dw_norm > tol:
                 return False, k + 1, rate, n_rhs
         w += dw
-        z[:, :] = T @ w
+        _mix(T, w, z)
         if dw_norm == 0.0 or (dw_norm_old >= 0.0 and rate / (1.0 - rate) * dw_norm < tol):
             return True, k + 1, rate, n_rhs
         dw_norm_old = dw_norm
@@ -299,11 +332,13 @@ def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
             sc[HAVE_LU] = 0.0
             continue
         y_new[:] = y + z[2]
-        ze = (z.T @ E) / h
+        ze = np.empty(N)
+        for j in range(N):
+            ze[j] = (z[0, j] * E[0] + z[1, j] * E[1] + z[2, j] * E[2]) / h
         error = f + ze
         _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
         scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-        error_norm = _rms(error / scale)
+        error_norm = _scaled_rms(error, scale)
         safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
         if rejected and error_norm > 1.0:
             f_err = np.empty(N)
@@ -312,7 +347,7 @@ def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
             counts[N_RHS] += 1
             error = f_err + ze
             _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
-            error_norm = _rms(error / scale)
+            error_norm = _scaled_rms(error, scale)
         if error_norm <= 1.0:
             break
         factor = _predict_factor(h_abs, h_abs_old, error_norm, err_old)
@@ -350,7 +385,9 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
         sc[CURRENT_JAC] = 0.0
     sc[H_ABS_OLD], sc[ERR_OLD], sc[H_ABS] = sc[H_ABS], error_norm, h_abs * factor
     sc[T_OLD], sc[H_DENSE], sc[HAVE_DENSE] = t, h, 1.0
-    q[:, :] = z.T @ P_DENSE
+    for j in range(N):
+        for c in range(3):
+            q[j, c] = z[0, j] * P_DENSE[0, c] + z[1, j] * P_DENSE[1, c] + z[2, j] * P_DENSE[2, c]
 
 
 @njit(cache=True)
@@ -470,3 +507,37 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
         y[:] = y_new
     y_end[:] = y
     return DONE, t, k
+
+
+def _drop_stale_cache() -> None:
+    """Forget this module's compiled cache when the compiled code it calls has changed.
+
+    numba keys a cached function by its own source file only, so machine code cached here
+    (which inlines ``compiled_model``) would survive an edit of ``compiled_model.py`` or
+    ``packed.py`` and run the old model. A digest of those files beside the cache catches
+    that; on a mismatch every cached function of this module is flushed and recompiled.
+    """
+    import hashlib
+    import sys
+    from pathlib import Path
+
+    from clutch_judder.solve import packed
+
+    digest = hashlib.sha256(b"".join(Path(mod.__file__).read_bytes()
+                                     for mod in (cm, packed))).hexdigest()
+    dispatchers = [v for v in vars(sys.modules[__name__]).values()
+                   if getattr(v, "_cache", None) is not None and hasattr(v, "py_func")]
+    try:
+        marker = Path(integrate_segment._cache._cache_path) / "radau.dependencies"
+        if marker.exists() and marker.read_text() == digest:
+            return
+        for dispatcher in dispatchers:
+            dispatcher._cache.flush()
+        tmp = marker.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(digest)
+        os.replace(tmp, marker)
+    except (AttributeError, OSError):
+        return  # no cache (or numba moved its internals): compiling afresh is always right
+
+
+_drop_stale_cache()

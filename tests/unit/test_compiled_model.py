@@ -1,0 +1,97 @@
+"""The compiled right-hand side equals the Python one (the definition) to rounding.
+
+Random states over the whole range a take-up visits (plate lifted, on the cushion, beyond the
+cushion table; slipping either way and stuck), random times over the release, every pedal
+shape: derivatives, signals, pedal inputs and the switching functions must agree within
+1e-12 relative (with an absolute floor of 1e-12 of each quantity's scale across the draws).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clutch_judder.physics import driveline as dv
+from clutch_judder.physics.driver import SHAPES, DriverProfile
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.solve import compiled_model as cm
+from clutch_judder.solve import hybrid
+from clutch_judder.solve.packed import pack_model
+
+REL = 1e-12
+N_DRAWS = 200
+CURVE = FrictionCurve((0.0, 0.5, 2.0, 8.0, 20.0), (0.45, 0.43, 0.40, 0.41, 0.38), 0.47)
+DRIVERS = {
+    "linear": DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0),
+    "hasty": DriverProfile(shape="hasty", pedal_release_s=1.5, throttle=0.3, start_s=0.2),
+    "slow": DriverProfile(shape="slow", pedal_release_s=8.0),
+    "dwell": DriverProfile(shape="dwell", pedal_release_s=5.0, dwell_travel=0.4, dwell_s=1.0,
+                           throttle=0.18),
+    "table": DriverProfile(shape="table", table_time_s=(0.0, 1.0, 2.5, 4.0),
+                           table_travel=(1.0, 0.6, 0.5, 0.0), throttle=0.1),
+}
+
+
+@pytest.fixture(scope="module")
+def model():
+    return dv.build_model(load_vehicle("reference"), CURVE)
+
+
+def _random_state(model, rng) -> np.ndarray:
+    y = np.zeros(dv.N_STATES)
+    y[dv.TH:dv.TH + 7] = rng.uniform(-0.5, 0.5, 7)
+    y[dv.W:dv.W + 7] = rng.uniform(-20.0, 160.0, 7)
+    chain = model.chain
+    y[dv.XP] = rng.uniform(-1.3 * chain.c_max, 1e-3)
+    y[dv.YB] = y[dv.XP] + rng.uniform(-2e-3, 8e-3)
+    y[dv.XC] = chain.x_c_inst + rng.uniform(-1e-5, 1e-5)
+    y[dv.VB], y[dv.VP], y[dv.VC] = rng.uniform(-0.2, 0.2, 3)
+    y[dv.UF] = rng.uniform(0.0, 1.0)
+    y[dv.E_ENG:] = rng.uniform(0.0, 1e4, 5)
+    return y
+
+
+def _draws(model, shape):
+    rng = np.random.default_rng(SHAPES.index(shape) + 11)
+    driver = DRIVERS[shape]
+    for _ in range(N_DRAWS):
+        y = _random_state(model, rng)
+        t = rng.uniform(0.0, driver.release_end_s + 1.0)
+        mode = int(rng.integers(0, 2))
+        yield t, y, mode, rng.uniform(-0.1, 0.1), float(rng.choice([-1.0, 1.0]))
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_compiled_rhs_and_signals_equal_the_python_model(model, shape):
+    driver = DRIVERS[shape]
+    packed = pack_model(model, driver)
+    python, compiled = [], []
+    dydt, sig = np.empty(dv.N_STATES), np.empty(cm.N_OUTPUT_SIGNALS)
+    for t, y, mode, offset, direction in _draws(model, shape):
+        ref, ref_sig = dv.evaluate(t, y, model, driver, mode, offset, direction)
+        cm.evaluate(t, y, packed, mode, offset, direction, dydt, sig)
+        python.append(list(ref) + list(ref_sig) + [driver.pedal_travel(t), driver.throttle_at(t),
+                                                   driver.pedal_rate(t)])
+        compiled.append(list(dydt) + list(sig[:cm.N_SIGNALS])
+                        + [cm.pedal_travel(packed, t), cm.throttle_at(packed, t),
+                           cm.pedal_rate(packed, t)])
+    python, compiled = np.array(python), np.array(compiled)
+    floor = REL * np.max(np.abs(python), axis=0)
+    np.testing.assert_array_less(np.abs(compiled - python), REL * np.abs(python) + floor + 1e-300)
+    # the draws reached every regime that has its own branch
+    assert {mode for _, _, mode, _, _ in _draws(model, shape)} == {dv.SLIP, dv.STUCK}
+    assert (python[:, dv.N_STATES + 3] == 0.0).any() and (python[:, dv.N_STATES + 3] > 0.0).any()
+
+
+@pytest.mark.parametrize("mode", [dv.SLIP, dv.STUCK])
+def test_compiled_switching_function_equals_the_hybrid_definition(model, mode):
+    driver = DRIVERS["linear"]
+    packed = pack_model(model, driver)
+    dydt, sig = np.empty(dv.N_STATES), np.empty(cm.N_OUTPUT_SIGNALS)
+    for t, y, _, offset, direction in _draws(model, "linear"):
+        phase = hybrid.Phase()
+        phase.mode, phase.offset, phase.direction = mode, offset, direction
+        expected = hybrid.switching_function(model, driver, phase)(t, y)
+        got = cm.switching_value(t, y, packed, mode, offset, direction, dydt, sig)
+        assert got == pytest.approx(expected, rel=REL, abs=1e-9)
