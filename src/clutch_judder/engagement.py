@@ -52,7 +52,7 @@ class SimulationSettings:
     output_rate_hz: float = 1000.0
     rtol: float = 1e-7
     atol: float = 1e-8
-    solver: str = "reference"
+    solver: str = "fast"
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:

@@ -47,12 +47,26 @@ def test_a_worker_that_dies_is_a_failed_row_and_the_others_are_untouched(referen
     assert VICTIM_RUN_ID in html and "worker process died" in html
 
 
+# The interrupt tests pin the reference solver: with the fast one a quick run takes a few
+# milliseconds and the campaign would often finish before the signal arrives.
+SLOW_SOLVER = ("--solver", "reference")
+
+
+@pytest.fixture(scope="module")
+def reference_solver_archive(tmp_path_factory) -> Path:
+    """``run quick.toml --jobs 1 --solver reference`` once: the interrupt tests' oracle."""
+    result = invoke("run", QUICK, "--jobs", "1", *SLOW_SOLVER, "--out",
+                    tmp_path_factory.mktemp("reference-solver"))
+    assert result.exit_code == 0, result.output
+    return archive_dir_of(result.stdout)
+
+
 def _start_run(out: Path) -> subprocess.Popen:
     """``python -m clutch_judder.cli.main run quick.toml --jobs 1`` in the background."""
     env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
     return subprocess.Popen(
         [sys.executable, "-m", "clutch_judder.cli.main", "run", str(QUICK), "--jobs", "1",
-         "--out", str(out)], cwd=out, env=env, stdout=subprocess.PIPE,
+         *SLOW_SOLVER, "--out", str(out)], cwd=out, env=env, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
 
 
@@ -84,7 +98,7 @@ def _wait_for_first_result(child: subprocess.Popen, out: Path) -> Path:
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGKILL], ids=["sigint", "sigkill"])
 def test_interrupted_campaign_keeps_finished_runs_and_resumes_to_the_same_archive(
-        reference_archive, tmp_path, signum):
+        reference_solver_archive, tmp_path, signum):
     child = _start_run(tmp_path)
     archive_dir = _wait_for_first_result(child, tmp_path)
     child.send_signal(signum)
@@ -102,12 +116,12 @@ def test_interrupted_campaign_keeps_finished_runs_and_resumes_to_the_same_archiv
     # every row is committed; a commit may be newer than the last results rewrite
     assert set(kept["run_id"]) <= committed < set(QUICK_RUN_IDS)
 
-    resumed = invoke("run", QUICK, "--resume", archive_dir, "--jobs", "1")
+    resumed = invoke("run", QUICK, "--resume", archive_dir, "--jobs", "1", *SLOW_SOLVER)
     assert resumed.exit_code == 0, resumed.output
     assert archive_dir_of(resumed.stdout) == archive_dir
     # only the missing runs were simulated: "resuming ..." and one line per run
     assert len(resumed.stderr.splitlines()) == 1 + len(QUICK_RUN_IDS) - len(committed)
-    assert_same_archive(archive_dir, reference_archive)
+    assert_same_archive(archive_dir, reference_solver_archive)
     kept_rows = kept.set_index("run_id").drop(columns=["wall_time_s"])
     final = read_archive(archive_dir).results.set_index("run_id").drop(columns=["wall_time_s"])
     pd.testing.assert_frame_equal(final.loc[kept_rows.index], kept_rows, check_exact=True)

@@ -28,7 +28,7 @@ from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJac
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
-DEFAULT = SimulationSettings()
+DEFAULT = SimulationSettings(solver="reference")   # this file checks the reference solver
 TIGHT = replace(DEFAULT, rtol=1e-9, atol=1e-10)
 
 # What the default tolerance must resolve: 1 % of the judder amplitude (the thresholds are

@@ -1,0 +1,101 @@
+"""The fast solver against the reference solver (the oracle), side by side.
+
+Issue 8's agreement targets on a negative, a flat and a positive lining with the normal and
+the hasty driver (the benchmark checks the whole agreement set): amplitude within 1 %,
+dominant frequency within 0.05 Hz, lock-up within 1 ms, growth rate within 5 %, the same
+verdict; and for the fast path alone an energy balance below 1e-3 relative and an exact
+lock-up (slip exactly 0.0 from the lock on, the instant located by root finding, not on the grid).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from clutch_judder.campaigns import RunSpec
+from clutch_judder.engagement import SimulationSettings, simulate
+from clutch_judder.materials import load_material
+from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.pipeline import score_engagement
+from clutch_judder.scoring import ScoringSettings, Thresholds
+
+MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
+NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
+HASTY = replace(NORMAL, name="hasty", shape="hasty", pedal_release_s=1.5)
+AMPLITUDE_REL, FREQUENCY_HZ, LOCKUP_S, GROWTH_REL, ENERGY_REL = 0.01, 0.05, 1e-3, 0.05, 1e-3
+CASES = [("maucher-n0075", NORMAL), ("paper-mu043-flat", HASTY), ("paper-mu043-p008", NORMAL)]
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle("reference")
+
+
+def _run(vehicle, material_id: str, driver: DriverProfile, solver: str):
+    material = load_material(MATERIALS_DIR / f"{material_id}.toml")
+    settings = SimulationSettings(solver=solver)
+    eng = simulate(vehicle, material.curve(), driver, settings)
+    spec = RunSpec(run_id=f"fast__{material_id}", campaign="fast", material=material,
+                   driver=driver, variant="base", vehicle_source="reference",
+                   vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
+                   thresholds=Thresholds())
+    return eng, score_engagement(eng, vehicle, material.curve(), spec)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("material_id, driver", CASES, ids=[f"{m}-{d.name}" for m, d in CASES])
+def test_fast_solver_scores_agree_with_the_reference(vehicle, material_id, driver):
+    ref_eng, ref = _run(vehicle, material_id, driver, "reference")
+    fast_eng, fast = _run(vehicle, material_id, driver, "fast")
+    assert ref["amplitude_m_s2"] > 0.0 and math.isfinite(ref["lockup_time_s"])
+    assert fast["amplitude_m_s2"] == pytest.approx(ref["amplitude_m_s2"], rel=AMPLITUDE_REL)
+    assert fast["dominant_frequency_hz"] == pytest.approx(ref["dominant_frequency_hz"],
+                                                          abs=FREQUENCY_HZ)
+    assert fast["lockup_time_s"] == pytest.approx(ref["lockup_time_s"], abs=LOCKUP_S)
+    assert fast_eng.lockup_time_s == pytest.approx(ref_eng.lockup_time_s, abs=LOCKUP_S)
+    assert fast["growth_rate_1_s"] == pytest.approx(ref["growth_rate_1_s"], rel=GROWTH_REL)
+    assert fast["verdict"] == ref["verdict"]
+    assert [kind for _, kind in fast_eng.switches] == [kind for _, kind in ref_eng.switches]
+    assert abs(fast_eng.energy_j["relative_residual"]) < ENERGY_REL
+    # the same time histories, not only the same scores
+    for column in ("clamp_load_n", "slip_speed_m_s", "vehicle_accel_m_s2"):
+        scale = np.abs(ref_eng.timeseries[column]).max()
+        assert np.abs(fast_eng.timeseries[column] - ref_eng.timeseries[column]).max() \
+            < 1e-3 * scale
+
+
+def test_fast_lockup_is_exact_and_located_inside_a_step(vehicle):
+    """After the final lock the slip is exactly 0.0 and the disc turns with the engine."""
+    eng = simulate(vehicle, FrictionCurve.linear(0.43, -0.008), NORMAL,
+                   SimulationSettings(solver="fast"))
+    ts = eng.timeseries
+    t_lock = eng.lockup_time_s
+    assert eng.switches[-1][1] == "lock" and 1.0 < t_lock < 5.0
+    after = ts["time_s"] > t_lock
+    assert (ts.loc[after, "slip_speed_m_s"] == 0.0).all()
+    assert (ts.loc[after, "engine_speed_rpm"] == ts.loc[after, "disc_speed_rpm"]).all()
+    assert (ts.loc[after, "stuck"] == 1).all() and (ts.loc[~after, "stuck"] == 0).all()
+    # located by root finding, not rounded to the 1 ms output grid
+    assert abs(t_lock * 1e3 - round(t_lock * 1e3)) > 1e-9
+    assert (ts.loc[~after, "slip_speed_m_s"].to_numpy()[-50:] > 0.0).all()
+
+
+def test_fast_solver_breaks_away_when_the_pedal_is_pressed_again(vehicle):
+    """Stuck -> slipping when the needed torque exceeds the capacity, in both solvers alike."""
+    re_press = DriverProfile(shape="table", throttle=0.18, throttle_ramp_s=0.5,
+                             table_time_s=(0.0, 1.5, 2.5, 2.7, 4.0),
+                             table_travel=(1.0, 0.0, 0.0, 0.42, 0.42))
+    curve = FrictionCurve.linear(0.43, 0.0)
+    runs = {s: simulate(vehicle, curve, re_press, SimulationSettings(duration_s=4.0, solver=s))
+            for s in ("reference", "fast")}
+    kinds = {s: [kind for _, kind in eng.switches] for s, eng in runs.items()}
+    assert "break" in kinds["fast"] and kinds["fast"] == kinds["reference"]
+    for (t_f, _), (t_r, _) in zip(runs["fast"].switches, runs["reference"].switches):
+        assert t_f == pytest.approx(t_r, abs=LOCKUP_S)
+    assert abs(runs["fast"].energy_j["relative_residual"]) < ENERGY_REL
