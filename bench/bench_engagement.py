@@ -1,14 +1,21 @@
-"""Speed of the reference engagement, as ratios against a reference run in the same process.
+"""Speed of an engagement, as ratios against a reference run in the same process.
 
 The reference is one take-up of the reference vehicle with material ``paper-mu043-n008``,
-the normal driver (linear 5 s release, throttle 0.18 ramped over 1 s), default
-``SimulationSettings`` (6 s, rtol 1e-7, atol 1e-8). Every other row is timed the same way
+the normal driver (linear 5 s release, throttle 0.18 ramped over 1 s), ``SimulationSettings``
+(6 s, rtol 1e-7, atol 1e-8) with the reference solver. Every other row is timed the same way
 (best of N) and printed as ``time / reference time``, so the table compares like with like
-on whatever machine runs it. The tolerance rows also give the accuracy-vs-cost table: the
-change of each headline score against the tightest tolerance run.
+on whatever machine runs it; the ``fast:`` rows are the same cases with the fast solver.
+The tolerance rows (reference solver) also give the accuracy-vs-cost table. Then: the fast
+solver's cold and warm first calls, its agreement with the reference on issue 8's set
+(bench/agreement.py), the cost of each stage of one run, a 1,000-run campaign through
+``clutch-judder run --jobs 2`` (bench/big_campaign.py) and the simulation and scoring of
+those runs alone. The last line is the machine-readable summary:
 
-    python bench/bench_engagement.py            # everything (a few minutes)
-    python bench/bench_engagement.py --quick    # a subset, < 1 min
+    speedup=<x> amplitude_dev_pct=<p> freq_dev_hz=<f> lockup_dev_ms=<m> campaign_1000_s=<s> peak_rss_mb=<m>
+
+    python bench/bench_engagement.py            # everything (~15 min here)
+    python bench/bench_engagement.py --quick    # < 10 min: no tolerance rows; the campaign
+                                                # of 200 runs, its time scaled to 1000
     python bench/bench_engagement.py --repeats 5 --dump /tmp/scores.json
     python bench/bench_engagement.py --quick --compare /tmp/scores.json
 
@@ -21,13 +28,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import math
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import agreement
+import big_campaign as big
 from threadpoolctl import threadpool_limits
 
 from clutch_judder.campaigns import RunSpec, load_campaign
@@ -36,7 +49,7 @@ from clutch_judder.materials import load_material
 from clutch_judder.physics.driveline import N_STATES
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.pipeline import run_campaign, score_engagement
+from clutch_judder.pipeline import execute_run, run_campaign, score_engagement
 from clutch_judder.scoring import ScoringSettings, Thresholds
 
 REPO = Path(__file__).resolve().parents[1]
@@ -47,7 +60,7 @@ REFERENCE_MATERIAL = "paper-mu043-n008"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
 HASTY = replace(NORMAL, name="hasty", shape="hasty", pedal_release_s=1.5)
 HALF_SPEED = replace(NORMAL, name="half-speed", pedal_release_s=10.0)
-DEFAULTS = SimulationSettings()
+DEFAULTS = SimulationSettings(solver="reference")
 TIGHTEST_RTOL = 1e-9
 # atol follows rtol at the default ratio (atol = rtol / 10), so each row tightens both.
 ATOL_PER_RTOL = DEFAULTS.atol / DEFAULTS.rtol
@@ -56,6 +69,8 @@ HEADLINE = ("amplitude_m_s2", "dominant_frequency_hz", "lockup_time_s")
 COMPARED = HEADLINE + ("lockup_event_s", "takeup_start_s", "peak_clamp_load_n",
                        "slip_energy_j", "gearbox_amplitude_rpm", "relative_residual")
 COMPARE_RTOL = 1e-5
+FAST_REPEATS = 20          # fast runs are short: more of them for a stable median
+QUICK_CAMPAIGN_RUNS = 200
 
 
 @dataclass(frozen=True)
@@ -67,6 +82,11 @@ class Case:
     driver: DriverProfile = NORMAL
     settings: SimulationSettings = DEFAULTS
     tolerance_row: bool = False
+
+    def fast(self) -> "Case":
+        """The same case with the fast solver (which has no tolerance rows)."""
+        return replace(self, label=f"fast: {self.label}", tolerance_row=False,
+                       settings=replace(self.settings, solver="fast"))
 
 
 @dataclass
@@ -80,6 +100,11 @@ class Result:
     scores: dict = field(default_factory=dict)
     rtol: float = math.nan
     tolerance_row: bool = False
+    times_s: list = field(default_factory=list)
+
+    @property
+    def median_s(self) -> float:
+        return statistics.median(self.times_s) if self.times_s else self.best_s
 
 
 def tolerance_settings(rtol: float) -> SimulationSettings:
@@ -93,13 +118,13 @@ def cases(quick: bool) -> list[Case]:
            for r in (1e-5, 1e-6, 1e-8, TIGHTEST_RTOL)}
     hasty = Case("hasty 1.5 s release", driver=HASTY)
     if quick:
-        return [ref, tol[1e-6], tol[TIGHTEST_RTOL], hasty]
-    return [ref, *tol.values(),
-            Case("flat material", material_id="paper-mu043-flat"),
-            Case("n016 material (stick-slip)", material_id="paper-mu043-n016"),
-            hasty,
-            Case("half-speed 10 s release", driver=HALF_SPEED,
-                 settings=replace(DEFAULTS, duration_s=11.0))]
+        return [ref, hasty, ref.fast(), hasty.fast()]
+    others = [Case("flat material", material_id="paper-mu043-flat"),
+              Case("n016 material (stick-slip)", material_id="paper-mu043-n016"),
+              hasty,
+              Case("half-speed 10 s release", driver=HALF_SPEED,
+                   settings=replace(DEFAULTS, duration_s=11.0))]
+    return [ref, *tol.values(), *others, ref.fast(), *(c.fast() for c in others)]
 
 
 def run_case(case: Case, vehicle, repeats: int) -> Result:
@@ -107,10 +132,15 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
     material = load_material(MATERIALS_DIR / f"{case.material_id}.toml")
     curve = material.curve()
     best = best_cpu = math.inf
+    if case.settings.solver == "fast":
+        simulate(vehicle, curve, case.driver, case.settings)  # load the compiled code first
+        repeats = max(repeats, FAST_REPEATS)
+    times = []
     for _ in range(repeats):
         start, start_cpu = time.perf_counter(), time.process_time()
         eng = simulate(vehicle, curve, case.driver, case.settings)
-        best = min(best, time.perf_counter() - start)
+        times.append(time.perf_counter() - start)
+        best = min(best, times[-1])
         best_cpu = min(best_cpu, time.process_time() - start_cpu)
     spec = RunSpec(run_id=f"bench__{case.material_id}", campaign="bench", material=material,
                    driver=case.driver, variant="base", vehicle_source="reference",
@@ -121,7 +151,7 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
     scores["lockup_event_s"] = eng.lockup_time_s
     scores = {k: float(scores[k]) for k in COMPARED}
     return Result(case.label, best, eng.solver_stats.as_dict(), best_cpu, scores,
-                  case.settings.rtol, case.tolerance_row)
+                  case.settings.rtol, case.tolerance_row, times)
 
 
 def run_campaign_case(jobs: int, repeats: int) -> Result:
@@ -209,18 +239,133 @@ def compare(results: list[Result], path: Path) -> bool:
     return ok
 
 
+COLD_SNIPPET = """
+import time
+start = time.perf_counter()
+from clutch_judder.engagement import SimulationSettings, simulate
+from clutch_judder.materials import load_material
+from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.physics.vehicle import load_vehicle
+vehicle = load_vehicle("reference")
+curve = load_material({path!r}).curve()
+driver = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
+imported = time.perf_counter()
+simulate(vehicle, curve, driver, SimulationSettings(solver="fast"))
+first = time.perf_counter()
+simulate(vehicle, curve, driver, SimulationSettings(solver="fast"))
+print(imported - start, first - imported, time.perf_counter() - first)
+"""
+
+
+def cold_and_warm_calls() -> dict[str, tuple[float, float, float]]:
+    """(import s, first call s, second call s) in a new process, without and with the cache."""
+    out = {}
+    code = COLD_SNIPPET.format(path=str(MATERIALS_DIR / f"{REFERENCE_MATERIAL}.toml"))
+    with tempfile.TemporaryDirectory(prefix="bench-numba-") as empty:
+        for label, extra in (("cold (empty compile cache)", {"NUMBA_CACHE_DIR": empty}),
+                             ("warm (compile cache on disk)", {})):
+            env = {**os.environ, "PYTHONPATH": str(REPO / "src"), **extra}
+            done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                  text=True, check=True)
+            out[label] = tuple(float(v) for v in done.stdout.split())
+    return out
+
+
+def print_cold_and_warm(calls: dict) -> None:
+    print("\nfast solver in a new process: import, first engagement (compile or cache load), "
+          "second engagement [s]")
+    for label, (imp, first, second) in calls.items():
+        print(f"  {label:30s} import {imp:6.2f}  first {first:7.2f}  second {second:7.3f}")
+
+
+def print_agreement(devs: list) -> dict[str, float]:
+    """The per-run deviations and their worst values (which the summary line reports)."""
+    print(f"\nagreement, fast vs reference ({len(devs)} runs: bench/agreement.py)")
+    print(f"{'run':44s} {'amp %':>8s} {'freq Hz':>9s} {'lock ms':>8s} {'growth %':>9s} "
+          f"{'verdict':>7s} {'energy res':>10s} {'ref s':>6s} {'fast s':>6s}")
+    for d in devs:
+        print(f"{d.run_id:44s} {d.amplitude_pct:8.4f} {d.frequency_hz:9.2e} {d.lockup_ms:8.3f} "
+              f"{d.growth_pct:9.4f} {'same' if d.same_verdict else 'DIFF':>7s} "
+              f"{d.fast_residual:10.1e} {d.reference_s:6.2f} {d.fast_s:6.3f}")
+    worst = {"amplitude_pct": max(d.amplitude_pct for d in devs),
+             "frequency_hz": max(d.frequency_hz for d in devs),
+             "lockup_ms": max(d.lockup_ms for d in devs),
+             "growth_pct": max(d.growth_pct for d in devs),
+             "residual": max(abs(d.fast_residual) for d in devs),
+             "verdicts_differ": sum(not d.same_verdict for d in devs)}
+    print(f"worst: amplitude {worst['amplitude_pct']:.4f} % (target 1 %), frequency "
+          f"{worst['frequency_hz']:.2e} Hz (0.05), lock-up {worst['lockup_ms']:.3f} ms (1), "
+          f"growth {worst['growth_pct']:.4f} % (5), energy residual {worst['residual']:.1e} "
+          f"(1e-3), verdicts differing {worst['verdicts_differ']}")
+    return worst
+
+
+def print_stages(costs: dict[str, float]) -> None:
+    print("\ncost of one run's stages (fast solver, paper-mu043-n008 normal, best of 5) [ms]")
+    for name, seconds in costs.items():
+        print(f"  {name:30s} {seconds * 1e3:8.2f}")
+    print(f"  {'sum':30s} {sum(costs.values()) * 1e3:8.2f}")
+
+
+def _record_only(spec):
+    return execute_run(spec)[0]
+
+
+def simulation_and_scoring(specs, jobs: int) -> float:
+    """Wall time [s] of execute_run (simulate + score) over ``specs`` in ``jobs`` processes."""
+    start = time.perf_counter()
+    with ProcessPoolExecutor(jobs) as pool:
+        records = list(pool.map(_record_only, specs, chunksize=8))
+    wall = time.perf_counter() - start
+    failed = [r["run_id"] for r in records if r["status"] != "ok"]
+    if failed:
+        raise SystemExit(f"simulation+scoring: {len(failed)} runs failed, e.g. {failed[0]}")
+    return wall
+
+
+def big_campaign(quick: bool, jobs: int = 2) -> dict[str, float]:
+    """The generated campaign through the CLI; with --quick 200 runs, time scaled x5."""
+    n_runs = QUICK_CAMPAIGN_RUNS if quick else 1000
+    with tempfile.TemporaryDirectory(prefix="bench-1000-") as tmp:
+        path = Path(tmp) / "bench-1000.toml"
+        path.write_text(big.campaign_text(n_runs), encoding="utf-8")
+        specs = load_campaign(path).runs
+        wall, rss_mb, code = big.run_timed(path, Path(tmp) / "out", jobs)
+        if code:
+            raise SystemExit(f"campaign run exited {code}")
+        sim_score = simulation_and_scoring(specs, jobs)
+    scale = 1000.0 / len(specs)
+    print(f"\n{len(specs)}-run campaign (bench/big_campaign.py), clutch-judder run --jobs {jobs}: "
+          f"{wall:.1f} s wall, peak RSS of the process tree {rss_mb:.0f} MB"
+          + (f"; scaled to 1000 runs: {wall * scale:.1f} s (a lower bound: the archive's cost "
+             "grows faster than the run count)" if scale != 1.0 else ""))
+    print(f"simulation + scoring alone (pipeline.execute_run in {jobs} processes, no archive): "
+          f"{sim_score:.1f} s for {len(specs)} runs"
+          + (f", {sim_score * scale:.1f} s per 1000" if scale != 1.0 else ""))
+    return {"campaign_1000_s": wall * scale, "peak_rss_mb": rss_mb,
+            "sim_score_1000_s": sim_score * scale}
+
+
+def summary_line(speedup: float, worst: dict, campaign: dict) -> str:
+    return (f"speedup={speedup:.1f} amplitude_dev_pct={worst['amplitude_pct']:.4f} "
+            f"freq_dev_hz={worst['frequency_hz']:.2e} lockup_dev_ms={worst['lockup_ms']:.3f} "
+            f"campaign_1000_s={campaign['campaign_1000_s']:.1f} "
+            f"peak_rss_mb={campaign['peak_rss_mb']:.0f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="a subset that runs in < 1 min")
+    parser.add_argument("--quick", action="store_true", help="a subset that runs in < 10 min")
     parser.add_argument("--repeats", type=int, default=None,
-                        help="best of N per engagement (default 3; 1 with --quick)")
+                        help="best of N per engagement (default 3; 2 with --quick; fast rows "
+                             f"at least {FAST_REPEATS})")
     parser.add_argument("--campaign-repeats", type=int, default=1,
                         help="best of N per campaign row (default 1)")
     parser.add_argument("--no-campaign", action="store_true", help="skip the campaign rows")
     parser.add_argument("--dump", type=Path, help="write every row's scores as JSON here")
     parser.add_argument("--compare", type=Path, help="compare scores with such a JSON file")
     args = parser.parse_args(argv)
-    repeats = args.repeats or (1 if args.quick else 3)
+    repeats = args.repeats or (2 if args.quick else 3)
     vehicle = load_vehicle("reference")
     results = []
     with threadpool_limits(limits=1):
@@ -232,6 +377,15 @@ def main(argv: list[str] | None = None) -> int:
         again = run_case(cases(args.quick)[0], vehicle, repeats)
         results[0].best_s = min(results[0].best_s, again.best_s)
         results[0].cpu_s = min(results[0].cpu_s, again.cpu_s)
+        results[0].times_s += again.times_s
+        calls = cold_and_warm_calls()
+        devs = []
+        for spec in agreement.agreement_specs():
+            devs.append(agreement.compare_run(spec))
+            print(f"  agreement {spec.run_id}", file=sys.stderr, flush=True)
+        costs = agreement.stage_costs(load_campaign(CAMPAIGN_FILE).runs[6])
+    fast_ref = next(r for r in results if r.label == cases(args.quick)[0].fast().label)
+    speedup = results[0].median_s / fast_ref.median_s
     if not (args.quick or args.no_campaign):
         for jobs in (1, 2):
             results.append(run_campaign_case(jobs, args.campaign_repeats))
@@ -241,11 +395,19 @@ def main(argv: list[str] | None = None) -> int:
           "ratio = wall time / reference wall time")
     print_speed_table(results, results[0].best_s)
     print_accuracy_table(results)
+    print(f"\nspeedup (median reference / median fast, {REFERENCE_MATERIAL} normal): "
+          f"{results[0].median_s:.3f} s / {fast_ref.median_s * 1e3:.2f} ms = {speedup:.1f}x")
+    print_cold_and_warm(calls)
+    worst = print_agreement(devs)
+    print_stages(costs)
+    campaign = big_campaign(args.quick)
+    status = 0
     if args.dump:
         args.dump.write_text(json.dumps([r.__dict__ for r in results], indent=1))
     if args.compare:
-        return 0 if compare(results, args.compare) else 1
-    return 0
+        status = 0 if compare(results, args.compare) else 1
+    print(summary_line(speedup, worst, campaign))
+    return status
 
 
 if __name__ == "__main__":
