@@ -20,19 +20,23 @@ from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.tables import Table
 
-PARAMETER_NAMES = (
-    "j_e", "j_d", "j_h", "j_g", "j_f", "j_w", "j_v",
-    "k1", "k2", "k3", "k4", "c1", "c2", "c3", "c4",
-    "dmp_k1_pos", "dmp_k2_pos", "dmp_knee_pos", "dmp_k1_neg", "dmp_k2_neg", "dmp_knee_neg",
-    "hysteresis_nm", "hysteresis_w", "radius_m", "faces", "wheel_over_ratio_m",
-    "rolling_n", "rolling_v_m_s", "grade_n", "aero_n_s2_m2",
-    "stroke_m", "k_cable", "c_cable", "m_b", "c_b", "preload_n", "i_f", "k_f", "h", "t",
-    "s_inst", "p_scale", "m_p", "k_s", "x_strap_free", "strap_gain", "m_c", "k_c", "c_c",
-    "c_cush", "k_cush_nom", "k_solid", "c_max", "f_max", "x_p_inst", "x_c_inst",
-    "w_idle", "w_max", "gain", "tau_s", "fric_idle_nm", "fric_slope_nms", "fric_speed",
-    "ripple_nm", "ripple_order", "mu_static",
-    "mu_at", "cushion_at", "full_load_at", "driver_at", "pedal_table_at",
-)
+# Slots by where their value comes from (each name is the source object's attribute name,
+# except the per-element inertia/shaft/damper slots, filled from the tuples they name).
+TORSIONAL_SLOTS = ("j_e", "j_d", "j_h", "j_g", "j_f", "j_w", "j_v",     # Driveline.inertia
+                   "k1", "k2", "k3", "k4",                              # Driveline.shaft_k
+                   "c1", "c2", "c3", "c4")                              # Driveline.shaft_c
+DAMPER_FIELDS = ("k1_pos", "k2_pos", "knee_pos", "k1_neg", "k2_neg", "knee_neg")
+DRIVELINE_FIELDS = ("hysteresis_nm", "hysteresis_w", "radius_m", "faces", "wheel_over_ratio_m",
+                    "rolling_n", "rolling_v_m_s", "grade_n", "aero_n_s2_m2")
+CHAIN_FIELDS = ("stroke_m", "k_cable", "c_cable", "m_b", "c_b", "preload_n", "i_f", "k_f", "h",
+                "t", "s_inst", "p_scale", "m_p", "k_s", "x_strap_free", "strap_gain", "m_c",
+                "k_c", "c_c", "c_cush", "k_cush_nom", "k_solid", "c_max", "f_max", "x_p_inst",
+                "x_c_inst")
+ENGINE_FIELDS = ("w_idle", "w_max", "gain", "tau_s", "fric_idle_nm", "fric_slope_nms",
+                 "fric_speed", "ripple_nm", "ripple_order")
+OFFSET_SLOTS = ("mu_at", "cushion_at", "full_load_at", "driver_at", "pedal_table_at")
+PARAMETER_NAMES = (TORSIONAL_SLOTS + tuple(f"dmp_{n}" for n in DAMPER_FIELDS) + DRIVELINE_FIELDS
+                   + CHAIN_FIELDS + ENGINE_FIELDS + ("mu_static",) + OFFSET_SLOTS)
 P = namedtuple("ParameterSlots", PARAMETER_NAMES)(*range(len(PARAMETER_NAMES)))
 DRIVER_NAMES = ("shape", "start_s", "pedal_release_s", "throttle", "throttle_start_s",
                 "throttle_ramp_s", "dwell_travel", "dwell_s")
@@ -46,17 +50,12 @@ def pack_table(table: Table) -> list[float]:
 
 
 def _parameters(model: dv.Model) -> dict:
+    """Every named parameter slot's value (the offsets are added by ``pack_model``)."""
     dl, ch, en = model.driveline, model.chain, model.engine
-    d = dl.damper
-    values = dict(zip(PARAMETER_NAMES[:15], dl.inertia + dl.shaft_k + dl.shaft_c))
-    values.update(dmp_k1_pos=d.k1_pos, dmp_k2_pos=d.k2_pos, dmp_knee_pos=d.knee_pos,
-                  dmp_k1_neg=d.k1_neg, dmp_k2_neg=d.k2_neg, dmp_knee_neg=d.knee_neg)
-    for name in PARAMETER_NAMES[21:30]:
-        values[name] = getattr(dl, name)
-    for name in PARAMETER_NAMES[30:56]:
-        values[name] = getattr(ch, name)
-    for name in PARAMETER_NAMES[56:65]:
-        values[name] = getattr(en, name)
+    values = dict(zip(TORSIONAL_SLOTS, dl.inertia + dl.shaft_k + dl.shaft_c, strict=True))
+    values.update({f"dmp_{n}": getattr(dl.damper, n) for n in DAMPER_FIELDS})
+    for source, names in ((dl, DRIVELINE_FIELDS), (ch, CHAIN_FIELDS), (en, ENGINE_FIELDS)):
+        values.update({n: getattr(source, n) for n in names})
     values["mu_static"] = model.mu_static
     return values
 
