@@ -26,7 +26,8 @@ import pyarrow.parquet as pq
 from clutch_judder import archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
-from clutch_judder.signoff import Policy, RegressionTolerances
+from clutch_judder.signoff.policy import Policy
+from clutch_judder.tolerances import RegressionTolerances
 
 TOLERANCES_KEY = "regression_tolerances"
 NON_DETERMINISTIC = ("wall_time_s",)  # blanked in the baseline so it holds only results

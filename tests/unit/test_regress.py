@@ -15,7 +15,7 @@ from clutch_judder import archive
 from clutch_judder.errors import InputError
 from clutch_judder.regress import (TOLERANCES_KEY, changes_table, compare_results,
                                    read_baseline, summary_by_material, write_baseline)
-from clutch_judder.signoff import load_policy
+from clutch_judder.signoff.policy import load_policy
 
 REPO = Path(__file__).resolve().parents[2]
 BASELINE = REPO / "tests" / "baseline" / "regression.parquet"

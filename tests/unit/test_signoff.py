@@ -13,10 +13,11 @@ import tomli_w
 from clutch_judder import archive
 from clutch_judder.errors import InputError
 from clutch_judder.materials import Material
-from clutch_judder.signoff import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED, SignoffOutcome,
-                                   check_policy_against_campaign, default_policy_path,
-                                   evaluate_policy, extrapolation_rows, load_policy,
-                                   overall_verdict, resolve_material, sanitise_id)
+from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED,
+                                            evaluate_policy, extrapolation_rows, overall_verdict)
+from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, sanitise_id
+from clutch_judder.signoff.policy import (check_policy_against_campaign, default_policy_path,
+                                          load_policy)
 from tests.fixtures_archive import write_synthetic_archive
 
 REPO = Path(__file__).resolve().parents[2]

@@ -35,7 +35,7 @@ def regress(
     2: bad input.
     """
     from clutch_judder.regress import changes_table, run_regress, summary_by_material
-    from clutch_judder.signoff import load_policy
+    from clutch_judder.signoff.policy import load_policy
 
     outcome = run_regress(campaign, baseline, load_policy(policy), database, out, jobs, update)
     for note in outcome.notes:

@@ -76,8 +76,9 @@ def signoff(
 
     Exit code 0: PASS, 1: FAIL, 2: bad input (nothing written).
     """
-    from clutch_judder.signoff import (PASS, load_policy, prepare_signoff, resolve_material,
-                                       run_signoff)
+    from clutch_judder.signoff.evaluate import PASS
+    from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material, run_signoff
+    from clutch_judder.signoff.policy import load_policy
 
     if jobs is not None and jobs < 1:
         raise InputError(None, "--jobs", f"must be at least 1, got {jobs}")

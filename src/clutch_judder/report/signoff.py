@@ -1,7 +1,7 @@
 """The sign-off report: verdict, criteria, the plots that justify them, policy, provenance.
 
 ``render_signoff_report`` reads the sign-off's campaign archive and a ``SignoffOutcome``
-(``clutch_judder.signoff``) and writes ``signoff.html`` into the archive directory. It reuses
+(``clutch_judder.signoff.orchestrate``) and writes ``signoff.html`` into the archive directory. It reuses
 the campaign report's base template, CSS and figure helpers; everything is inline, and all
 text (material metadata, supplier names, the policy file) is escaped by jinja2's autoescape.
 """
@@ -66,7 +66,7 @@ def criterion_chart(values: pd.DataFrame, threshold: float, bound: str, title: s
 
 def _criterion_figures(outcome, results: pd.DataFrame) -> dict[str, dict]:
     """One chart per policy criterion, keyed by criterion id."""
-    from clutch_judder.signoff import criterion_values
+    from clutch_judder.signoff.evaluate import criterion_values
 
     charts = {}
     for crit in outcome.policy.criteria:

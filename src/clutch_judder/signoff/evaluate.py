@@ -1,0 +1,204 @@
+"""Sign-off evaluation: every criterion of a policy on a results table, pure.
+
+A curve is held flat beyond its table (``FrictionCurve``), so where a take-up slips faster
+than the table reaches, dmu/dv = 0 is assumed rather than measured; ``extrapolation_rows``
+lists those runs and the ``[extrapolation]`` section of the policy bounds them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from clutch_judder.signoff.policy import Criterion, Policy
+
+PASS, FAIL = "PASS", "FAIL"
+RUNS_COMPLETED = "runs-completed"
+EXTRAPOLATION = "extrapolation"
+
+
+@dataclass(frozen=True)
+class CriterionResult:
+    """The verdict of one criterion: the worst measured value, its run, PASS/FAIL."""
+
+    id: str
+    title: str
+    measure: str
+    threshold: str
+    unit: str
+    measured: float
+    run_id: str
+    passed: bool
+    detail: str
+    basis: str
+    n_runs: int
+
+    @property
+    def verdict(self) -> str:
+        return PASS if self.passed else FAIL
+
+
+
+# --------------------------------------------------------------------------- evaluation
+
+def _measures(crit: Criterion, runs: pd.DataFrame, results: pd.DataFrame) -> pd.DataFrame:
+    """Per run of the material: run_id, driver, value (the measure) and exempt (bool)."""
+    value = runs[crit.column].astype(float)
+    exempt = pd.Series(False, index=runs.index)
+    if crit.subtract:
+        value = value - runs[crit.subtract].astype(float)
+    elif crit.reference:
+        ref = results[(results["material"] == crit.reference) & (results["status"] == "ok")]
+        ref = ref.set_index(["driver", "variant"])[crit.column].astype(float)
+        ref = ref[~ref.index.duplicated()]
+        keys = list(zip(runs["driver"], runs["variant"]))
+        ref_value = pd.Series([ref.get(k, math.nan) for k in keys], index=runs.index)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            value = pd.Series(value.to_numpy() / ref_value.to_numpy(), index=runs.index)
+        if crit.floor is not None:
+            exempt = runs[crit.column].astype(float) <= crit.floor
+    return pd.DataFrame({"run_id": runs["run_id"], "driver": runs["driver"],
+                         "value": value, "exempt": exempt})
+
+
+def criterion_values(crit: Criterion, results: pd.DataFrame, material_id: str) -> pd.DataFrame:
+    """The criterion's measure in every ok run of the material it applies to (for plots).
+
+    Columns: run_id, driver, variant, value, exempt.
+    """
+    ok = results[(results["material"] == material_id) & (results["status"] == "ok")]
+    scope = ok if crit.drivers is None else ok[ok["driver"].isin(crit.drivers)]
+    return _measures(crit, scope, results).assign(variant=scope["variant"])
+
+
+def _worst(crit: Criterion, measures: pd.DataFrame) -> tuple[float, str, bool, str]:
+    """(measured, run_id, passed, detail) of the worst run; NaN is worst of all."""
+    if measures.empty:
+        return math.nan, "", False, "no run of the material this criterion applies to"
+    nan = measures[measures["value"].isna()]
+    if not nan.empty:
+        return (math.nan, str(nan["run_id"].iloc[0]), False,
+                f"not measurable (NaN) in {len(nan)} of {len(measures)} runs")
+    judged = measures[~measures["exempt"]]
+    pool = judged if not judged.empty else measures
+    ordered = pool["value"].to_numpy()
+    pick = int(ordered.argmin() if crit.bound == "min" else ordered.argmax())
+    value, run = float(ordered[pick]), str(pool["run_id"].iloc[pick])
+    if judged.empty:
+        return value, run, True, f"all {len(measures)} runs at or below the floor {crit.floor:g}"
+    ok = judged["value"] >= crit.threshold if crit.bound == "min" \
+        else judged["value"] <= crit.threshold
+    n_bad = int((~ok).sum())
+    detail = f"{n_bad} of {len(judged)} runs outside the limit" if n_bad else \
+        f"all {len(judged)} runs within the limit"
+    if len(judged) < len(measures):
+        detail += f"; {len(measures) - len(judged)} exempt (<= floor {crit.floor:g})"
+    return value, run, n_bad == 0, detail
+
+
+def _result(crit: Criterion, measures: pd.DataFrame, suffix: str = "") -> CriterionResult:
+    measured, run_id, passed, detail = _worst(crit, measures)
+    return CriterionResult(crit.id + suffix, crit.title, crit.measure_text(),
+                           crit.threshold_text(), crit.unit, measured, run_id, passed, detail,
+                           crit.basis, len(measures))
+
+
+def _completed(runs: pd.DataFrame) -> CriterionResult:
+    failed = runs[runs["status"] != "ok"]
+    run_id = str(failed["run_id"].iloc[0]) if len(failed) else ""
+    detail = (f"{len(failed)} of {len(runs)} runs failed: {failed['error'].iloc[0]}"
+              if len(failed) else f"all {len(runs)} runs simulated and scored")
+    if runs.empty:
+        detail = "the material has no runs in the results"
+    return CriterionResult(RUNS_COMPLETED, "Every run of the material simulated", "status",
+                           "== 0", "failed runs", float(len(failed)), run_id,
+                           len(failed) == 0 and not runs.empty, detail,
+                           "a sign-off passes on evidence: a run that failed shows nothing",
+                           len(runs))
+
+
+def _beyond_table_m_s(row: pd.Series, table_range_m_s: tuple[float, float]) -> float:
+    """How far [m/s] a run's reached slip range lies outside the table (0 if inside)."""
+    v_min, v_max = table_range_m_s
+    high = float(row["slip_speed_max_m_s"]) - v_max
+    locked = math.isfinite(float(row["lockup_time_s"]))
+    low = v_min if locked else 0.0  # a locked take-up slips down to 0 m/s
+    return max(high, low, 0.0) if math.isfinite(high) else math.nan
+
+
+def extrapolation_rows(results: pd.DataFrame, material_id: str,
+                       table_range_m_s: tuple[float, float]) -> list[dict]:
+    """Runs of the material whose reached slip lies outside the mu-v table [m/s].
+
+    Each row: run_id, slip_speed_max_m_s, table range, beyond_m_s, and how mu was taken
+    there (held flat at the end value: dmu/dv = 0 assumed).
+    """
+    v_min, v_max = table_range_m_s
+    rows = []
+    runs = results[(results["material"] == material_id) & (results["status"] == "ok")]
+    for _, row in runs.iterrows():
+        beyond = _beyond_table_m_s(row, table_range_m_s)
+        if beyond > 0.0 or not math.isfinite(beyond):
+            reached = float(row["slip_speed_max_m_s"])
+            how = []
+            if reached > v_max:
+                how.append(f"{v_max:g}-{reached:.2f} m/s: mu held at mu({v_max:g}) (dmu/dv = 0)")
+            if v_min > 0.0 and math.isfinite(float(row["lockup_time_s"])):
+                how.append(f"0-{v_min:g} m/s: mu held at mu({v_min:g}) (dmu/dv = 0)")
+            rows.append({"run_id": str(row["run_id"]), "slip_speed_max_m_s": reached,
+                         "table_min_m_s": v_min, "table_max_m_s": v_max, "beyond_m_s": beyond,
+                         "how": "; ".join(how) or "reached slip range unknown"})
+    return rows
+
+
+def _extrapolation(runs: pd.DataFrame, policy: Policy,
+                   table_range_m_s: tuple[float, float]) -> CriterionResult:
+    beyond = pd.Series([_beyond_table_m_s(r, table_range_m_s) for _, r in runs.iterrows()],
+                       index=runs.index, dtype=float)
+    crit = Criterion(EXTRAPOLATION, "Reached slip speeds inside the mu-v table",
+                     "slip_speed_max_m_s", "max", policy.max_beyond_table_m_s, "m/s",
+                     policy.extrapolation_basis)
+    measures = pd.DataFrame({"run_id": runs["run_id"], "driver": runs["driver"],
+                             "value": beyond, "exempt": False})
+    result = _result(crit, measures)
+    return CriterionResult(result.id, result.title,
+                           f"reached slip beyond the table {table_range_m_s[0]:g}-"
+                           f"{table_range_m_s[1]:g} m/s", result.threshold, result.unit,
+                           result.measured, result.run_id, result.passed, result.detail,
+                           result.basis, result.n_runs)
+
+
+def evaluate_policy(results: pd.DataFrame, policy: Policy, material_id: str,
+                    table_range_m_s: tuple[float, float] | None = None
+                    ) -> list[CriterionResult]:
+    """Every criterion of ``policy`` on the runs of ``material_id`` in ``results``.
+
+    ``results`` is a results table (archive columns); reference criteria look up the
+    reference material's run with the same driver and variant in the same table. Each
+    criterion reports the worst value over the (ok) runs it applies to and that run's id;
+    ``per_driver`` criteria give one result per driver (id ``<id>[<driver>]``). With
+    ``table_range_m_s`` (the mu-v table's first and last slip speed [m/s]) the
+    extrapolation criterion is added. Pure: reads nothing, writes nothing.
+    """
+    runs = results[results["material"] == material_id]
+    ok = runs[runs["status"] == "ok"]
+    out = [_completed(runs)]
+    for crit in policy.criteria:
+        scope = ok if crit.drivers is None else ok[ok["driver"].isin(crit.drivers)]
+        measures = _measures(crit, scope, results)
+        if crit.per_driver:
+            drivers = sorted(set(runs["driver"]) if crit.drivers is None else crit.drivers)
+            out += [_result(crit, measures[measures["driver"] == d], f"[{d}]") for d in drivers]
+        else:
+            out.append(_result(crit, measures))
+    if table_range_m_s is not None:
+        out.append(_extrapolation(ok, policy, table_range_m_s))
+    return out
+
+
+def overall_verdict(criteria: list[CriterionResult]) -> str:
+    """PASS when every criterion passes."""
+    return PASS if criteria and all(c.passed for c in criteria) else FAIL

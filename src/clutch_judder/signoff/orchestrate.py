@@ -1,0 +1,142 @@
+"""Sign-off orchestration: resolve the material under test, run the campaign, evaluate.
+
+``run_signoff`` runs the sign-off campaign with the material under test added
+(``campaigns.with_material``) and evaluates the policy on its archive.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+from clutch_judder import archive
+from clutch_judder.campaigns import Campaign, load_campaign, with_material
+from clutch_judder.errors import InputError
+from clutch_judder.materials import ID_PATTERN, Material, import_csv, load_database, load_material
+from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
+                                            overall_verdict)
+from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
+
+# --------------------------------------------------------------------------- the material
+
+_NOT_ID_CHARS = re.compile(r"[^a-z0-9._-]+")
+
+
+def sanitise_id(stem: str) -> str:
+    """A material id from a file stem: lower case, other characters to '-', max 64."""
+    text = _NOT_ID_CHARS.sub("-", stem.lower())
+    text = re.sub(r"_{2,}", "_", text).lstrip("._-")[:64].rstrip("._-")
+    if not ID_PATTERN.fullmatch(text):
+        raise InputError(stem, "--id", "cannot make a material id from the file name; give --id")
+    return text
+
+
+def resolve_material(spec: str, database_dir: str | Path, material_id: str | None = None,
+                     supplier: str = "") -> Material:
+    """The material under test: a ``.csv`` (imported), a material ``.toml``, or a database id.
+
+    A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``.
+    """
+    path = Path(spec)
+    if path.suffix.lower() == ".csv":
+        mid = material_id or sanitise_id(path.stem)
+        return import_csv(path, mid, name=f"{path.stem} (imported from {path.name})",
+                          supplier=supplier, test_conditions="supplier CSV, imported by signoff")
+    if path.suffix.lower() == ".toml" or path.exists():
+        return load_material(path)
+    database = load_database(database_dir)
+    if spec not in database:
+        raise InputError(database_dir, "MATERIAL", f"{spec!r} is not a material id in the "
+                                                   "database, nor a .toml or .csv file")
+    return database[spec]
+
+
+def _check_not_shadowing(material: Material, campaign: Campaign) -> None:
+    """A material under test must not reuse the id of different data in the campaign."""
+    for other in campaign.materials:
+        if other.id == material.id and other.sha256 != material.sha256:
+            raise InputError(material.path or material.id, "id",
+                             f"{material.id!r} is already a material of campaign "
+                             f"{campaign.name!r} with different data; choose another --id")
+
+
+# --------------------------------------------------------------------------- orchestration
+
+@dataclass(frozen=True)
+class SignoffOutcome:
+    """What a sign-off found: its verdict, criteria, extrapolations and where it went."""
+
+    verdict: str
+    material: Material
+    policy: Policy
+    criteria: tuple[CriterionResult, ...]
+    extrapolated: tuple[dict, ...]
+    archive_dir: Path
+    report_path: Path | None
+
+
+def signoff_provenance(campaign: Campaign, material: Material, policy: Policy) -> dict:
+    """The campaign's provenance plus the policy and the material under test."""
+    from clutch_judder.pipeline import campaign_provenance
+
+    return {**campaign_provenance(campaign), "signoff_material": material.id,
+            "policy_name": policy.name, "policy_version": policy.version,
+            "policy_sha256": policy.sha256, "policy_toml": policy.text}
+
+
+def prepare_signoff(material: Material, campaign_path: str | Path, policy: Policy,
+                    database_dir: str | Path | None = None) -> Campaign:
+    """The sign-off campaign with the material added, checked against the policy."""
+    campaign = load_campaign(campaign_path, database_dir)
+    check_policy_against_campaign(policy, campaign)
+    _check_not_shadowing(material, campaign)
+    return with_material(campaign, material)
+
+
+def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
+                jobs: int | None = None, progress: Callable | None = None,
+                render: bool = True) -> SignoffOutcome:
+    """Run the prepared campaign into ``archive_dir``, evaluate the policy, write the report.
+
+    The archive is created here with the sign-off provenance and then completed by
+    ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
+    """
+    from clutch_judder.pipeline import run_campaign
+
+    archive_dir = Path(archive_dir)
+    archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
+                          signoff_provenance(campaign, material, policy))
+    run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
+                 progress=progress, render=False)
+    results = archive.read_archive(archive_dir).results
+    curve = material.curve()
+    table_range = (curve.v_min_m_s, curve.v_max_m_s)
+    criteria = evaluate_policy(results, policy, material.id, table_range)
+    outcome = SignoffOutcome(overall_verdict(criteria), material, policy, tuple(criteria),
+                             tuple(extrapolation_rows(results, material.id, table_range)),
+                             archive_dir, None)
+    archive.atomic_write_text(archive_dir / "signoff.json", outcome_json(outcome))
+    if render:
+        from clutch_judder.report.signoff import render_signoff_report
+        path = render_signoff_report(archive_dir, outcome, campaign.scoring.band_hz)
+        outcome = SignoffOutcome(**{**outcome.__dict__, "report_path": path})
+    return outcome
+
+
+def outcome_json(outcome: SignoffOutcome) -> str:
+    """The verdict and criteria as JSON (for CI pipelines reading the archive)."""
+    m = outcome.material
+    doc = {"verdict": outcome.verdict, "material": {
+        "id": m.id, "name": m.name, "revision": m.revision, "sha256": m.sha256,
+        "supplier": m.supplier, "path": str(m.path) if m.path else None},
+        "policy": {"name": outcome.policy.name, "version": outcome.policy.version,
+                   "sha256": outcome.policy.sha256},
+        "criteria": [{**asdict(c), "verdict": c.verdict,
+                      "measured": c.measured if math.isfinite(c.measured) else None}
+                     for c in outcome.criteria],
+        "extrapolated": list(outcome.extrapolated)}
+    return json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n"
