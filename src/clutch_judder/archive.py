@@ -37,6 +37,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import clutch_judder
+from clutch_judder import scores
 from clutch_judder.atomicfile import (atomic_file, atomic_write_text, fsync_dir,  # noqa: F401
                                       remove_stale_temp_files)
 from clutch_judder.errors import ArchiveError
@@ -54,74 +55,17 @@ PARQUET_COMPRESSION = "zstd"
 
 _STR, _F64, _I64, _I8 = pa.string(), pa.float64(), pa.int64(), pa.int8()
 
-# column -> (pyarrow type, unit, description); the order is the column order on disk.
-RESULT_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
-    "run_id": (_STR, "", "run identifier <material>__<driver>__<variant>"),
-    "campaign": (_STR, "", "campaign name"),
-    "material": (_STR, "", "material id"),
-    "material_name": (_STR, "", "material display name"),
-    "material_revision": (_STR, "", "material file revision"),
-    "material_sha256": (_STR, "", "SHA-256 of the material file"),
-    "driver": (_STR, "", "driver profile name"),
-    "driver_shape": (_STR, "", "pedal release shape"),
-    "variant": (_STR, "", "vehicle variant name"),
-    "pedal_release_s": (_F64, "s", "pedal release duration"),
-    "throttle": (_F64, "1", "accelerator held during take-up: 0 = governed idle, 1 = maximum governed speed"),
-    "status": (_STR, "", "'ok' or 'failed'"),
-    "error": (_STR, "", "one-line failure reason, '' when ok"),
-    "dmu_dv_s_m": (_F64, "s/m", "mean friction gradient dmu/dv over the slip range reached"),
-    "dmu_dv_min_s_m": (_F64, "s/m", "most negative local dmu/dv within the slip range reached"),
-    "slip_speed_max_m_s": (_F64, "m/s", "largest slip speed of the take-up"),
-    "dominant_frequency_hz": (_F64, "Hz", "dominant judder-band frequency of the primary signal"),
-    "amplitude_m_s2": (_F64, "m/s^2", "judder amplitude of the vehicle acceleration: mean of the "
-                       "oscillation envelope over the slip window, at the dominant frequency"),
-    "amplitude_end_m_s2": (_F64, "m/s^2", "oscillation envelope at the end of the slip window"),
-    "gearbox_frequency_hz": (_F64, "Hz", "dominant judder-band frequency of the gearbox speed"),
-    "gearbox_amplitude_rpm": (_F64, "rpm", "judder amplitude of the gearbox input speed"),
-    "growth_rate_1_s": (_F64, "1/s", "growth rate of the oscillation envelope during slip"),
-    "transient_amplitude_m_s2": (_F64, "m/s^2", "amplitude of the oscillation excited at "
-                                 "contact (first period of the slip window)"),
-    "takeup_start_s": (_F64, "s", "time of first transmitted torque"),
-    "lockup_time_s": (_F64, "s", "time of lock-up, NaN if never"),
-    "peak_clamp_load_n": (_F64, "N", "largest clamp load in the slip window (the linear analysis uses it)"),
-    "min_clamp_load_n": (_F64, "N", "smallest clamp load during slip"),
-    "slip_energy_j": (_F64, "J", "energy dissipated by clutch slip over the run"),
-    "linear_frequency_hz": (_F64, "Hz", "judder-mode frequency of the linearised slipping driveline "
-                            "at peak_clamp_load_n and dmu_dv_s_m"),
-    "damping_ratio": (_F64, "1", "judder-mode damping ratio at peak_clamp_load_n and dmu_dv_s_m "
-                      "(eq. 5 friction damping included); < 0 is self-excited"),
-    "critical_dmu_dv_s_m": (_F64, "s/m", "friction gradient at which the judder mode is undamped, "
-                            "at peak_clamp_load_n"),
-    "critical_margin_s_m": (_F64, "s/m", "dmu_dv_s_m - critical_dmu_dv_s_m; < 0 is self-excited"),
-    "verdict": (_STR, "", "'pass', 'fail', or '' when not scored"),
-    "n_steps": (_I64, "1", "solver steps"),
-    "n_rhs": (_I64, "1", "right-hand-side evaluations"),
-    "n_events": (_I64, "1", "stick/slip events located"),
-    "wall_time_s": (_F64, "s", "wall-clock time of the run (not deterministic)"),
-}
+_ARROW_TYPES = {"string": _STR, "float64": _F64, "int64": _I64, "int8": _I8}
 
-_TS_FLOATS = {
-    "time_s": ("s", "time from the start of the run"),
-    "pedal_travel": ("1", "pedal travel, 1 = fully pressed"),
-    "throttle": ("1", "throttle position"),
-    "plate_lift_mm": ("mm", "pressure plate lift; 0 = lining touches the uncompressed cushion, < 0 = cushion compressed"),
-    "clamp_load_n": ("N", "clamp load"),
-    "engine_speed_rpm": ("rpm", "engine speed"),
-    "disc_speed_rpm": ("rpm", "clutch disc speed"),
-    "gearbox_speed_rpm": ("rpm", "gearbox input speed"),
-    "wheel_speed_rpm": ("rpm", "wheel speed"),
-    "vehicle_speed_m_s": ("m/s", "vehicle speed"),
-    "vehicle_accel_m_s2": ("m/s^2", "vehicle acceleration"),
-    "slip_speed_m_s": ("m/s", "slip speed at the mean friction radius"),
-    "friction_torque_nm": ("N m", "clutch friction torque"),
-    "engine_torque_nm": ("N m", "engine torque"),
-    "damper_torque_nm": ("N m", "torsional damper torque"),
-}
-TIMESERIES_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
-    "run_id": (_STR, "", "run identifier"),
-    **{name: (_F64, unit, text) for name, (unit, text) in _TS_FLOATS.items()},
-    "stuck": (_I8, "1", "1 while the clutch is locked up, else 0"),
-}
+
+def _arrow_columns(columns) -> dict[str, tuple[pa.DataType, str, str]]:
+    """column -> (pyarrow type, unit, description) from ``scores.Column`` entries, in order."""
+    return {c.name: (_ARROW_TYPES[c.dtype], c.unit, c.description) for c in columns}
+
+
+# The registry (``scores``) is the one declaration; the order is the column order on disk.
+RESULT_COLUMNS = _arrow_columns(scores.RESULT_COLUMNS)
+TIMESERIES_COLUMNS = _arrow_columns(scores.timeseries_columns())
 
 MATERIAL_COLUMNS: dict[str, tuple[pa.DataType, str, str]] = {
     "material": (_STR, "", "material id"),
@@ -318,9 +262,9 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
     stuck = np.asarray(frame["stuck"])
     if not np.isin(stuck, (0, 1)).all():
         raise ArchiveError(f"time series of {run_id}: 'stuck' holds values other than 0/1")
-    arrays = [pa.array([run_id] * len(frame), _STR)]
-    arrays += [pa.array(np.asarray(frame[c], dtype=np.float64), _F64) for c in _TS_FLOATS]
-    arrays.append(pa.array(stuck.astype(np.int8), _I8))
+    arrays = [pa.array([run_id] * len(frame), _STR) if name == "run_id" else
+              pa.array(np.asarray(frame[name]).astype(typ.to_pandas_dtype()), typ)
+              for name, (typ, _, _) in TIMESERIES_COLUMNS.items()]
     return pa.Table.from_arrays(arrays, schema=TIMESERIES_SCHEMA)
 
 

@@ -27,12 +27,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 
-from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
 from clutch_judder.textfile import read_toml
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scoring import ScoringSettings, Thresholds
+from clutch_judder.settings import ScoringSettings, SimulationSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
     from clutch_judder.materials import Material

@@ -18,6 +18,7 @@ from clutch_judder.errors import SimulationError
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.settings import SimulationSettings
 from clutch_judder.solve.reference import SolverStats, integrate
 
 RPM_PER_RAD_S = 30.0 / math.pi
@@ -29,23 +30,6 @@ COLUMNS = (
     "vehicle_speed_m_s", "vehicle_accel_m_s2", "slip_speed_m_s", "friction_torque_nm",
     "engine_torque_nm", "damper_torque_nm", "stuck",
 )
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """Integration settings of one engagement.
-
-    Attributes:
-        duration_s: simulated time [s] (the paper: 6 s).
-        output_rate_hz: sample rate of the stored time histories [Hz].
-        rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
-            for a state of unit magnitude and is scaled per state (solve/reference.py).
-    """
-
-    duration_s: float = 6.0
-    output_rate_hz: float = 1000.0
-    rtol: float = 1e-7
-    atol: float = 1e-8
 
 
 @dataclass

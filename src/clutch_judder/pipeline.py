@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
@@ -25,15 +23,9 @@ from clutch_judder.campaigns import Campaign, RunSpec
 from clutch_judder.engagement import Engagement, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.executor import make_executor
-from clutch_judder.physics.driveline import build_driveline
 from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.linear import assess_judder
 from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scoring import (ScoringSettings, Thresholds, score_signals, takeup_window,
-                                   verdict)
-
-# Points at which the local gradient is sampled over the reached slip range.
-GRADIENT_SAMPLES = 201
+from clutch_judder.scores import score_take_up
 
 
 @dataclass(frozen=True)
@@ -78,62 +70,8 @@ def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
 
 
 def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
-    """Every score of one engagement (README "Archive columns"), with the run's settings."""
+    """Every score of one engagement (``scores.score_take_up``), with the run's settings."""
     return score_take_up(eng, vehicle, curve, spec.scoring, spec.thresholds)
-
-
-def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve,
-                  scoring: ScoringSettings = ScoringSettings(),
-                  thresholds: Thresholds = Thresholds()) -> dict:
-    """Every score of one engagement (README "Archive columns"), without a ``RunSpec``.
-
-    ``scoring`` gives the judder band [Hz], ``thresholds`` the verdict's limits.
-    """
-    ts = eng.timeseries
-    t = ts["time_s"].to_numpy()
-    start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"].to_numpy(),
-                                           ts["stuck"].to_numpy())
-    signals = score_signals(t, ts["vehicle_accel_m_s2"].to_numpy(),
-                            ts["gearbox_speed_rpm"].to_numpy(), (start_s, end_s, locked),
-                            scoring.band_hz)
-    inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
-    slip = np.abs(ts["slip_speed_m_s"].to_numpy()[inside])
-    clamp = ts["clamp_load_n"].to_numpy()[inside]
-    torque = np.abs(ts["friction_torque_nm"].to_numpy()[inside])
-    v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
-    v_hi = float(slip.max()) if slip.size else math.nan
-    peak_clamp = float(clamp.max()) if clamp.size else math.nan
-    gradient, gradient_min = _reached_gradients(curve, v_lo, v_hi)
-    linear = assess_judder(build_driveline(vehicle), gradient, peak_clamp,
-                           float(torque.mean()) if torque.size else 0.0)
-    stats = eng.solver_stats
-    return {
-        "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
-        "dominant_frequency_hz": signals["dominant_frequency_hz"],
-        "amplitude_m_s2": signals["amplitude_m_s2"],
-        "amplitude_end_m_s2": signals["amplitude_end_m_s2"],
-        "gearbox_frequency_hz": signals["gearbox_frequency_hz"],
-        "gearbox_amplitude_rpm": signals["gearbox_amplitude_rpm"],
-        "growth_rate_1_s": signals["growth_rate_1_s"],
-        "transient_amplitude_m_s2": signals["transient_amplitude_m_s2"],
-        "takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
-        "peak_clamp_load_n": peak_clamp,
-        "min_clamp_load_n": float(clamp.min()) if clamp.size else math.nan,
-        "slip_energy_j": eng.energy_j["clutch_friction_j"],
-        "linear_frequency_hz": linear.frequency_hz, "damping_ratio": linear.damping_ratio,
-        "critical_dmu_dv_s_m": linear.critical_dmu_dv_s_m,
-        "critical_margin_s_m": linear.margin_s_m,
-        "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, thresholds),
-        "n_steps": stats.n_steps, "n_rhs": stats.n_rhs, "n_events": stats.n_events,
-    }
-
-
-def _reached_gradients(curve: FrictionCurve, v_lo: float, v_hi: float) -> tuple[float, float]:
-    """Mean and most negative local dmu/dv [s/m] over the slip range a run reached."""
-    if not (math.isfinite(v_lo) and math.isfinite(v_hi)):
-        return math.nan, math.nan
-    v = np.linspace(v_lo, max(v_hi, v_lo), GRADIENT_SAMPLES)
-    return curve.mean_gradient(v_lo, v_hi), float(np.min(curve.dmu_dv_at(v)))
 
 
 def materials_frame(campaign: Campaign) -> pd.DataFrame:

@@ -66,29 +66,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-
-@dataclass(frozen=True)
-class ScoringSettings:
-    """How a run is scored.
-
-    Attributes:
-        band_hz: judder band (low, high) [Hz]; the paper's 5-20 Hz by default.
-    """
-
-    band_hz: tuple[float, float] = (5.0, 20.0)
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """Pass/fail limits for a campaign's verdict.
-
-    Attributes:
-        max_amplitude_m_s2: largest acceptable judder amplitude of the vehicle acceleration.
-        min_damping_ratio: smallest acceptable linear damping ratio of the judder mode [-].
-    """
-
-    max_amplitude_m_s2: float = 0.3
-    min_damping_ratio: float = 0.0
+from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
 
 # Numerical settings of the fit (dimensionless; no physics here).

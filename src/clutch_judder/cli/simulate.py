@@ -195,7 +195,7 @@ def simulate(
     from clutch_judder.archive import atomic_write_parquet
     from clutch_judder.engagement import simulate as simulate_engagement
     from clutch_judder.physics.vehicle import load_vehicle
-    from clutch_judder.pipeline import score_take_up
+    from clutch_judder.scores import score_take_up
 
     chosen = resolve_material(material, database)
     driver = make_driver(shape, pedal_release_s, throttle, throttle_ramp_s)

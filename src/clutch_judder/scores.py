@@ -1,0 +1,213 @@
+"""The scores of a run: the column registry and the assembly of one engagement's scores.
+
+``RESULT_COLUMNS`` is the one declaration of every results column (name, kind, dtype, unit,
+description), in on-disk order. The archive schema (``archive.RESULT_SCHEMA``), the README
+table test, the report's units and ``regress`` read it; nothing else lists the columns.
+``TIMESERIES_UNITS`` gives the unit and description of each engagement signal
+(``engagement.COLUMNS``), from which the archive's time-series schema is derived.
+
+``score_take_up`` assembles the ``score`` and ``solver`` columns of one engagement from the
+signal fits of ``scoring`` (the judder band's oscillation), the reached friction gradients
+of the material's curve and the linear analysis of ``physics.linear`` at the peak clamp load.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from clutch_judder.engagement import COLUMNS as SIGNALS
+from clutch_judder.engagement import Engagement
+from clutch_judder.physics.driveline import build_driveline
+from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.linear import assess_judder
+from clutch_judder.scoring import score_signals, takeup_window, verdict
+from clutch_judder.settings import ScoringSettings, Thresholds
+
+# Column kinds: who fills the column of a result record.
+RUN = "run"          # the inputs that distinguish a run (pipeline.base_fields)
+OUTCOME = "outcome"  # how the run ended (pipeline.execute_run, archive.failed_record)
+SCORE = "score"      # score_take_up: what the engagement measured
+SOLVER = "solver"    # score_take_up: the integration's counts
+KINDS = (RUN, OUTCOME, SCORE, SOLVER)
+DTYPES = ("string", "float64", "int64", "int8")
+
+# Points at which the local gradient is sampled over the reached slip range.
+GRADIENT_SAMPLES = 201
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a table the tool writes: name, kind, dtype, unit ('' for none), meaning."""
+
+    name: str
+    kind: str
+    dtype: str
+    unit: str
+    description: str
+
+
+RESULT_COLUMNS: tuple[Column, ...] = (
+    Column("run_id", RUN, "string", "", "run identifier <material>__<driver>__<variant>"),
+    Column("campaign", RUN, "string", "", "campaign name"),
+    Column("material", RUN, "string", "", "material id"),
+    Column("material_name", RUN, "string", "", "material display name"),
+    Column("material_revision", RUN, "string", "", "material file revision"),
+    Column("material_sha256", RUN, "string", "", "SHA-256 of the material file"),
+    Column("driver", RUN, "string", "", "driver profile name"),
+    Column("driver_shape", RUN, "string", "", "pedal release shape"),
+    Column("variant", RUN, "string", "", "vehicle variant name"),
+    Column("pedal_release_s", RUN, "float64", "s", "pedal release duration"),
+    Column("throttle", RUN, "float64", "1", "accelerator held during take-up: 0 = governed "
+           "idle, 1 = maximum governed speed"),
+    Column("status", OUTCOME, "string", "", "'ok' or 'failed'"),
+    Column("error", OUTCOME, "string", "", "one-line failure reason, '' when ok"),
+    Column("dmu_dv_s_m", SCORE, "float64", "s/m",
+           "mean friction gradient dmu/dv over the slip range reached"),
+    Column("dmu_dv_min_s_m", SCORE, "float64", "s/m",
+           "most negative local dmu/dv within the slip range reached"),
+    Column("slip_speed_max_m_s", SCORE, "float64", "m/s", "largest slip speed of the take-up"),
+    Column("dominant_frequency_hz", SCORE, "float64", "Hz",
+           "dominant judder-band frequency of the primary signal"),
+    Column("amplitude_m_s2", SCORE, "float64", "m/s^2", "judder amplitude of the vehicle "
+           "acceleration: mean of the oscillation envelope over the slip window, at the "
+           "dominant frequency"),
+    Column("amplitude_end_m_s2", SCORE, "float64", "m/s^2",
+           "oscillation envelope at the end of the slip window"),
+    Column("gearbox_frequency_hz", SCORE, "float64", "Hz",
+           "dominant judder-band frequency of the gearbox speed"),
+    Column("gearbox_amplitude_rpm", SCORE, "float64", "rpm",
+           "judder amplitude of the gearbox input speed"),
+    Column("growth_rate_1_s", SCORE, "float64", "1/s",
+           "growth rate of the oscillation envelope during slip"),
+    Column("transient_amplitude_m_s2", SCORE, "float64", "m/s^2", "amplitude of the "
+           "oscillation excited at contact (first period of the slip window)"),
+    Column("takeup_start_s", SCORE, "float64", "s", "time of first transmitted torque"),
+    Column("lockup_time_s", SCORE, "float64", "s", "time of lock-up, NaN if never"),
+    Column("peak_clamp_load_n", SCORE, "float64", "N", "largest clamp load in the slip window "
+           "(the linear analysis uses it)"),
+    Column("min_clamp_load_n", SCORE, "float64", "N", "smallest clamp load during slip"),
+    Column("slip_energy_j", SCORE, "float64", "J",
+           "energy dissipated by clutch slip over the run"),
+    Column("linear_frequency_hz", SCORE, "float64", "Hz", "judder-mode frequency of the "
+           "linearised slipping driveline at peak_clamp_load_n and dmu_dv_s_m"),
+    Column("damping_ratio", SCORE, "float64", "1", "judder-mode damping ratio at "
+           "peak_clamp_load_n and dmu_dv_s_m (eq. 5 friction damping included); < 0 is "
+           "self-excited"),
+    Column("critical_dmu_dv_s_m", SCORE, "float64", "s/m", "friction gradient at which the "
+           "judder mode is undamped, at peak_clamp_load_n"),
+    Column("critical_margin_s_m", SCORE, "float64", "s/m",
+           "dmu_dv_s_m - critical_dmu_dv_s_m; < 0 is self-excited"),
+    Column("verdict", SCORE, "string", "", "'pass', 'fail', or '' when not scored"),
+    Column("n_steps", SOLVER, "int64", "1", "solver steps"),
+    Column("n_rhs", SOLVER, "int64", "1", "right-hand-side evaluations"),
+    Column("n_events", SOLVER, "int64", "1", "stick/slip events located"),
+    Column("wall_time_s", OUTCOME, "float64", "s",
+           "wall-clock time of the run (not deterministic)"),
+)
+
+# Unit and description of each engagement signal (engagement.COLUMNS); ``stuck`` is 0/1.
+TIMESERIES_UNITS: dict[str, tuple[str, str]] = {
+    "time_s": ("s", "time from the start of the run"),
+    "pedal_travel": ("1", "pedal travel, 1 = fully pressed"),
+    "throttle": ("1", "throttle position"),
+    "plate_lift_mm": ("mm", "pressure plate lift; 0 = lining touches the uncompressed "
+                            "cushion, < 0 = cushion compressed"),
+    "clamp_load_n": ("N", "clamp load"),
+    "engine_speed_rpm": ("rpm", "engine speed"),
+    "disc_speed_rpm": ("rpm", "clutch disc speed"),
+    "gearbox_speed_rpm": ("rpm", "gearbox input speed"),
+    "wheel_speed_rpm": ("rpm", "wheel speed"),
+    "vehicle_speed_m_s": ("m/s", "vehicle speed"),
+    "vehicle_accel_m_s2": ("m/s^2", "vehicle acceleration"),
+    "slip_speed_m_s": ("m/s", "slip speed at the mean friction radius"),
+    "friction_torque_nm": ("N m", "clutch friction torque"),
+    "engine_torque_nm": ("N m", "engine torque"),
+    "damper_torque_nm": ("N m", "torsional damper torque"),
+    "stuck": ("1", "1 while the clutch is locked up, else 0"),
+}
+INTEGER_SIGNALS = ("stuck",)
+
+
+def columns_of(*kinds: str) -> tuple[str, ...]:
+    """Names of the results columns of the given kinds, in on-disk order."""
+    return tuple(c.name for c in RESULT_COLUMNS if c.kind in kinds)
+
+
+def result_column(name: str) -> Column:
+    """The registry entry of one results column (KeyError if there is none)."""
+    for column in RESULT_COLUMNS:
+        if column.name == name:
+            return column
+    raise KeyError(name)
+
+
+def timeseries_columns() -> tuple[Column, ...]:
+    """The time-series columns: ``run_id`` then every ``engagement.COLUMNS`` signal."""
+    signals = tuple(Column(name, "signal", "int8" if name in INTEGER_SIGNALS else "float64",
+                           *TIMESERIES_UNITS[name]) for name in SIGNALS)
+    return (Column("run_id", RUN, "string", "", "run identifier"),) + signals
+
+
+# --------------------------------------------------------------------------- assembly
+
+def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve,
+                  scoring: ScoringSettings = ScoringSettings(),
+                  thresholds: Thresholds = Thresholds()) -> dict:
+    """Every ``score`` and ``solver`` column of one engagement (README "Results columns").
+
+    ``vehicle`` is the run's ``physics.vehicle.Vehicle``; ``scoring`` gives the judder band
+    [Hz], ``thresholds`` the verdict's limits.
+    """
+    ts = eng.timeseries
+    t = ts["time_s"].to_numpy()
+    start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"].to_numpy(),
+                                           ts["stuck"].to_numpy())
+    signals = score_signals(t, ts["vehicle_accel_m_s2"].to_numpy(),
+                            ts["gearbox_speed_rpm"].to_numpy(), (start_s, end_s, locked),
+                            scoring.band_hz)
+    inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
+    slip = np.abs(ts["slip_speed_m_s"].to_numpy()[inside])
+    clamp = ts["clamp_load_n"].to_numpy()[inside]
+    torque = np.abs(ts["friction_torque_nm"].to_numpy()[inside])
+    v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
+    v_hi = float(slip.max()) if slip.size else math.nan
+    peak_clamp = float(clamp.max()) if clamp.size else math.nan
+    gradient, gradient_min = _reached_gradients(curve, v_lo, v_hi)
+    linear = assess_judder(build_driveline(vehicle), gradient, peak_clamp,
+                           float(torque.mean()) if torque.size else 0.0)
+    return {
+        "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
+        **{name: signals[name] for name in _SIGNAL_SCORES},
+        "takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
+        "peak_clamp_load_n": peak_clamp,
+        "min_clamp_load_n": float(clamp.min()) if clamp.size else math.nan,
+        "slip_energy_j": eng.energy_j["clutch_friction_j"],
+        "linear_frequency_hz": linear.frequency_hz, "damping_ratio": linear.damping_ratio,
+        "critical_dmu_dv_s_m": linear.critical_dmu_dv_s_m,
+        "critical_margin_s_m": linear.margin_s_m,
+        "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, thresholds),
+        **solver_counts(eng),
+    }
+
+
+# The columns that are ``scoring.score_signals`` values under the same name.
+_SIGNAL_SCORES = ("dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
+                  "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
+                  "transient_amplitude_m_s2")
+
+
+def solver_counts(eng: Engagement) -> dict:
+    """The ``solver`` columns: steps, right-hand-side calls and located events."""
+    stats = eng.solver_stats
+    return {"n_steps": stats.n_steps, "n_rhs": stats.n_rhs, "n_events": stats.n_events}
+
+
+def _reached_gradients(curve: FrictionCurve, v_lo: float, v_hi: float) -> tuple[float, float]:
+    """Mean and most negative local dmu/dv [s/m] over the slip range a run reached."""
+    if not (math.isfinite(v_lo) and math.isfinite(v_hi)):
+        return math.nan, math.nan
+    v = np.linspace(v_lo, max(v_hi, v_lo), GRADIENT_SAMPLES)
+    return curve.mean_gradient(v_lo, v_hi), float(np.min(curve.dmu_dv_at(v)))

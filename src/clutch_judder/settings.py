@@ -1,0 +1,51 @@
+"""The settings of a run, as plain frozen dataclasses: integration, scoring, verdict limits.
+
+They sit upstream of every stage (they import nothing of the package), so the campaign
+loader can build them without importing the solver or the scorer, and the stages that use
+them (``engagement``, ``scoring``, ``scores``) import them from here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Integration settings of one engagement.
+
+    Attributes:
+        duration_s: simulated time [s] (the paper: 6 s).
+        output_rate_hz: sample rate of the stored time histories [Hz].
+        rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
+            for a state of unit magnitude and is scaled per state (solve/reference.py).
+    """
+
+    duration_s: float = 6.0
+    output_rate_hz: float = 1000.0
+    rtol: float = 1e-7
+    atol: float = 1e-8
+
+
+@dataclass(frozen=True)
+class ScoringSettings:
+    """How a run is scored.
+
+    Attributes:
+        band_hz: judder band (low, high) [Hz]; the paper's 5-20 Hz by default.
+    """
+
+    band_hz: tuple[float, float] = (5.0, 20.0)
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Pass/fail limits for a campaign's verdict.
+
+    Attributes:
+        max_amplitude_m_s2: largest acceptable judder amplitude of the vehicle acceleration.
+        min_damping_ratio: smallest acceptable linear damping ratio of the judder mode [-].
+    """
+
+    max_amplitude_m_s2: float = 0.3
+    min_damping_ratio: float = 0.0

@@ -1,0 +1,81 @@
+"""The scores registry: one declaration of every results and time-series column.
+
+The archive schema, the README (test_readme.py), the report and regress read the registry;
+these tests make sure what the stages actually produce is exactly what it declares.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from clutch_judder import archive, scores
+from clutch_judder.campaigns import load_campaign
+from clutch_judder.engagement import COLUMNS, simulate
+from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.pipeline import base_fields, execute_run
+
+REPO = Path(__file__).resolve().parents[2]
+QUICK = REPO / "tests" / "data" / "quick.toml"
+
+
+@pytest.fixture(scope="module")
+def quick_spec():
+    return load_campaign(QUICK).runs[0]
+
+
+@pytest.fixture(scope="module")
+def engagement(quick_spec):
+    vehicle = load_vehicle(quick_spec.vehicle_source, dict(quick_spec.vehicle_overrides))
+    curve = quick_spec.material.curve()
+    return simulate(vehicle, curve, quick_spec.driver, quick_spec.simulation), vehicle, curve
+
+
+def test_registry_names_are_unique_and_kinds_and_dtypes_known():
+    names = [c.name for c in scores.RESULT_COLUMNS]
+    assert len(names) == len(set(names))
+    assert {c.kind for c in scores.RESULT_COLUMNS} == set(scores.KINDS)
+    assert {c.dtype for c in scores.RESULT_COLUMNS} <= set(scores.DTYPES)
+    assert all(c.description for c in scores.RESULT_COLUMNS)
+
+
+def test_archive_schema_is_the_registry_in_order():
+    assert list(archive.RESULT_SCHEMA.names) == [c.name for c in scores.RESULT_COLUMNS]
+    for column in scores.RESULT_COLUMNS:
+        field = archive.RESULT_SCHEMA.field(column.name)
+        assert str(field.type) == {"string": "string", "float64": "double",
+                                   "int64": "int64"}[column.dtype]
+        assert field.metadata[b"unit"].decode() == column.unit
+
+
+def test_timeseries_columns_are_the_engagement_signals_with_a_unit_each():
+    assert set(scores.TIMESERIES_UNITS) == set(COLUMNS)
+    assert list(archive.TIMESERIES_SCHEMA.names) == ["run_id", *COLUMNS]
+    assert str(archive.TIMESERIES_SCHEMA.field("stuck").type) == "int8"
+    assert all(unit for unit, _ in scores.TIMESERIES_UNITS.values())
+
+
+def test_base_fields_fill_exactly_the_run_columns(quick_spec):
+    assert tuple(base_fields(quick_spec)) == scores.columns_of(scores.RUN)
+
+
+def test_score_take_up_fills_exactly_the_score_and_solver_columns(engagement):
+    eng, vehicle, curve = engagement
+    produced = scores.score_take_up(eng, vehicle, curve)
+    assert set(produced) == set(scores.columns_of(scores.SCORE, scores.SOLVER))
+    assert math.isfinite(produced["lockup_time_s"]) and produced["verdict"] in ("pass", "fail")
+
+
+def test_an_executed_run_is_a_complete_record_of_the_registry(quick_spec):
+    record, timeseries = execute_run(quick_spec)
+    assert record["status"] == "ok", record["error"]
+    assert set(record) == {c.name for c in scores.RESULT_COLUMNS}
+    assert list(timeseries.columns) == list(COLUMNS)
+
+
+def test_result_column_looks_up_one_entry():
+    assert scores.result_column("amplitude_m_s2").unit == "m/s^2"
+    with pytest.raises(KeyError):
+        scores.result_column("no_such_column")
