@@ -125,13 +125,13 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
 
 
 def run_campaign_case(jobs: int, repeats: int) -> Result:
-    """Best wall time of the centea-1999 campaign (render=False) into a temporary archive."""
+    """Best wall time of the centea-1999 campaign (no report) into a temporary archive."""
     campaign = load_campaign(CAMPAIGN_FILE)
     best = math.inf
     for _ in range(repeats):
         with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
             start = time.perf_counter()
-            result = run_campaign(campaign, out_root=Path(tmp), jobs=jobs, render=False)
+            result = run_campaign(campaign, out_root=Path(tmp), jobs=jobs)
             best = min(best, time.perf_counter() - start)
         if result.n_failed:
             raise SystemExit(f"campaign: {result.n_failed} runs failed")

@@ -26,6 +26,7 @@ import math
 import os
 import re
 import subprocess
+import tomllib
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -41,6 +42,7 @@ from clutch_judder import scores
 from clutch_judder.atomicfile import (atomic_file, atomic_write_text, fsync_dir,  # noqa: F401
                                       remove_stale_temp_files)
 from clutch_judder.errors import ArchiveError
+from clutch_judder.settings import ScoringSettings
 
 ARCHIVE_SCHEMA_VERSION = 1
 PROVENANCE_KEY = "clutch_judder"
@@ -52,6 +54,8 @@ RUNS_DIR = "runs"
 RUN_ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 MAX_RUN_ID_CHARS = 200  # leaves room for ".timeseries.parquet" + temp suffix in a 255-byte name
 PARQUET_COMPRESSION = "zstd"
+BAND_KEY = "scoring_band_hz"
+DEFAULT_BAND_HZ = tuple(ScoringSettings().band_hz)
 
 _STR, _F64, _I64, _I8 = pa.string(), pa.float64(), pa.int64(), pa.int8()
 
@@ -109,14 +113,17 @@ def git_revision(source_dir: str | Path | None = None) -> str | None:
 
 def provenance(*, campaign: str, campaign_toml: str = "", campaign_sha256: str | None = None,
                vehicle_sha256: str = "", material_sha256: Mapping[str, str] | None = None,
-               source_dir: str | Path | None = None) -> dict[str, Any]:
+               source_dir: str | Path | None = None,
+               band_hz: tuple[float, float] | None = None) -> dict[str, Any]:
     """The provenance record stored in every archive file (key ``clutch_judder``).
 
-    ``campaign_sha256`` defaults to the SHA-256 of ``campaign_toml`` (UTF-8).
+    ``campaign_sha256`` defaults to the SHA-256 of ``campaign_toml`` (UTF-8). ``band_hz``,
+    the judder band [Hz] the runs were scored in, is stored under ``scoring_band_hz``.
     """
     if campaign_sha256 is None:
         campaign_sha256 = hashlib.sha256(campaign_toml.encode("utf-8")).hexdigest()
-    return {
+    band = {} if band_hz is None else {BAND_KEY: [float(band_hz[0]), float(band_hz[1])]}
+    return {**band, 
         "tool_version": clutch_judder.__version__,
         "git_revision": git_revision(source_dir),
         "campaign": campaign,
@@ -127,6 +134,31 @@ def provenance(*, campaign: str, campaign_toml: str = "", campaign_sha256: str |
         "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "schema_version": ARCHIVE_SCHEMA_VERSION,
     }
+
+
+def scoring_band_hz(provenance: Mapping[str, Any]) -> tuple[float, float]:
+    """The judder band [Hz] an archive's runs were scored in.
+
+    Stored under ``scoring_band_hz``; an archive written before the band was stored carries
+    it only in its campaign text (``[scoring] band_hz``), read here; else the default band.
+    """
+    band = provenance.get(BAND_KEY)
+    if band is None:
+        band = _legacy_band(provenance.get("campaign_toml"))
+    try:
+        low, high = (float(b) for b in band)
+    except (TypeError, ValueError):
+        return DEFAULT_BAND_HZ
+    return (low, high) if low < high else DEFAULT_BAND_HZ
+
+
+def _legacy_band(campaign_toml: Any) -> Any:
+    """``[scoring] band_hz`` of the campaign text of an archive that predates ``BAND_KEY``."""
+    try:
+        doc = tomllib.loads(campaign_toml or "")
+        return doc.get("scoring", {}).get("band_hz", DEFAULT_BAND_HZ)
+    except (tomllib.TOMLDecodeError, TypeError, AttributeError):
+        return DEFAULT_BAND_HZ
 
 
 def _metadata_bytes(metadata: Mapping[str, Any] | None) -> dict[bytes, bytes]:

@@ -1,9 +1,10 @@
-"""The campaign pipeline: run specs -> engagements -> scores -> archive -> report.
+"""The campaign pipeline: run specs -> engagements -> scores -> archive.
 
 ``execute_run`` turns one ``RunSpec`` into a result record and its time histories; it is the
 function the executors send to worker processes, so it loads nothing it is not given and
 never raises for a run that fails (the failure becomes the record). ``run_campaign`` plans
-the archive, runs what is missing, archives each result as it arrives and renders the report.
+the archive, runs what is missing and archives each result as it arrives; rendering the
+report is the caller's (the CLI calls ``report.render``): the domain draws nothing.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ class CampaignResult:
     archive_dir: Path
     n_ok: int
     n_failed: int
-    report_path: Path | None
 
 
 def base_fields(spec: RunSpec) -> dict:
@@ -86,7 +86,8 @@ def campaign_provenance(campaign: Campaign) -> dict:
     return archive.provenance(
         campaign=campaign.name, campaign_toml=campaign.toml_text,
         campaign_sha256=campaign.sha256, vehicle_sha256=vehicle.sha256,
-        material_sha256={m.id: m.sha256 for m in campaign.materials})
+        material_sha256={m.id: m.sha256 for m in campaign.materials},
+        band_hz=campaign.scoring.band_hz)
 
 
 def new_archive_dir(out_root: Path, campaign: Campaign) -> Path:
@@ -120,10 +121,9 @@ ExecuteFn = Callable[[RunSpec], tuple[dict, pd.DataFrame | None]]
 
 def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int | None = None,
                  resume_dir: Path | None = None, backend: str = "process",
-                 progress: ProgressFn | None = None, render: bool = True,
-                 on_start: StartFn | None = None, address: str | None = None,
-                 execute: ExecuteFn = execute_run) -> CampaignResult:
-    """Run every missing run of a campaign into its archive; render the report.
+                 progress: ProgressFn | None = None, on_start: StartFn | None = None,
+                 address: str | None = None, execute: ExecuteFn = execute_run) -> CampaignResult:
+    """Run every missing run of a campaign into its archive (the report is the caller's).
 
     ``on_start(archive_dir, n_done, total)`` is called once the archive exists (before any
     run), ``progress(done, total, n_failed, record)`` after each archived run. ``address`` is
@@ -151,9 +151,5 @@ def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int
             if progress:
                 progress(n_done, total, writer.n_failed(), record)
     writer.finalize()
-    report = None
-    if render:
-        from clutch_judder.report.render import render_campaign_report
-        report = render_campaign_report(writer.directory)
     n_failed = writer.n_failed()
-    return CampaignResult(Path(writer.directory), total - n_failed, n_failed, report)
+    return CampaignResult(Path(writer.directory), total - n_failed, n_failed)

@@ -26,6 +26,7 @@ import pyarrow.parquet as pq
 from clutch_judder import archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
+from clutch_judder.pipeline import run_campaign
 from clutch_judder.signoff.policy import Policy
 from clutch_judder.tolerances import RegressionTolerances
 
@@ -217,12 +218,10 @@ def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Po
     Comparison uses the tolerances stored in the baseline; ``update`` stores those of
     ``policy`` and reports what changed against the previous baseline, if there was one.
     """
-    from clutch_judder.pipeline import run_campaign
-
     baseline_path = Path(baseline_path)
     baseline = None if update and not baseline_path.exists() else read_baseline(baseline_path)
     campaign = load_campaign(campaign_path, database_dir)
-    done = run_campaign(campaign, Path(out_root), jobs=jobs, render=False)
+    done = run_campaign(campaign, Path(out_root), jobs=jobs)
     current = archive.read_archive(done.archive_dir)
     tolerances = policy.regression if update else baseline.tolerances
     changes = compare_results(current.results, baseline.results, tolerances) if baseline \

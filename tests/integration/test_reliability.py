@@ -20,6 +20,7 @@ from clutch_judder.archive import read_archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError
 from clutch_judder.pipeline import run_campaign
+from clutch_judder.report.render import render_campaign_report
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)
 from tests.integration.killer import VICTIM_RUN_ID, execute_or_die
@@ -43,7 +44,7 @@ def test_a_worker_that_dies_is_a_failed_row_and_the_others_are_untouched(referen
     pd.testing.assert_frame_equal(survivors, expected, check_exact=True)
     series = pd.read_parquet(result.archive_dir / "timeseries.parquet")
     assert VICTIM_RUN_ID not in set(series["run_id"])
-    html = result.report_path.read_text(encoding="utf-8")
+    html = render_campaign_report(result.archive_dir).read_text(encoding="utf-8")
     assert VICTIM_RUN_ID in html and "worker process died" in html
 
 

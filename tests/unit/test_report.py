@@ -12,11 +12,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from clutch_judder.archive import scoring_band_hz
 from clutch_judder.errors import ArchiveError
 from clutch_judder.report import figures
-from clutch_judder.report.render import (
-    _campaign_band_hz, render_campaign_report, takeup_spectrum, takeup_window,
-)
+from clutch_judder.report.render import render_campaign_report, takeup_rows, takeup_spectrum
 from tests.fixtures_archive import (
     FAILURE_REASON, JUDDER_FREQUENCY_HZ, write_synthetic_archive,
 )
@@ -188,15 +187,6 @@ def test_archive_where_every_run_failed_still_renders(tmp_path):
     assert len(parsed.images) == OVERVIEW_FIGURES
 
 
-def test_precomputed_spectra_replace_the_local_ones(archive_dir, tmp_path):
-    default = _parse(render_campaign_report(archive_dir, tmp_path / "a.html").read_text())
-    freq_hz = np.linspace(0.0, 50.0, 101)
-    given = {"syn-m00__normal__base": (freq_hz, np.exp(-((freq_hz - 12.0) ** 2)), 12.0)}
-    html = render_campaign_report(archive_dir, tmp_path / "b.html", spectra=given).read_text()
-    changed = [a["src"] != b["src"] for a, b in zip(default.images, _parse(html).images)]
-    assert sum(changed) == 1
-
-
 def test_missing_archive_is_an_archive_error(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ArchiveError):
@@ -218,10 +208,10 @@ def test_report_spectrum_is_the_scorers_and_finds_a_sine_on_a_ramp():
     assert freq_hz.size == amp.size
 
 
-def test_takeup_window_runs_to_the_end_without_lockup():
+def test_takeup_rows_run_to_the_end_without_lockup():
     frame = pd.DataFrame({"time_s": np.arange(0.0, 6.0, 0.5)})
-    assert takeup_window(frame, 1.0, 4.0)["time_s"].tolist() == [1.0 + 0.5 * i for i in range(7)]
-    assert takeup_window(frame, 1.0, math.nan)["time_s"].iloc[-1] == 5.5
+    assert takeup_rows(frame, 1.0, 4.0)["time_s"].tolist() == [1.0 + 0.5 * i for i in range(7)]
+    assert takeup_rows(frame, 1.0, math.nan)["time_s"].iloc[-1] == 5.5
 
 
 @pytest.mark.parametrize("toml, expected", [
@@ -230,8 +220,16 @@ def test_takeup_window_runs_to_the_end_without_lockup():
     ('not toml = = =', (5.0, 20.0)),
     ('', (5.0, 20.0)),
 ])
-def test_band_comes_from_the_campaign_toml(toml, expected):
-    assert _campaign_band_hz({"campaign_toml": toml}) == expected
+def test_band_of_an_old_archive_comes_from_its_campaign_toml(toml, expected):
+    assert scoring_band_hz({"campaign_toml": toml}) == expected
+
+
+@pytest.mark.parametrize("stored, expected", [
+    ([4.0, 12.0], (4.0, 12.0)), ([12.0, 4.0], (5.0, 20.0)), ("x", (5.0, 20.0)),
+])
+def test_band_stored_in_the_provenance_wins_over_the_campaign_toml(stored, expected):
+    toml = '[scoring]\nband_hz = [6.0, 9.0]\n'
+    assert scoring_band_hz({"scoring_band_hz": stored, "campaign_toml": toml}) == expected
 
 
 def test_figures_are_deterministic_pngs_and_survive_missing_lockup(tmp_path):

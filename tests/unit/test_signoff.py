@@ -300,8 +300,8 @@ def test_report_escapes_supplier_text_and_shows_verdict_and_policy(tmp_path):
     criteria = evaluate_policy(results, POLICY, "syn-m00", (0.0, 10.0))
     outcome = SignoffOutcome(overall_verdict(criteria), material, POLICY, tuple(criteria),
                              tuple(extrapolation_rows(results, "syn-m00", (0.0, 10.0))),
-                             directory, None)
-    html = render_signoff_report(directory, outcome, (5.0, 20.0)).read_text(encoding="utf-8")
+                             directory)
+    html = render_signoff_report(directory, outcome).read_text(encoding="utf-8")
     assert "<script>alert" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
     assert "<i>x</i>" not in html and "<b>bold" not in html
     assert 'id="verdict" class="banner FAIL"' in html

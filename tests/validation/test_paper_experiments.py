@@ -29,7 +29,7 @@ POSITIVE = ["paper-mu043-p004", "paper-mu043-p008", "paper-mu043-p012"]
 def sweep(tmp_path_factory):
     campaign = load_campaign(REPO / "campaigns" / "centea-1999.toml")
     out = tmp_path_factory.mktemp("centea")
-    result = run_campaign(campaign, out, jobs=2, render=False)
+    result = run_campaign(campaign, out, jobs=2)
     import pandas as pd
     results = pd.read_parquet(result.archive_dir / "results.parquet")
     return results.set_index(["material", "driver"])

@@ -159,6 +159,7 @@ def run(
         return
     from clutch_judder import pipeline
     from clutch_judder.archive import read_archive
+    from clutch_judder.report.render import render_campaign_report
 
     started: dict[str, Path] = {}
     display = BarProgress() if stderr_is_tty() else LineProgress()
@@ -177,10 +178,10 @@ def run(
         typer.echo(f"interrupted: finished runs are kept in {started['archive']}; resume with\n"
                    f"  {resume_hint(campaign, started['archive'])}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    report_path = render_campaign_report(result.archive_dir)
     typer.echo(summary_text(read_archive(result.archive_dir).results))
     typer.echo(f"archive: {result.archive_dir}")
-    if result.report_path is not None:
-        typer.echo(f"report: {result.report_path}")
+    typer.echo(f"report: {report_path}")
     if result.n_failed:
         typer.echo(f"{result.n_failed} of {result.n_ok + result.n_failed} runs failed", err=True)
         raise typer.Exit(EXIT_FAIL)

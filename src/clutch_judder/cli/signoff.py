@@ -76,6 +76,7 @@ def signoff(
 
     Exit code 0: PASS, 1: FAIL, 2: bad input (nothing written).
     """
+    from clutch_judder.report.signoff import render_signoff_report
     from clutch_judder.signoff.evaluate import PASS
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material, run_signoff
     from clutch_judder.signoff.policy import load_policy
@@ -90,6 +91,7 @@ def signoff(
     prepared = prepare_signoff(under_test, campaign, loaded_policy, database)
     target = _archive_dir(out, under_test.id)
     outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress)
+    report_path = render_signoff_report(outcome.archive_dir, outcome)
     m = under_test
     typer.echo(f"sign-off {m.id}: {outcome.verdict}")
     typer.echo(f"  {m.name} | supplier {m.supplier or '-'} | revision {m.revision} | "
@@ -99,5 +101,5 @@ def signoff(
     typer.echo(verdict_table(outcome.criteria))
     for row in outcome.extrapolated:
         typer.echo(f"extrapolated: {row['run_id']}: {row['how']}")
-    typer.echo(f"\nreport: {outcome.report_path}\narchive: {outcome.archive_dir}")
+    typer.echo(f"\nreport: {report_path}\narchive: {outcome.archive_dir}")
     raise typer.Exit(EXIT_OK if outcome.verdict == PASS else EXIT_FAIL)

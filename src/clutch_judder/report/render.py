@@ -10,7 +10,6 @@ same archive renders to the same bytes.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import jinja2
@@ -18,9 +17,9 @@ import numpy as np
 import pandas as pd
 
 from clutch_judder.atomicfile import atomic_write_text
-from clutch_judder.archive import read_archive
+from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
-from clutch_judder.scoring import ScoringSettings, band_spectrum
+from clutch_judder.scoring import band_spectrum
 
 REPORT_NAME = "report.html"
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
@@ -38,43 +37,24 @@ SUMMARY_COLUMNS = (
 
 # --- spectra --------------------------------------------------------------------------------
 
-def as_spectrum_triplet(spectrum) -> tuple[np.ndarray, np.ndarray, float]:
-    """``(freq_hz, amp, dominant_hz)`` from a triplet or a ``scoring.BandSpectrum``."""
-    if hasattr(spectrum, "frequency_hz"):
-        return (np.asarray(spectrum.frequency_hz, float), np.asarray(spectrum.amplitude, float),
-                float(spectrum.peak_frequency_hz))
-    freq_hz, amp, dominant_hz = spectrum
-    return np.asarray(freq_hz, float), np.asarray(amp, float), float(dominant_hz)
-
-
 def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
     """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``,
     by ``scoring.band_spectrum`` (the same detrending as the score)."""
     time_s = window["time_s"].to_numpy(float)
     signal = window[SPECTRUM_SIGNAL].to_numpy(float)
     lockup = lockup_time_s if np.isfinite(lockup_time_s) else None
-    return as_spectrum_triplet(band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup))
+    spectrum = band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup)
+    return (np.asarray(spectrum.frequency_hz, float), np.asarray(spectrum.amplitude, float),
+            float(spectrum.peak_frequency_hz))
 
 
-def takeup_window(ts_one_run: pd.DataFrame, takeup_start_s: float,
-                  lockup_time_s: float) -> pd.DataFrame:
+def takeup_rows(ts_one_run: pd.DataFrame, takeup_start_s: float,
+                lockup_time_s: float) -> pd.DataFrame:
     """Rows of one run inside [takeup_start_s, lockup_time_s] (to the end if no lock-up)."""
     t_s = ts_one_run["time_s"]
     start_s = takeup_start_s if np.isfinite(takeup_start_s) else -np.inf
     end_s = lockup_time_s if np.isfinite(lockup_time_s) else np.inf
     return ts_one_run[(t_s >= start_s) & (t_s <= end_s)]
-
-
-def _campaign_band_hz(provenance: dict) -> tuple[float, float]:
-    """The campaign's judder band [Hz] from its TOML, else the ScoringSettings default."""
-    default = tuple(ScoringSettings().band_hz)
-    try:
-        band = tomllib.loads(provenance.get("campaign_toml") or "").get("scoring", {}) \
-            .get("band_hz", default)
-        low, high = (float(b) for b in band)
-    except (tomllib.TOMLDecodeError, TypeError, ValueError, AttributeError):
-        return default
-    return (low, high) if low < high else default
 
 
 # --- context ------------------------------------------------------------------------------
@@ -109,17 +89,14 @@ def _figure(png: str, alt: str, caption: str) -> dict:
     return {"png": png, "alt": alt, "caption": caption}
 
 
-def _run_section(row: pd.Series, ts_one_run: pd.DataFrame, band_hz, spectra: dict) -> dict:
+def _run_section(row: pd.Series, ts_one_run: pd.DataFrame, band_hz) -> dict:
     run_id = _text(row["run_id"])
     takeup_s = float(row["takeup_start_s"])
     lockup_s = float(row["lockup_time_s"])
     label = f"{run_id} ({_text(row['material_name'])})"
     history = figures.time_history(ts_one_run, takeup_s, lockup_s, run_id)
-    if run_id in spectra:
-        freq_hz, amp, dominant_hz = as_spectrum_triplet(spectra[run_id])
-    else:
-        freq_hz, amp, dominant_hz = takeup_spectrum(
-            takeup_window(ts_one_run, takeup_s, lockup_s), band_hz, lockup_s)
+    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts_one_run, takeup_s, lockup_s),
+                                                band_hz, lockup_s)
     spec = figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id)
     return {"run_id": run_id, "label": label, "verdict": _text(row["verdict"]), "figures": [
         _figure(history, f"Time histories of run {label}: flywheel and disc speed, clamp load, "
@@ -160,11 +137,11 @@ def provenance_rows(provenance: dict) -> list[tuple[str, str]]:
     return rows
 
 
-def build_context(archive, spectra: dict | None = None) -> dict:
+def build_context(archive) -> dict:
     """Everything the template shows, as plain strings, lists and base64 PNGs."""
     results = archive.results.reset_index(drop=True)
     provenance = archive.provenance or {}
-    band_hz = _campaign_band_hz(provenance)
+    band_hz = scoring_band_hz(provenance)
     series = dict(tuple(archive.timeseries().groupby("run_id", sort=False)))
     ok_rows = [row for _, row in results.iterrows()
                if row["status"] == "ok" and row["run_id"] in series]
@@ -179,8 +156,8 @@ def build_context(archive, spectra: dict | None = None) -> dict:
         "summary_headers": [(h, unit) for h, _, _, unit in SUMMARY_COLUMNS],
         "summary": [_summary_row(row) for _, row in results.iterrows()],
         "overview": _overview_figures(results, archive.materials()),
-        "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz,
-                              spectra or {}) for row in ok_rows],
+        "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz)
+                 for row in ok_rows],
         "failed": [{"run_id": _text(r["run_id"]), "material_name": _text(r["material_name"]),
                     "error": _text(r["error"]) or "no reason recorded"}
                    for _, r in results[results["status"] != "ok"].iterrows()],
@@ -201,21 +178,17 @@ def render_html(context: dict) -> str:
     return environment().get_template("campaign.html.j2").render(**context)
 
 
-def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None,
-                           spectra: dict | None = None) -> Path:
+def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None) -> Path:
     """Render the archive in ``archive_dir`` to a self-contained HTML report.
 
     Args:
         archive_dir: a campaign archive directory (holding ``results.parquet``).
         out_path: where to write; default ``<archive_dir>/report.html``. Written atomically.
-        spectra: optional precomputed spectra, ``run_id -> (freq_hz, amp, dominant_hz)`` or
-            ``run_id -> scoring.BandSpectrum``; runs not in it get the spectrum of the take-up
-            window of their time history.
 
     Returns the path written. Raises ``ArchiveError`` if the directory is not an archive.
     """
     archive_dir = Path(archive_dir)
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
-    html = render_html(build_context(read_archive(archive_dir), spectra))
+    html = render_html(build_context(read_archive(archive_dir)))
     atomic_write_text(out, html)
     return out

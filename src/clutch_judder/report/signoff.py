@@ -1,7 +1,7 @@
 """The sign-off report: verdict, criteria, the plots that justify them, policy, provenance.
 
 ``render_signoff_report`` reads the sign-off's campaign archive and a ``SignoffOutcome``
-(``clutch_judder.signoff.orchestrate``) and writes ``signoff.html`` into the archive directory. It reuses
+(``signoff.orchestrate``) and writes ``signoff.html`` into the archive directory. It reuses
 the campaign report's base template, CSS and figure helpers; everything is inline, and all
 text (material metadata, supplier names, the policy file) is escaped by jinja2's autoescape.
 """
@@ -17,11 +17,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import matplotlib.style
 
-from clutch_judder.archive import read_archive
+from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
 from clutch_judder.atomicfile import atomic_write_text
-from clutch_judder.report.render import (environment, provenance_rows, takeup_spectrum,
-                                         takeup_window)
+from clutch_judder.report.render import (environment, provenance_rows, takeup_rows,
+                                         takeup_spectrum)
+from clutch_judder.signoff.evaluate import criterion_values
 
 REPORT_NAME = "signoff.html"
 _BAR_HEIGHT_IN = 0.22
@@ -66,8 +67,6 @@ def criterion_chart(values: pd.DataFrame, threshold: float, bound: str, title: s
 
 def _criterion_figures(outcome, results: pd.DataFrame) -> dict[str, dict]:
     """One chart per policy criterion, keyed by criterion id."""
-    from clutch_judder.signoff.evaluate import criterion_values
-
     charts = {}
     for crit in outcome.policy.criteria:
         values = criterion_values(crit, results, outcome.material.id)
@@ -120,7 +119,7 @@ def _worst_figures(archive, results: pd.DataFrame, run_id: str | None,
     if ts.empty:
         return []
     takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
-    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_window(ts, takeup_s, lockup_s),
+    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts, takeup_s, lockup_s),
                                                 band_hz, lockup_s)
     return [
         _figure(figures.time_history(ts, takeup_s, lockup_s, run_id),
@@ -160,10 +159,11 @@ def _material_rows(material) -> list[tuple[str, str]]:
                       f"{material.speed_m_s[-1]:g} m/s")]
 
 
-def build_signoff_context(archive, outcome, band_hz: tuple[float, float]) -> dict:
+def build_signoff_context(archive, outcome) -> dict:
     """Everything the sign-off template shows, as plain strings, lists and base64 PNGs."""
     results = archive.results.reset_index(drop=True)
     provenance = archive.provenance or {}
+    band_hz = scoring_band_hz(provenance)
     charts = _criterion_figures(outcome, results)
     worst = _worst_run(outcome, results)
     return {
@@ -190,12 +190,14 @@ def render_signoff_html(context: dict) -> str:
     return environment().get_template("signoff.html.j2").render(**context)
 
 
-def render_signoff_report(archive_dir: str | Path, outcome, band_hz: tuple[float, float],
+def render_signoff_report(archive_dir: str | Path, outcome,
                           out_path: str | Path | None = None) -> Path:
-    """Write the self-contained sign-off report (default ``<archive_dir>/signoff.html``)."""
+    """Write the self-contained sign-off report (default ``<archive_dir>/signoff.html``).
+
+    ``outcome`` is the ``signoff.orchestrate.SignoffOutcome`` of the archive's sign-off.
+    """
     archive_dir = Path(archive_dir)
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
-    html = render_signoff_html(build_signoff_context(read_archive(archive_dir), outcome,
-                                                     tuple(band_hz)))
+    html = render_signoff_html(build_signoff_context(read_archive(archive_dir), outcome))
     atomic_write_text(out, html)
     return out

@@ -17,6 +17,7 @@ from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, load_campaign, with_material
 from clutch_judder.errors import InputError
 from clutch_judder.materials import ID_PATTERN, Material, import_csv, load_database, load_material
+from clutch_judder.pipeline import campaign_provenance, run_campaign
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
 from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
@@ -68,7 +69,7 @@ def _check_not_shadowing(material: Material, campaign: Campaign) -> None:
 
 @dataclass(frozen=True)
 class SignoffOutcome:
-    """What a sign-off found: its verdict, criteria, extrapolations and where it went."""
+    """What a sign-off found: its verdict, criteria, extrapolations and its archive."""
 
     verdict: str
     material: Material
@@ -76,13 +77,10 @@ class SignoffOutcome:
     criteria: tuple[CriterionResult, ...]
     extrapolated: tuple[dict, ...]
     archive_dir: Path
-    report_path: Path | None
 
 
 def signoff_provenance(campaign: Campaign, material: Material, policy: Policy) -> dict:
     """The campaign's provenance plus the policy and the material under test."""
-    from clutch_judder.pipeline import campaign_provenance
-
     return {**campaign_provenance(campaign), "signoff_material": material.id,
             "policy_name": policy.name, "policy_version": policy.version,
             "policy_sha256": policy.sha256, "policy_toml": policy.text}
@@ -98,32 +96,26 @@ def prepare_signoff(material: Material, campaign_path: str | Path, policy: Polic
 
 
 def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
-                jobs: int | None = None, progress: Callable | None = None,
-                render: bool = True) -> SignoffOutcome:
-    """Run the prepared campaign into ``archive_dir``, evaluate the policy, write the report.
+                jobs: int | None = None, progress: Callable | None = None) -> SignoffOutcome:
+    """Run the prepared campaign into ``archive_dir``, evaluate the policy, write signoff.json.
 
     The archive is created here with the sign-off provenance and then completed by
     ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
+    The report is the caller's (``report.signoff.render_signoff_report``).
     """
-    from clutch_judder.pipeline import run_campaign
-
     archive_dir = Path(archive_dir)
     archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
                           signoff_provenance(campaign, material, policy))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
-                 progress=progress, render=False)
+                 progress=progress)
     results = archive.read_archive(archive_dir).results
     curve = material.curve()
     table_range = (curve.v_min_m_s, curve.v_max_m_s)
     criteria = evaluate_policy(results, policy, material.id, table_range)
     outcome = SignoffOutcome(overall_verdict(criteria), material, policy, tuple(criteria),
                              tuple(extrapolation_rows(results, material.id, table_range)),
-                             archive_dir, None)
+                             archive_dir)
     archive.atomic_write_text(archive_dir / "signoff.json", outcome_json(outcome))
-    if render:
-        from clutch_judder.report.signoff import render_signoff_report
-        path = render_signoff_report(archive_dir, outcome, campaign.scoring.band_hz)
-        outcome = SignoffOutcome(**{**outcome.__dict__, "report_path": path})
     return outcome
 
 
