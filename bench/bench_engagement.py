@@ -118,7 +118,7 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
                    thresholds=Thresholds())
     scores = score_engagement(eng, vehicle, curve, spec)
     scores["relative_residual"] = eng.energy_j["relative_residual"]
-    scores["lockup_event_s"] = eng.lockup_time_s
+    scores["lockup_event_s"] = eng.final_lock_s
     scores = {k: float(scores[k]) for k in COMPARED}
     return Result(case.label, best, eng.solver_stats.as_dict(), best_cpu, scores,
                   case.settings.rtol, case.tolerance_row)

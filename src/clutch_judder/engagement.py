@@ -39,7 +39,9 @@ class Engagement:
     Attributes:
         timeseries: the ``COLUMNS`` at the output rate.
         takeup_start_s: first instant of transmitted torque (NaN if never).
-        lockup_time_s: instant of the final lock-up (NaN if the run ends slipping).
+        final_lock_s: instant of the last lock switch that no break followed, as located
+            by the solver (NaN if the run ends slipping). Not the score's lock-up time
+            (``scores``: first stuck stretch held >= 50 ms on the output grid).
         switches: (time [s], "lock" | "break" | "reverse") of every stick-slip switch.
         solver_stats: counts of the integration.
         energy_j: engine work and where it went [J] (see ``energy_balance``).
@@ -48,7 +50,7 @@ class Engagement:
 
     timeseries: pd.DataFrame
     takeup_start_s: float
-    lockup_time_s: float
+    final_lock_s: float
     switches: list
     solver_stats: SolverStats
     energy_j: dict
@@ -86,7 +88,7 @@ def simulate(vehicle, curve: FrictionCurve, driver: DriverProfile,
     ts = _signals(traj, model, driver)
     return Engagement(
         timeseries=ts, takeup_start_s=_first(ts, ts["clamp_load_n"] > 0.0),
-        lockup_time_s=_final_lockup(traj.switches), switches=traj.switches,
+        final_lock_s=_final_lockup(traj.switches), switches=traj.switches,
         solver_stats=traj.stats, energy_j=energy_balance(traj, model, y0), wall_time_s=wall)
 
 

@@ -169,23 +169,6 @@ def compare_results(current: pd.DataFrame, baseline: pd.DataFrame,
     return changes
 
 
-def _cell(value: object) -> str:
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.9g}"
-    return str(value)
-
-
-def changes_table(changes: list[Change]) -> str:
-    """A plain-text table: run, column, baseline, current, |delta|, tolerance, verdict."""
-    rows = [["run", "column", "baseline", "current", "|delta|", "tolerance", ""]]
-    rows += [[c.run_id, c.column, _cell(c.baseline), _cell(c.current),
-              "" if math.isnan(c.delta) else f"{c.delta:.3g}", c.tolerance,
-              "REGRESSED" if c.regressed else "within"] for c in changes]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
-
-
 def summary_by_material(changes: list[Change], results: pd.DataFrame) -> dict[str, int]:
     """Regressed cells per material id (from the run ids)."""
     material = dict(zip(results["run_id"], results["material"]))

@@ -137,7 +137,9 @@ def test_pressed_pedal_lifts_the_plate_off_the_disc(chain):
     assert x_p > 0.0
 
 
-def test_full_release_moves_the_plate_4_5_mm(chain):
+@pytest.mark.calibration
+def test_calibration_full_release_moves_the_plate_4_5_mm(chain):
+    """Calibration check: ``pedal_travel`` was fitted to this 4.5 mm (Section 4)."""
     travel = _static(chain, 1.0)[1] - _static(chain, 0.0)[1]
     assert travel == pytest.approx(PLATE_TRAVEL_M, abs=0.01e-3)
 

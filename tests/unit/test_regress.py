@@ -13,8 +13,9 @@ import pytest
 
 from clutch_judder import archive
 from clutch_judder.errors import InputError
-from clutch_judder.regress import (TOLERANCES_KEY, changes_table, compare_results,
-                                   read_baseline, summary_by_material, write_baseline)
+from clutch_judder.cli.regress import changes_table
+from clutch_judder.regress import (TOLERANCES_KEY, compare_results, read_baseline,
+                                   summary_by_material, write_baseline)
 from clutch_judder.signoff.policy import load_policy
 
 REPO = Path(__file__).resolve().parents[2]

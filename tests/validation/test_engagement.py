@@ -62,8 +62,8 @@ def test_energy_balance_over_an_engagement(vehicle, curve):
 def test_after_lockup_slip_is_exactly_zero_below_capacity(vehicle, normal_flat):
     ts = normal_flat.timeseries
     stuck = ts["stuck"] == 1
-    assert stuck.any() and math.isfinite(normal_flat.lockup_time_s)
-    after = ts["time_s"] >= normal_flat.lockup_time_s
+    assert stuck.any() and math.isfinite(normal_flat.final_lock_s)
+    after = ts["time_s"] >= normal_flat.final_lock_s
     assert stuck[after].all()                          # it stays locked to the end
     assert (ts.loc[stuck, "slip_speed_m_s"] == 0.0).all()
     assert (ts.loc[stuck, "engine_speed_rpm"] == ts.loc[stuck, "disc_speed_rpm"]).all()
@@ -71,7 +71,7 @@ def test_after_lockup_slip_is_exactly_zero_below_capacity(vehicle, normal_flat):
     capacity = dl.faces * 0.43 * ts.loc[stuck, "clamp_load_n"] * dl.radius_m
     assert (ts.loc[stuck, "friction_torque_nm"].abs() <= capacity).all()
     # and the slip before lock-up came down to zero continuously (no jump at the event)
-    before = ts[(ts["time_s"] < normal_flat.lockup_time_s)]
+    before = ts[(ts["time_s"] < normal_flat.final_lock_s)]
     assert before["slip_speed_m_s"].iloc[-1] < 0.05
 
 
@@ -95,7 +95,7 @@ def test_breakaway_when_clamp_load_falls_below_the_needed_torque(vehicle, re_pre
 
 def test_flywheel_speed_falls_during_takeup_as_in_fig_5a(normal_flat):
     ts = normal_flat.timeseries
-    t0, t1 = normal_flat.takeup_start_s, normal_flat.lockup_time_s
+    t0, t1 = normal_flat.takeup_start_s, normal_flat.final_lock_s
     slip = ts[(ts["time_s"] >= t0) & (ts["time_s"] <= t1)]
     assert slip["engine_speed_rpm"].iloc[-1] < slip["engine_speed_rpm"].iloc[0] - 50
     assert slip["disc_speed_rpm"].iloc[0] < 1.0                     # disc starts at rest
@@ -112,7 +112,9 @@ def test_torque_is_transmitted_only_in_the_last_0_7_mm_of_plate_travel(normal_fl
     assert travel_mm == pytest.approx(4.5, abs=0.05)
 
 
-def test_reference_vehicle_judder_mode_is_7_hz(vehicle):
+@pytest.mark.calibration
+def test_calibration_reference_vehicle_judder_mode_is_7_hz(vehicle):
+    """Calibration check: ``post_gearbox_stiffness_factor`` was fitted to this 7 Hz."""
     dl = build_driveline(vehicle)
     M, K, _ = mass_stiffness_damping(dl, dl.damper.k2_pos, locked=False)
     elastic = undamped_frequencies_hz(M, K)
@@ -123,7 +125,9 @@ def test_reference_vehicle_judder_mode_is_7_hz(vehicle):
         assert mode.frequency_hz == pytest.approx(7.0, abs=0.5)
 
 
-def test_judder_mode_in_the_simulation_is_7_hz(normal_flat):
+@pytest.mark.calibration
+def test_calibration_judder_mode_in_the_simulation_is_7_hz(normal_flat):
+    """Calibration check: the simulated take-up oscillates at the calibrated 7 Hz mode."""
     from clutch_judder.scoring import score_signals, takeup_window
     ts = normal_flat.timeseries
     t = ts["time_s"].to_numpy()

@@ -54,7 +54,7 @@ def _scores(vehicle, material_id: str, settings: SimulationSettings) -> dict:
                    vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
     scores = score_engagement(eng, vehicle, curve, spec)
-    scores["lockup_event_s"] = eng.lockup_time_s
+    scores["lockup_event_s"] = eng.final_lock_s
     scores["relative_residual"] = eng.energy_j["relative_residual"]
     return scores
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import typer
 
 from clutch_judder.cli import materials, regress, report, run, signoff, simulate
+from clutch_judder.cli.common import OneLineErrors
 
 app = typer.Typer(
+    cls=OneLineErrors,
     name="clutch-judder",
     help="Predict clutch take-up judder from a lining's mu-v curve.",
     no_args_is_help=True,

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors
+from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors, table_text
 from clutch_judder.errors import InputError
 from clutch_judder.materials import (Material, import_csv, load_database, load_material,
                                      resolve_materials, write_material)
@@ -20,13 +20,6 @@ PLOT_POINTS = 400
 
 DatabaseOption = typer.Option(DEFAULT_DATABASE, "--database",
                               help="Directory of <id>.toml material files.")
-
-
-def _table(rows: list[list[str]]) -> str:
-    """Left-aligned plain-text columns (no wrapping: one row per line)."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
 
 
 def _summary_row(material: Material) -> list[str]:
@@ -47,7 +40,7 @@ def list_materials(database: Path = DatabaseOption) -> None:
         typer.echo(f"no material files in {database}")
         return
     header = ["id", "name", "supplier", "mean dmu/dv [s/m]", "min dmu/dv [s/m]", "range [m/s]"]
-    typer.echo(_table([header] + [_summary_row(m) for m in materials.values()]))
+    typer.echo(table_text(header, [_summary_row(m) for m in materials.values()]))
 
 
 def _describe(material: Material) -> str:
@@ -60,10 +53,10 @@ def _describe(material: Material) -> str:
                                            " (mu at v = 0)")),
             ("file", str(material.path)), ("sha256", material.sha256)]
     lines = [f"{key + ':':17}{value}" for key, value in meta]
-    points = [["slip speed [m/s]", "mu [-]", "dmu/dv [s/m]"]]
-    points += [[f"{v:g}", f"{mu:.4f}", f"{curve.dmu_dv_at(v):+.5f}"]
-               for v, mu in zip(material.speed_m_s, material.mu)]
-    return "\n".join(lines) + "\n\n" + _table(points)
+    points = [[f"{v:g}", f"{mu:.4f}", f"{curve.dmu_dv_at(v):+.5f}"]
+              for v, mu in zip(material.speed_m_s, material.mu)]
+    return "\n".join(lines) + "\n\n" + table_text(
+        ["slip speed [m/s]", "mu [-]", "dmu/dv [s/m]"], points)
 
 
 def _plot(materials: list[Material], plot_path: Path) -> None:

@@ -2,14 +2,56 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import typer
 
-from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors
+from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors, output_dir, table_text
+from clutch_judder.report.render import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/regression.toml")
 DEFAULT_BASELINE = Path("tests/baseline/regression.parquet")
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return format_number(value, "{:.9g}", missing="nan")
+    return str(value)
+
+
+def changes_table(changes) -> str:
+    """A plain-text table: run, column, baseline, current, |delta|, tolerance, verdict."""
+    rows = [[c.run_id, c.column, _cell(c.baseline), _cell(c.current),
+             "" if math.isnan(c.delta) else f"{c.delta:.3g}", c.tolerance,
+             "REGRESSED" if c.regressed else "within"] for c in changes]
+    return table_text(["run", "column", "baseline", "current", "|delta|", "tolerance", ""], rows)
+
+
+def _print_outcome(outcome) -> int:
+    """Print what the regression found; the exit code."""
+    from clutch_judder.archive import read_archive
+    from clutch_judder.regress import summary_by_material
+
+    for note in outcome.notes:
+        typer.echo(f"note: {note}")
+    changes = list(outcome.changes)
+    if changes:
+        typer.echo(changes_table(changes))
+    if outcome.updated:
+        typer.echo(f"updated baseline {outcome.baseline_path}: {len(changes)} cells changed "
+                   f"({sum(c.regressed for c in changes)} beyond tolerance), {outcome.n_runs} runs")
+        return EXIT_OK
+    if outcome.regressed:
+        results = read_archive(outcome.archive_dir).results
+        by_material = summary_by_material(changes, results)
+        listed = ", ".join(f"{m} ({n} cells)" for m, n in by_material.items())
+        typer.echo(f"REGRESSION against {outcome.baseline_path}: {listed}")
+        typer.echo(f"archive: {outcome.archive_dir}")
+        return EXIT_FAIL
+    moved = f"; {len(changes)} cells moved within tolerance" if changes else ""
+    typer.echo(f"ok: all {outcome.n_runs} runs hold against {outcome.baseline_path}{moved}")
+    return EXIT_OK
 
 
 @handle_errors
@@ -24,7 +66,8 @@ def regress(
                                            "tolerances --update stores (default: packaged)."),
         out: Path = typer.Option(Path("reports"), "--out",
                                  help="Where the campaign archive goes (<out>/<campaign>/<stamp>)."),
-        jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: CPUs)."),
+        jobs: int | None = typer.Option(None, "--jobs", min=1,
+                                        help="Worker processes (default: CPUs)."),
         update: bool = typer.Option(False, "--update",
                                     help="Rewrite the baseline from this run (deliberately)."),
 ) -> None:
@@ -34,28 +77,9 @@ def regress(
     (a score beyond its tolerance, a changed status/verdict, a run missing or new),
     2: bad input.
     """
-    from clutch_judder.regress import changes_table, run_regress, summary_by_material
+    from clutch_judder.regress import run_regress
     from clutch_judder.signoff.policy import load_policy
 
-    outcome = run_regress(campaign, baseline, load_policy(policy), database, out, jobs, update)
-    for note in outcome.notes:
-        typer.echo(f"note: {note}")
-    changes = list(outcome.changes)
-    if changes:
-        typer.echo(changes_table(changes))
-    from clutch_judder.archive import read_archive
-
-    results = read_archive(outcome.archive_dir).results
-    if outcome.updated:
-        typer.echo(f"updated baseline {outcome.baseline_path}: {len(changes)} cells changed "
-                   f"({sum(c.regressed for c in changes)} beyond tolerance), {outcome.n_runs} runs")
-        raise typer.Exit(EXIT_OK)
-    if outcome.regressed:
-        by_material = summary_by_material(changes, results)
-        listed = ", ".join(f"{m} ({n} cells)" for m, n in by_material.items())
-        typer.echo(f"REGRESSION against {outcome.baseline_path}: {listed}")
-        typer.echo(f"archive: {outcome.archive_dir}")
-        raise typer.Exit(EXIT_FAIL)
-    moved = f"; {len(changes)} cells moved within tolerance" if changes else ""
-    typer.echo(f"ok: all {outcome.n_runs} runs hold against {outcome.baseline_path}{moved}")
-    raise typer.Exit(EXIT_OK)
+    outcome = run_regress(campaign, baseline, load_policy(policy), database, output_dir(out),
+                          jobs, update)
+    raise typer.Exit(_print_outcome(outcome))

@@ -14,13 +14,14 @@ from pathlib import Path
 import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
-from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
+from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, choices, handle_errors,
+                                      output_dir, stderr_is_tty, table_text)
 from clutch_judder.errors import InputError
 from clutch_judder.executor import BACKENDS
 from clutch_judder.report.render import format_number
 
 DEFAULT_OUT = Path("reports")
-EXIT_INTERRUPTED = 130
+Backend = choices("Backend", BACKENDS)
 
 # Summary table: (header, results column, number format).
 SUMMARY_COLUMNS = (
@@ -30,21 +31,13 @@ SUMMARY_COLUMNS = (
 )
 
 
-def format_table(rows: list[list[str]]) -> str:
-    """Left-aligned plain-text columns, one row per line (no wrapping, pipe-friendly)."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
-
-
-
 def dry_run_text(campaign: Campaign) -> str:
     """The expanded run matrix of ``run --dry-run``."""
     rows = campaign_dry_run_table(campaign)
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
     body = [[str(row[key]) if not isinstance(row[key], float) else f"{row[key]:g}"
              for key in header] for row in rows]
-    return (format_table([header] + body)
+    return (table_text(header, body)
             + f"\n{len(rows)} runs in campaign {campaign.name!r}; nothing was run")
 
 
@@ -59,7 +52,7 @@ def summary_text(results) -> str:
         else:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
                          f"FAILED ({row['error']})"])
-    return format_table([header] + body)
+    return table_text(header, body)
 
 
 def run_line(done: int, total: int, record: dict) -> str:
@@ -125,9 +118,6 @@ class BarProgress:
 
 
 def _check_options(backend: str, dask_address: str | None) -> None:
-    if backend not in BACKENDS:
-        raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
-                         f"{', '.join(BACKENDS)}")
     if dask_address is not None and backend != "dask":
         raise InputError(None, "--dask-address", "only applies with --backend dask")
 
@@ -146,12 +136,13 @@ def run(
             None, "--resume", metavar="ARCHIVE_DIR",
             help="Complete the missing runs of an interrupted archive "
                  "(give the same campaign file)."),
-        backend: str = typer.Option("process", "--backend",
-                                    help="Executor: process, serial or dask."),
+        backend: Backend = typer.Option("process", "--backend",
+                                        help="Executor: process, serial or dask."),
         dask_address: str | None = typer.Option(
             None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
+    backend = backend.value
     _check_options(backend, dask_address)
     loaded = load_campaign(campaign)
     if dry_run:
@@ -161,6 +152,7 @@ def run(
     from clutch_judder.archive import read_archive
     from clutch_judder.report.render import render_campaign_report
 
+    output_dir(out)
     started: dict[str, Path] = {}
     display = BarProgress() if stderr_is_tty() else LineProgress()
 

@@ -10,18 +10,17 @@ counts and the energy balance on one screen. Nothing is written when an input is
 from __future__ import annotations
 
 import base64
-import contextlib
 import math
 import os
-import secrets
 from pathlib import Path
 
 import pyarrow as pa
 import typer
 
-from clutch_judder.cli.common import handle_errors
+from clutch_judder.atomicfile import atomic_file
+from clutch_judder.cli.common import choices, handle_errors, output_dir
 from clutch_judder.errors import InputError
-from clutch_judder.physics.driver import SHAPES
+from clutch_judder.report.render import format_number
 
 DEFAULT_MATERIAL = "paper-mu043-flat"
 DEFAULT_DATABASE = Path("materials")
@@ -29,6 +28,9 @@ DEFAULT_OUT_ROOT = Path("reports") / "simulate"
 TIMESERIES_NAME = "timeseries.parquet"
 FIGURE_NAME = "engagement.png"
 DRIVER_NAME = "cli"
+# Release shapes given by name alone (dwell and table profiles need a campaign file).
+CLI_SHAPES = ("linear", "hasty", "slow")
+Shape = choices("Shape", CLI_SHAPES)
 
 
 # --------------------------------------------------------------------------- inputs
@@ -52,12 +54,12 @@ def resolve_material(material: str, database: Path):
 
 
 def make_driver(shape: str, pedal_release_s: float, throttle: float, throttle_ramp_s: float):
-    """A ``DriverProfile`` from the options; a bad value is an InputError naming its option."""
+    """A ``DriverProfile`` from the options; a bad value is an InputError naming its option.
+
+    (Typer's ``min=`` would let NaN and infinity through, so the numbers are checked here.)
+    """
     from clutch_judder.physics.driver import DriverProfile
 
-    if shape not in SHAPES or shape in ("dwell", "table"):
-        raise InputError(None, "--shape", f"unknown shape {shape!r}; choose linear, hasty "
-                         "or slow (dwell and table profiles need a campaign file)")
     for option, value in (("--pedal-release-s", pedal_release_s),
                           ("--throttle-ramp-s", throttle_ramp_s)):
         if not (math.isfinite(value) and value > 0.0):
@@ -107,18 +109,9 @@ def simulate_provenance(material, vehicle, driver, settings) -> dict:
 
 
 def write_bytes_atomically(data: bytes, path: Path) -> Path:
-    """Write ``data`` to a temporary file beside ``path`` and move it into place."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    try:
-        with open(tmp, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+    """Write ``data`` to ``path`` with the tool's one atomic writer (``atomicfile``)."""
+    with atomic_file(path) as handle:
+        handle.write(data)
     return path
 
 
@@ -132,9 +125,8 @@ def engagement_png(timeseries, takeup_start_s: float, lockup_time_s: float, titl
 # --------------------------------------------------------------------------- summary
 
 def _value(value: float, fmt: str, unit: str = "") -> str:
-    if value is None or not math.isfinite(float(value)):
-        return "-"
-    return fmt.format(float(value)) + (f" {unit}" if unit else "")
+    text = format_number(value, fmt, missing="-")
+    return text + (f" {unit}" if unit and text != "-" else "")
 
 
 def summary_lines(material, eng, scores: dict) -> list[str]:
@@ -180,7 +172,7 @@ def simulate(
                                       help="Directory of <id>.toml material files."),
         pedal_release_s: float = typer.Option(5.0, "--pedal-release-s",
                                               help="Pedal release duration [s]."),
-        shape: str = typer.Option("linear", "--shape", help="linear, hasty or slow."),
+        shape: Shape = typer.Option("linear", "--shape", help="linear, hasty or slow."),
         throttle: float = typer.Option(0.18, "--throttle", help="Throttle held [0-1]."),
         throttle_ramp_s: float = typer.Option(1.0, "--throttle-ramp-s",
                                               help="Throttle ramp-in time [s]."),
@@ -198,15 +190,14 @@ def simulate(
     from clutch_judder.scores import score_take_up
 
     chosen = resolve_material(material, database)
+    shape = shape.value
     driver = make_driver(shape, pedal_release_s, throttle, throttle_ramp_s)
     settings = make_settings(duration_s, rate_hz, driver.release_end_s)
     car = load_vehicle(vehicle)
+    directory = output_dir(out if out is not None else DEFAULT_OUT_ROOT / chosen.id)
     curve = chosen.curve()
     eng = simulate_engagement(car, curve, driver, settings)
     scores = score_take_up(eng, car, curve)
-    directory = out if out is not None else DEFAULT_OUT_ROOT / chosen.id
-    if directory.exists() and not directory.is_dir():
-        raise InputError(directory, "--out", "exists and is not a directory")
     directory.mkdir(parents=True, exist_ok=True)
     ts_path = atomic_write_parquet(timeseries_table(eng.timeseries), directory / TIMESERIES_NAME,
                                    simulate_provenance(chosen, car, driver, settings))

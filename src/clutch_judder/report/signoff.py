@@ -20,8 +20,8 @@ import matplotlib.style
 from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
 from clutch_judder.atomicfile import atomic_write_text
-from clutch_judder.report.render import (environment, provenance_rows, takeup_rows,
-                                         takeup_spectrum)
+from clutch_judder.report.render import (environment, format_number, provenance_rows,
+                                         takeup_rows, takeup_spectrum)
 from clutch_judder.signoff.evaluate import criterion_values
 
 REPORT_NAME = "signoff.html"
@@ -29,7 +29,7 @@ _BAR_HEIGHT_IN = 0.22
 
 
 def _fmt(value: float) -> str:
-    return "–" if not math.isfinite(value) else f"{value:.4g}"
+    return format_number(value, "{:.4g}")
 
 
 def _figure(png: str, alt: str, caption: str) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Callable
 
 from clutch_judder import archive
-from clutch_judder.campaigns import Campaign, load_campaign, with_material
+from clutch_judder.campaigns import Campaign, with_material
 from clutch_judder.errors import InputError
 from clutch_judder.materials import ID_PATTERN, Material, import_csv, load_database, load_material
 from clutch_judder.pipeline import campaign_provenance, run_campaign
@@ -86,10 +86,8 @@ def signoff_provenance(campaign: Campaign, material: Material, policy: Policy) -
             "policy_sha256": policy.sha256, "policy_toml": policy.text}
 
 
-def prepare_signoff(material: Material, campaign_path: str | Path, policy: Policy,
-                    database_dir: str | Path | None = None) -> Campaign:
+def prepare_signoff(material: Material, campaign: Campaign, policy: Policy) -> Campaign:
     """The sign-off campaign with the material added, checked against the policy."""
-    campaign = load_campaign(campaign_path, database_dir)
     check_policy_against_campaign(policy, campaign)
     _check_not_shadowing(material, campaign)
     return with_material(campaign, material)
