@@ -10,10 +10,8 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from clutch_judder.cli.main import app
+from tests.paths import FAILING, QUICK  # noqa: F401  (re-exported to the tests)
 
-DATA = Path(__file__).resolve().parents[1] / "data"
-QUICK = DATA / "quick.toml"
-FAILING = DATA / "failing.toml"
 QUICK_RUN_IDS = ["paper-mu043-flat__quick__base", "paper-mu043-n008__quick__base",
                  "paper-mu043-p008__quick__base"]
 NONDETERMINISTIC = ["wall_time_s"]

@@ -6,14 +6,10 @@ tool's errors; an ``--out`` that names a file is refused before anything runs.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-from tests.integration.cli_support import QUICK, invoke
-
-DATA = Path(__file__).resolve().parents[1] / "data"
-SIGNOFF_QUICK = DATA / "signoff-quick.toml"
+from tests.integration.cli_support import invoke
+from tests.paths import MATERIALS, QUICK, SIGNOFF_QUICK
 
 JOBS_ZERO = {
     "run": ["run", QUICK, "--jobs", "0"],
@@ -65,7 +61,7 @@ def test_an_unknown_command_is_one_line():
 
 @pytest.mark.parametrize("args", [
     ["run", QUICK],
-    ["simulate", "paper-mu043-flat", "--database", DATA.parents[1] / "materials"],
+    ["simulate", "paper-mu043-flat", "--database", MATERIALS],
     ["signoff", "paper-mu043-p008", "--campaign", SIGNOFF_QUICK],
     ["regress", "--campaign", QUICK],
 ])

@@ -11,8 +11,8 @@ import tomli_w
 from typer.testing import CliRunner
 
 from clutch_judder.cli.main import app
+from tests.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 PERTURBED = "paper-mu043-n008"
 
 

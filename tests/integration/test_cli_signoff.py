@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from clutch_judder.cli.main import app
-
-REPO = Path(__file__).resolve().parents[2]
-QUICK = REPO / "tests" / "data" / "signoff-quick.toml"
+from tests.paths import SIGNOFF_QUICK as QUICK
 
 
 def signoff(*args) -> object:

@@ -8,9 +8,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from clutch_judder.engagement import COLUMNS
-from tests.integration.cli_support import DATA, invoke
+from tests.integration.cli_support import invoke
+from tests.paths import MATERIALS
 
-MATERIALS = DATA.parents[1] / "materials"
 QUICK_DRIVER = ["--pedal-release-s", "1.0", "--throttle-ramp-s", "0.3", "--duration-s", "1.2",
                 "--rate-hz", "500"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

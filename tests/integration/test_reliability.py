@@ -24,8 +24,8 @@ from clutch_judder.report.render import render_campaign_report
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)
 from tests.integration.killer import VICTIM_RUN_ID, execute_or_die
+from tests.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 START_TIMEOUT_S = 60.0
 POLL_S = 0.01
 

@@ -22,11 +22,6 @@ PEDAL_FRACTIONS = np.linspace(0.0, 1.0, 81)
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
 def chain(vehicle):
     return build_axial_chain(vehicle)
 

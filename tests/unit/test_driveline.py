@@ -18,11 +18,6 @@ RNG = np.random.default_rng(7)
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
 def model(vehicle):
     return dv.build_model(vehicle, CURVE)
 

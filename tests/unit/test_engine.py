@@ -14,11 +14,6 @@ from clutch_judder.physics.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
 def engine(vehicle):
     return build_engine(vehicle)
 

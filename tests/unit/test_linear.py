@@ -20,11 +20,6 @@ CLAMP_N = 2500.0
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
 def driveline(vehicle):
     return dv.build_driveline(vehicle)
 

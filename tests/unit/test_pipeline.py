@@ -3,21 +3,17 @@
 from __future__ import annotations
 
 import inspect
-from pathlib import Path
-
 from clutch_judder import archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.pipeline import campaign_provenance, run_campaign
-
-REPO = Path(__file__).resolve().parents[2]
-QUICK = REPO / "tests" / "data" / "quick.toml"
+from tests.paths import MATERIALS, QUICK
 
 
 def test_provenance_stores_the_band_the_runs_are_scored_in(tmp_path):
     text = QUICK.read_text(encoding="utf-8").replace("band_hz = [5.0, 20.0]",
                                                      "band_hz = [4.0, 16.0]")
     (tmp_path / "quick.toml").write_text(text.replace("../../materials",
-                                                      str(REPO / "materials")))
+                                                      str(MATERIALS)))
     campaign = load_campaign(tmp_path / "quick.toml")
     provenance = campaign_provenance(campaign)
     assert provenance[archive.BAND_KEY] == [4.0, 16.0]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-from pathlib import Path
 
 import pandas as pd
 import pyarrow as pa
@@ -17,9 +16,8 @@ from clutch_judder.cli.regress import changes_table
 from clutch_judder.regress import (TOLERANCES_KEY, compare_results, read_baseline,
                                    summary_by_material, write_baseline)
 from clutch_judder.signoff.policy import load_policy
+from tests.paths import BASELINE, REPO
 
-REPO = Path(__file__).resolve().parents[2]
-BASELINE = REPO / "tests" / "baseline" / "regression.parquet"
 TOL = load_policy().regression
 
 

@@ -7,8 +7,6 @@ these tests make sure what the stages actually produce is exactly what it declar
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
 import pytest
 
 from clutch_judder import archive, scores
@@ -16,9 +14,7 @@ from clutch_judder.campaigns import load_campaign
 from clutch_judder.engagement import COLUMNS, simulate
 from clutch_judder.physics.vehicle import load_vehicle
 from clutch_judder.pipeline import base_fields, execute_run
-
-REPO = Path(__file__).resolve().parents[2]
-QUICK = REPO / "tests" / "data" / "quick.toml"
+from tests.paths import QUICK
 
 
 @pytest.fixture(scope="module")

@@ -19,8 +19,8 @@ from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, 
 from clutch_judder.signoff.policy import (check_policy_against_campaign, default_policy_path,
                                           load_policy)
 from tests.fixtures_archive import write_synthetic_archive
+from tests.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 POLICY = load_policy()
 
 

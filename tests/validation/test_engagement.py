@@ -13,7 +13,6 @@ from clutch_judder.physics.driveline import build_driveline, mass_stiffness_damp
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.linear import assess_judder, undamped_frequencies_hz
-from clutch_judder.physics.vehicle import load_vehicle
 
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
 SETTINGS = SimulationSettings(duration_s=6.0)
@@ -22,11 +21,6 @@ SETTINGS = SimulationSettings(duration_s=6.0)
 RE_PRESS = DriverProfile(shape="table", throttle=0.18, throttle_ramp_s=0.5,
                          table_time_s=(0.0, 1.5, 2.5, 2.7, 4.0),
                          table_travel=(1.0, 0.0, 0.0, 0.42, 0.42))
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,6 @@ from clutch_judder.engagement import SimulationSettings, initial_state, simulate
 from clutch_judder.materials import load_material
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
 from clutch_judder.pipeline import score_engagement
 from clutch_judder.scoring import ScoringSettings, Thresholds
 from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJacobian,
@@ -38,11 +37,6 @@ AMPLITUDE_REL = 0.01
 FREQUENCY_HZ = 0.01
 LOCKUP_S = 1e-3
 ENERGY_REL = 1e-6
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle("reference")
 
 
 def _scores(vehicle, material_id: str, settings: SimulationSettings) -> dict:
