@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from tests.integration.bad_input_cases import (CASES, Case, error_lines,  # noqa: E402
-                                               missing_command, run_case)
+                                               run_case)
 
 MAX_LINE_CHARS = 240
 
@@ -36,9 +36,6 @@ def _cell(text: str, scratch: Path) -> str:
 def table_row(case: Case, root: Path) -> str:
     """One Markdown row: the case run in its own directory under ``root``."""
     scratch = root / case.id
-    skipped = missing_command(case)
-    if skipped:
-        return f"| {case.name} | {case.kind} | - | skipped: {skipped} |"
     outcome = run_case(case, scratch)
     lines = error_lines(outcome)
     shown = lines[0] if len(lines) == 1 else f"({len(lines)} lines) " + " / ".join(lines)

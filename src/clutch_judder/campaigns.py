@@ -728,11 +728,6 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def driver_to_dict(driver: DriverProfile) -> dict[str, Any]:
-    """A driver profile as a JSON-ready dict of its fields (times [s], travel [-])."""
-    return settings_to_dict(driver)
-
-
 def settings_to_dict(settings: Any) -> dict[str, Any]:
     """Any settings dataclass (simulation, scoring, thresholds, driver) as a JSON-ready dict."""
     return {f.name: _plain(getattr(settings, f.name)) for f in dataclasses.fields(settings)}

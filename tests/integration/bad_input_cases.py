@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import importlib.util
 import math
 import tomllib
 from collections.abc import Callable
@@ -27,10 +26,6 @@ VEHICLE_FILE = REPO / "src" / "clutch_judder" / "data" / "vehicles" / "reference
 SIGNOFF_CAMPAIGN = REPO / "campaigns" / "signoff.toml"
 HUGE_BYTES = (1 << 20) + 4096  # just over every loader's 1 MiB limit
 
-# The command each kind of file goes through, and the module that provides it.
-COMMAND_MODULE = {"material": "clutch_judder.cli.materials", "csv": "clutch_judder.cli.materials",
-                  "campaign": "clutch_judder.cli.run", "vehicle": "clutch_judder.cli.run",
-                  "policy": "clutch_judder.cli.signoff"}
 
 
 @dataclass(frozen=True)
@@ -333,14 +328,6 @@ class Outcome:
     named: Path
     written: tuple[str, ...]
     exception: str = ""  # an exception the command let escape (a traceback for a user)
-
-
-def missing_command(case: Case) -> str | None:
-    """Why the case cannot run yet (its command's module is not built), or None."""
-    module = COMMAND_MODULE[case.kind]
-    if importlib.util.find_spec(module) is None:
-        return f"{module} is not built yet"
-    return None
 
 
 def _argv(case: Case, scratch: Path) -> tuple[list[str], Path, Path | None]:

@@ -13,13 +13,7 @@ import tomli_w
 
 from tests.integration.bad_input_cases import (CASES, GOOD_CSV, GOOD_MATERIAL_ID,
                                                MATERIALS, VEHICLE_FILE, Case, _campaign_doc,
-                                               _raw, error_lines, missing_command, run_case)
-
-
-def _skip_if_unbuilt(case: Case) -> None:
-    reason = missing_command(case)
-    if reason is not None:
-        pytest.skip(f"{case.kind} files go through a command not built yet: {reason}")
+                                               _raw, error_lines, run_case)
 
 
 def _params():
@@ -30,7 +24,6 @@ def _params():
 
 @pytest.mark.parametrize("case", list(_params()))
 def test_bad_input_gives_one_error_line_and_exit_2(case, tmp_path):
-    _skip_if_unbuilt(case)
     outcome = run_case(case, tmp_path)
     lines = error_lines(outcome)
     assert outcome.exception == "", outcome.exception
@@ -79,7 +72,6 @@ def test_the_unmodified_material_and_csv_pass_the_same_harness(tmp_path):
 
 @pytest.mark.parametrize("kind", ["campaign", "vehicle"])
 def test_the_unmodified_campaign_and_vehicle_pass_a_dry_run(kind, tmp_path):
-    pytest.importorskip("clutch_judder.cli.run", reason="the run command is not built yet")
     from typer.testing import CliRunner
 
     from clutch_judder.cli.main import app

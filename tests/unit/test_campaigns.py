@@ -14,8 +14,8 @@ from clutch_judder import campaigns
 from clutch_judder import textfile
 from clutch_judder.physics.vehicle import load_vehicle as real_load_vehicle
 from clutch_judder.textfile import MAX_FILE_BYTES
-from clutch_judder.campaigns import (Campaign, campaign_dry_run_table, driver_to_dict,
-                                     load_campaign, settings_to_dict, with_material)
+from clutch_judder.campaigns import (Campaign, campaign_dry_run_table, load_campaign,
+                                     settings_to_dict, with_material)
 from clutch_judder.errors import InputError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -571,7 +571,7 @@ def test_driver_and_settings_dicts_are_json_ready(tree):
     doc = mutated(_set("drivers", "tab", {"shape": "table", "table_time_s": [0, 2, 4],
                                           "table_travel": [1.0, 0.3, 0.0]}))
     campaign = load_campaign(write(tree, doc))
-    record = driver_to_dict(campaign.drivers["tab"])
+    record = settings_to_dict(campaign.drivers["tab"])
     assert record["table_time_s"] == [0.0, 2.0, 4.0]
     assert record["name"] == "tab" and record["shape"] == "table"
     assert settings_to_dict(campaign.scoring)["band_hz"] == [5.0, 20.0]

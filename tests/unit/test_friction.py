@@ -15,7 +15,6 @@ from scipy.integrate import dblquad
 from clutch_judder.physics.friction import (
     FrictionCurve,
     friction_damping_nms,
-    friction_torque_nm,
     mean_friction_radius,
 )
 
@@ -64,17 +63,11 @@ def test_mean_radius_rejects_impossible_radii(r_outer_m, r_inner_m):
 
 # --- eqs. 1 and 5 ---------------------------------------------------------------------------
 
-def test_friction_torque_is_n_mu_fn_r():
-    assert friction_torque_nm(0.43, 5000.0, 0.119) == pytest.approx(2 * 0.43 * 5000.0 * 0.119)
-    assert friction_torque_nm(0.3, 2000.0, 0.1, n_faces=1) == pytest.approx(60.0)
-    assert friction_torque_nm(0.43, 0.0, 0.119) == 0.0
-
-
 def test_friction_damping_is_the_derivative_of_the_torque_with_respect_to_omega():
     # M_f(omega) = n mu(R omega) F R with mu linear: dM/domega = n F R^2 dmu/dv (eq. 5)
     mu0, g, clamp_n, radius_m = 0.43, -0.004, 3000.0, 0.12
-    def torque(omega):
-        return friction_torque_nm(mu0 + g * radius_m * omega, clamp_n, radius_m)
+    def torque(omega):  # eq. 1, two faces: M_f = 2 mu(R omega) F_n R
+        return 2 * (mu0 + g * radius_m * omega) * clamp_n * radius_m
     h = 1.0
     finite_difference = (torque(50.0 + h) - torque(50.0 - h)) / (2 * h)
     assert friction_damping_nms(g, clamp_n, radius_m) == pytest.approx(finite_difference,

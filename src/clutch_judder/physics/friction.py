@@ -1,4 +1,6 @@
-"""Friction at the clutch interface: mu-v curves and the friction torque (eqs. 1-5).
+"""Friction at the clutch interface: mu-v curves, mean radius, friction damping (eqs. 1-5).
+
+The torque itself, ``M_f = n mu F_n R`` (eq. 1), is evaluated in ``physics/driveline.py``.
 
 Slip speed ``v`` [m/s] is the relative sliding speed at the mean friction radius ``R``:
 ``v = R * (omega_engine - omega_disc)``. A curve is defined for ``v >= 0``; torque for
@@ -21,12 +23,6 @@ def mean_friction_radius(r_outer_m: float, r_inner_m: float) -> float:
     if not 0.0 <= r_inner_m < r_outer_m:
         raise ValueError("need 0 <= inner radius < outer radius")
     return 2.0 / 3.0 * (r_outer_m**3 - r_inner_m**3) / (r_outer_m**2 - r_inner_m**2)
-
-
-def friction_torque_nm(mu: float, clamp_load_n: float, mean_radius_m: float,
-                       n_faces: int = 2) -> float:
-    """Friction torque M_f = n mu F_n R [N m] for ``n_faces`` friction faces (eq. 1)."""
-    return n_faces * mu * clamp_load_n * mean_radius_m
 
 
 def friction_damping_nms(dmu_dv_s_m: float, clamp_load_n: float, mean_radius_m: float,
