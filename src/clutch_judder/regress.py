@@ -23,7 +23,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from clutch_judder import archive
+from clutch_judder import archive, scores
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.pipeline import run_campaign
@@ -31,6 +31,7 @@ from clutch_judder.signoff.policy import Policy
 from clutch_judder.tolerances import RegressionTolerances
 
 TOLERANCES_KEY = "regression_tolerances"
+RESULT_NAMES = tuple(c.name for c in scores.RESULT_COLUMNS)  # the registry, in order
 NON_DETERMINISTIC = ("wall_time_s",)  # blanked in the baseline so it holds only results
 
 
@@ -103,7 +104,7 @@ def read_baseline(path: str | Path) -> Baseline:
         table = pq.read_table(path)
     except (ArchiveError, OSError, pa.ArrowException) as exc:
         raise InputError(path, None, f"not a baseline: {' '.join(str(exc).split())}") from None
-    missing = [c for c in archive.RESULT_COLUMNS if c not in table.column_names]
+    missing = [c for c in RESULT_NAMES if c not in table.column_names]
     if missing:
         raise InputError(path, None, f"baseline lacks columns {missing}; rewrite it with "
                                      "regress --update")
@@ -114,7 +115,7 @@ def read_baseline(path: str | Path) -> Baseline:
 def write_baseline(results: pd.DataFrame, path: str | Path, provenance: dict,
                    tolerances: RegressionTolerances) -> Path:
     """Write ``results`` as the baseline (atomically), with provenance and tolerances."""
-    frame = results[list(archive.RESULT_COLUMNS)].copy()
+    frame = results[list(RESULT_NAMES)].copy()
     for column in NON_DETERMINISTIC:
         frame[column] = math.nan
     table = pa.Table.from_pandas(frame, schema=archive.RESULT_SCHEMA, preserve_index=False)
@@ -145,7 +146,7 @@ def _compare_value(column: str, old: object, new: object, tol: RegressionToleran
 
 
 def _compared_columns(tol: RegressionTolerances) -> list[str]:
-    return [c for c in archive.RESULT_COLUMNS if c not in tol.not_compared and c != "run_id"]
+    return [c for c in RESULT_NAMES if c not in tol.not_compared and c != "run_id"]
 
 
 def compare_results(current: pd.DataFrame, baseline: pd.DataFrame,

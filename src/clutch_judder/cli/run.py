@@ -19,16 +19,23 @@ from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, choices, hand
 from clutch_judder.errors import InputError
 from clutch_judder.executor import BACKENDS
 from clutch_judder.report.render import format_number
+from clutch_judder.scores import result_column
 
 DEFAULT_OUT = Path("reports")
 Backend = choices("Backend", BACKENDS)
 
-# Summary table: (header, results column, number format).
+# Summary table: (header, results column, number format); units from the registry.
 SUMMARY_COLUMNS = (
-    ("frequency [Hz]", "dominant_frequency_hz", "{:.2f}"),
-    ("amplitude [m/s^2]", "amplitude_m_s2", "{:.3f}"),
+    ("frequency", "dominant_frequency_hz", "{:.2f}"),
+    ("amplitude", "amplitude_m_s2", "{:.3f}"),
     ("damping ratio", "damping_ratio", "{:+.4f}"),
 )
+
+
+def _header(label: str, column: str) -> str:
+    """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
+    unit = result_column(column).unit
+    return label if unit in ("", "1") else f"{label} [{unit}]"
 
 
 def dry_run_text(campaign: Campaign) -> str:
@@ -43,7 +50,7 @@ def dry_run_text(campaign: Campaign) -> str:
 
 def summary_text(results) -> str:
     """One line per run: id, frequency, amplitude, damping ratio, verdict or failure reason."""
-    header = ["run_id"] + [h for h, _, _ in SUMMARY_COLUMNS] + ["verdict"]
+    header = ["run_id"] + [_header(h, col) for h, col, _ in SUMMARY_COLUMNS] + ["verdict"]
     body = []
     for _, row in results.iterrows():
         if row["status"] == "ok":

@@ -19,20 +19,29 @@ import pandas as pd
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
+from clutch_judder.scores import result_column
 from clutch_judder.scoring import band_spectrum
 
 REPORT_NAME = "report.html"
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
 
-# Summary-table columns: (header, results column, format, unit).
+# Summary-table columns: (header, results column, format); units from the registry.
 SUMMARY_COLUMNS = (
-    ("dominant frequency", "dominant_frequency_hz", "{:.2f}", "Hz"),
-    ("amplitude", "amplitude_m_s2", "{:.3f}", "m/s²"),
-    ("growth rate", "growth_rate_1_s", "{:.3f}", "1/s"),
-    ("damping ratio", "damping_ratio", "{:.4f}", "–"),
-    ("critical-gradient margin", "critical_margin_s_m", "{:+.4f}", "s/m"),
-    ("lock-up time", "lockup_time_s", "{:.2f}", "s"),
+    ("dominant frequency", "dominant_frequency_hz", "{:.2f}"),
+    ("amplitude", "amplitude_m_s2", "{:.3f}"),
+    ("growth rate", "growth_rate_1_s", "{:.3f}"),
+    ("damping ratio", "damping_ratio", "{:.4f}"),
+    ("critical-gradient margin", "critical_margin_s_m", "{:+.4f}"),
+    ("lock-up time", "lockup_time_s", "{:.2f}"),
 )
+# How a registry unit is typeset in HTML (others as written).
+_UNIT_HTML = {"m/s^2": "m/s²", "1": "–"}
+
+
+def unit_html(column: str) -> str:
+    """The unit of a results column (``scores`` registry) as the report prints it."""
+    unit = result_column(column).unit
+    return _UNIT_HTML.get(unit, unit)
 
 
 # --- spectra --------------------------------------------------------------------------------
@@ -76,7 +85,7 @@ def _text(value) -> str:
 
 def _summary_row(row: pd.Series) -> dict:
     ok = row["status"] == "ok"
-    cells = [format_number(row.get(col), fmt) if ok else "–" for _, col, fmt, _ in SUMMARY_COLUMNS]
+    cells = [format_number(row.get(col), fmt) if ok else "–" for _, col, fmt in SUMMARY_COLUMNS]
     if ok and not np.isfinite(float(row.get("lockup_time_s", math.nan))):
         cells[-1] = "no lock-up"
     return {"run_id": _text(row["run_id"]), "material": _text(row["material"]),
@@ -153,7 +162,7 @@ def build_context(archive) -> dict:
         "campaign_toml": _text(provenance.get("campaign_toml")),
         "band_hz": band_hz,
         "n_runs": len(results), "n_ok": int((results["status"] == "ok").sum()),
-        "summary_headers": [(h, unit) for h, _, _, unit in SUMMARY_COLUMNS],
+        "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row) for _, row in results.iterrows()],
         "overview": _overview_figures(results, archive.materials()),
         "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz)
