@@ -27,7 +27,6 @@ SIGNOFF_CAMPAIGN = REPO / "campaigns" / "signoff.toml"
 HUGE_BYTES = (1 << 20) + 4096  # just over every loader's 1 MiB limit
 
 
-
 @dataclass(frozen=True)
 class Case:
     """One malformed input: ``content()`` gives the file's bytes; ``expect`` the fragments

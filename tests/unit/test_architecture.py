@@ -7,6 +7,7 @@ and under ``TYPE_CHECKING`` alike - so a cycle hidden in a function body fails h
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -146,3 +147,19 @@ def test_no_function_is_longer_than_60_lines():
                 if length > MAX_FUNCTION_LINES and name not in KNOWN_LONG:
                     long.append(f"{name}: {length} lines")
     assert not long, long
+
+
+DOC = SRC.parents[1] / "docs" / "architecture.md"
+
+
+def _doc_stages() -> list[set[str]]:
+    """The modules of each row of the 'Stages' table of docs/architecture.md, in order."""
+    text = DOC.read_text(encoding="utf-8").split("## Stages", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split("|") for line in text.splitlines()
+            if line.startswith("| ") and line[2:3].isdigit()]
+    return [{PACKAGE if name == PACKAGE else f"{PACKAGE}.{name}"
+             for name in re.findall(r"`([a-z_]+)`", row[2])} for row in rows]
+
+
+def test_the_architecture_document_shows_these_stages():
+    assert _doc_stages() == [set(prefixes) for prefixes in STAGES]

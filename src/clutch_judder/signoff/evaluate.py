@@ -41,7 +41,6 @@ class CriterionResult:
         return PASS if self.passed else FAIL
 
 
-
 # --------------------------------------------------------------------------- evaluation
 
 def _measures(crit: Criterion, runs: pd.DataFrame, results: pd.DataFrame) -> pd.DataFrame:
