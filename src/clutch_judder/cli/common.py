@@ -95,6 +95,12 @@ def table_text(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
     return "\n".join(line.rstrip() for line in buffer.getvalue().splitlines())
 
 
+def run_line(done: int, total: int, record: dict) -> str:
+    """A progress line: ``[k/n] run_id ok`` or ``[k/n] run_id FAILED (reason)``."""
+    status = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
+    return f"[{done}/{total}] {record['run_id']} {status}"
+
+
 def output_dir(path: Path, option: str = "--out", empty: bool = False) -> Path:
     """``path`` if a command may create or fill it as a directory, else an InputError.
 

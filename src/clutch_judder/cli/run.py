@@ -15,7 +15,7 @@ import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, choices, handle_errors,
-                                      output_dir, stderr_is_tty, table_text)
+                                      output_dir, run_line, stderr_is_tty, table_text)
 from clutch_judder.errors import InputError
 from clutch_judder.executor import BACKENDS
 from clutch_judder.report.render import format_number
@@ -60,12 +60,6 @@ def summary_text(results) -> str:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
                          f"FAILED ({row['error']})"])
     return table_text(header, body)
-
-
-def run_line(done: int, total: int, record: dict) -> str:
-    """``[k/n] run_id ok`` or ``[k/n] run_id FAILED (reason)``."""
-    status = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
-    return f"[{done}/{total}] {record['run_id']} {status}"
 
 
 def resume_hint(campaign_path: Path, archive_dir: Path) -> str:

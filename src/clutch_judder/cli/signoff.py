@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, handle_errors, output_dir,
-                                      table_text)
+                                      run_line, table_text)
 from clutch_judder.report.render import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")
@@ -46,7 +46,7 @@ def verdict_table(criteria) -> str:
 
 
 def _progress(done: int, total: int, n_failed: int, record: dict) -> None:
-    typer.echo(f"[{done}/{total}] {record['run_id']} {record['status']}", err=True)
+    typer.echo(run_line(done, total, record), err=True)
 
 
 def _print_outcome(outcome, campaign, report_path: Path) -> None:
