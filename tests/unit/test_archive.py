@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from clutch_judder import archive as arc
+from clutch_judder import atomicfile
 from clutch_judder.archive import (
     RESULT_COLUMNS, TIMESERIES_COLUMNS, ArchiveWriter, atomic_write_parquet, atomic_write_text,
     failed_record, provenance, read_archive, read_provenance, run_file, validate_run_id,
@@ -97,7 +98,7 @@ def test_interrupted_text_write_keeps_previous_file_and_leaves_no_temp(tmp_path,
     def interrupted_fsync(fd):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(arc.os, "fsync", interrupted_fsync)
+    monkeypatch.setattr(atomicfile.os, "fsync", interrupted_fsync)  # the one writer
     with pytest.raises(KeyboardInterrupt):
         atomic_write_text(path, "new")
     assert path.read_text() == "old"
