@@ -29,9 +29,10 @@ from typing import TYPE_CHECKING, Any
 
 from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
+from clutch_judder.executor import ExecutionSettings
 from clutch_judder.textfile import read_toml
 from clutch_judder.physics.driver import SHAPES, DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.scoring import ScoringSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -44,7 +45,7 @@ DEFAULT_DATABASE = "../materials"
 DEFAULT_VARIANT = "base"
 
 TOP_LEVEL_KEYS = ("campaign", "vehicle", "materials", "drivers", "variants", "matrix",
-                  "simulation", "scoring", "thresholds")
+                  "simulation", "scoring", "thresholds", "execution")
 CAMPAIGN_KEYS = ("name", "description")
 VEHICLE_KEYS = ("file", "overrides")
 MATERIALS_KEYS = ("database",)
@@ -52,7 +53,8 @@ MATRIX_KEYS = ("materials", "drivers", "variants", "simulation")
 
 # Value rules of known settings fields; any other number only has to be finite.
 POSITIVE_FIELDS = frozenset({"pedal_release_s", "throttle_ramp_s", "duration_s",
-                             "output_rate_hz", "rtol", "atol", "max_amplitude_m_s2"})
+                             "output_rate_hz", "rtol", "atol", "max_amplitude_m_s2",
+                             "run_timeout_s"})
 NON_NEGATIVE_FIELDS = frozenset({"start_s", "throttle_start_s", "dwell_s"})
 UNIT_INTERVAL_FIELDS = frozenset({"throttle", "dwell_travel"})
 DWELL_ONLY_FIELDS = ("dwell_s", "dwell_travel")
@@ -65,8 +67,11 @@ Field = tuple  # dotted field as parts: str keys, int array indices
 class RunSpec:
     """One engagement to simulate: everything a worker needs, small and picklable.
 
-    ``vehicle_source`` is ``"reference"`` or an absolute path to a vehicle file;
-    ``vehicle_overrides`` are (dotted key, value) pairs: the campaign's, then the variant's.
+    Self-contained: a worker on another machine reads no file. ``vehicle_source`` is
+    ``"reference"`` or the absolute path of the vehicle file, kept only to name it in errors
+    and provenance; ``vehicle_text`` is that file's text, which the worker loads
+    (``load_vehicle_text``); ``vehicle_overrides`` are (dotted key, value) pairs: the
+    campaign's, then the variant's.
     """
 
     run_id: str
@@ -75,6 +80,7 @@ class RunSpec:
     driver: DriverProfile
     variant: str
     vehicle_source: str
+    vehicle_text: str
     vehicle_overrides: tuple[tuple[str, Any], ...]
     simulation: SimulationSettings
     scoring: ScoringSettings
@@ -86,8 +92,10 @@ class Campaign:
     """A loaded, validated campaign file and its expanded runs.
 
     ``sha256`` is the digest of the file's bytes, ``toml_text`` its text (for provenance).
+    ``vehicle_text`` is the vehicle file's text (what the runs carry to their workers).
     ``variants`` holds each variant's own overrides (without the campaign-wide ones).
     ``materials`` are the distinct materials the runs use, sorted by id.
+    ``execution`` holds how runs are executed (the run wall-time limit), not what they compute.
     """
 
     name: str
@@ -96,6 +104,7 @@ class Campaign:
     sha256: str
     toml_text: str
     vehicle_source: str
+    vehicle_text: str
     vehicle_overrides: tuple[tuple[str, Any], ...]
     drivers: dict[str, DriverProfile]
     variants: dict[str, tuple[tuple[str, Any], ...]]
@@ -104,6 +113,7 @@ class Campaign:
     thresholds: Thresholds
     runs: tuple[RunSpec, ...]
     materials: tuple[Material, ...]
+    execution: ExecutionSettings = ExecutionSettings()
 
 
 @dataclass(frozen=True)
@@ -484,6 +494,12 @@ def _parse_thresholds(ctx: _Context, doc: dict) -> Thresholds:
     return thresholds
 
 
+def _parse_execution(ctx: _Context, doc: dict) -> ExecutionSettings:
+    """``[execution]``: the run wall-time limit [s] (see ``executor.ExecutionSettings``)."""
+    table = doc.get("execution", {})
+    return ExecutionSettings(**_dataclass_kwargs(ctx, ExecutionSettings, table, ("execution",)))
+
+
 def _check_min_max_pairs(ctx: _Context, thresholds: Thresholds) -> None:
     """Any ``min_X`` must not exceed its ``max_X`` (the limits would contradict)."""
     values = dataclasses.asdict(thresholds)
@@ -570,6 +586,14 @@ def _validate_vehicle(ctx: _Context, source: str, base: tuple, variants: dict) -
             raise ctx.error(where, f"vehicle {source!r}: {exc}") from None
 
 
+def _read_vehicle_text(ctx: _Context, source: str) -> str:
+    """The vehicle file's text, which every run carries to its worker."""
+    try:
+        return read_vehicle_text(source)
+    except InputError as exc:
+        raise ctx.error(("vehicle", "file"), f"vehicle {source}: {exc.reason}") from None
+
+
 def _override_key(field: str | None, overrides: tuple) -> tuple[str, ...]:
     """The override key a vehicle-loader error names, as a one-part field, if any."""
     for key, _ in overrides:
@@ -621,9 +645,12 @@ def run_id(material_id: str, driver_name: str, variant: str) -> str:
 
 
 def _expand(name: str, blocks: list[_Block], materials: dict[int, list], drivers: dict,
-            variants: dict, vehicle_source: str, base_overrides: tuple,
+            variants: dict, vehicle: tuple[str, str], base_overrides: tuple,
             scoring: ScoringSettings, thresholds: Thresholds) -> tuple[RunSpec, ...]:
-    """Runs in block order, then material id, driver name, variant name; no duplicates."""
+    """Runs in block order, then material id, driver name, variant name; no duplicates.
+
+    ``vehicle`` is (source, text) of the vehicle file.
+    """
     runs: dict[str, RunSpec] = {}
     for block in blocks:
         for material in materials[block.index]:
@@ -634,7 +661,7 @@ def _expand(name: str, blocks: list[_Block], materials: dict[int, list], drivers
                         continue
                     overrides = tuple(dict(base_overrides + variants[variant]).items())
                     runs[rid] = RunSpec(rid, name, material, drivers[driver_name], variant,
-                                        vehicle_source, overrides, block.simulation,
+                                        *vehicle, overrides, block.simulation,
                                         scoring, thresholds)
     return tuple(runs.values())
 
@@ -665,14 +692,16 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
     _check_durations(ctx, blocks, drivers, {i: b.get("simulation", {})
                                             for i, b in enumerate(doc["matrix"])})
     _validate_vehicle(ctx, vehicle_source, base_overrides, variants)
+    vehicle_text = _read_vehicle_text(ctx, vehicle_source)
+    execution = _parse_execution(ctx, doc)
     database = _load_database(ctx, _database_dir(ctx, doc, database_dir))
     materials = {b.index: _resolve_block_materials(ctx, b, database) for b in blocks}
-    runs = _expand(name, blocks, materials, drivers, variants, vehicle_source,
+    runs = _expand(name, blocks, materials, drivers, variants, (vehicle_source, vehicle_text),
                    base_overrides, scoring, thresholds)
     used = sorted({r.material.id: r.material for r in runs}.values(), key=lambda m: m.id)
     return Campaign(name, description, path, hashlib.sha256(data).hexdigest(), text,
-                    vehicle_source, base_overrides, drivers, variants, simulation, scoring,
-                    thresholds, runs, tuple(used))
+                    vehicle_source, vehicle_text, base_overrides, drivers, variants,
+                    simulation, scoring, thresholds, runs, tuple(used), execution)
 
 
 def _load_database(ctx: _Context, directory: Path) -> dict:
@@ -702,8 +731,9 @@ def with_material(campaign: Campaign, material: Material) -> Campaign:
             overrides = tuple(dict(campaign.vehicle_overrides
                                    + campaign.variants[variant]).items())
             added.append(RunSpec(rid, campaign.name, material, campaign.drivers[driver_name],
-                                 variant, campaign.vehicle_source, overrides,
-                                 campaign.simulation, campaign.scoring, campaign.thresholds))
+                                 variant, campaign.vehicle_source, campaign.vehicle_text,
+                                 overrides, campaign.simulation, campaign.scoring,
+                                 campaign.thresholds))
     runs = tuple(added) + campaign.runs
     used = {m.id: m for m in campaign.materials}
     used.setdefault(material.id, material)

@@ -5,7 +5,9 @@ exception, so one bad run never stops a campaign:
 
 - an exception raised by ``fn`` becomes ``Outcome(ok=False, error="<ExcType>: <message>")``;
 - (process pool) a worker that dies (SIGKILL, out-of-memory killer, ``os._exit``) becomes
-  ``Outcome(ok=False, error="worker process died (exit code -9 / signal SIGKILL)")``.
+  ``Outcome(ok=False, error="worker process died (exit code -9 / signal SIGKILL)")``;
+- a task that runs longer than the wall-time limit ``timeout_s`` becomes
+  ``Outcome(ok=False, error="exceeded the 60 s wall-time limit")``.
 
 How ``ProcessExecutor`` finds the task that killed its worker: at most ``jobs`` tasks are in
 the pool at any time, so when the pool breaks the suspects are exactly the tasks in flight.
@@ -13,6 +15,15 @@ Each suspect is then run again alone in a fresh single-worker pool: the one that
 that pool too is recorded as failed with its worker's exit code, the others give their
 normal outcome. A fresh pool then continues with the remaining tasks. Tasks must therefore
 be pure (safe to run twice), which the engagement runs are.
+
+The wall-time limit is enforced from the parent, never inside the worker: compiled solver
+code does not return to Python for a signal to interrupt it. A task's clock starts when it
+is handed to a worker (the pool holds no more tasks than workers, so each starts at once;
+on Dask, when the scheduler reports it processing on a worker). An overdue task's worker is
+killed: the process pool is torn down (its other tasks in flight go back to the queue and
+are run again, being pure) and a fresh one continues; on Dask the task is cancelled and its
+worker restarted by its nanny. The serial executor interrupts an overdue task with SIGALRM
+when it runs in the main thread, which stops Python code only.
 
 ``KeyboardInterrupt`` (and closing the iterator early) cancels pending tasks, terminates
 the workers and lets the interrupt propagate. Workers ignore SIGINT so that Ctrl-C is
@@ -23,11 +34,15 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Protocol, Sequence, TypeVar
@@ -36,6 +51,25 @@ from clutch_judder.errors import ClutchJudderError, InputError
 
 T = TypeVar("T")
 BACKENDS = ("process", "serial", "dask")
+
+# Default wall-time limit of one run [s]. The slowest run of the shipped campaigns takes
+# 2.3 s with the reference solver on the 2-core development machine under load
+# (bench/bench_run_times.py, campaigns/*.toml, Dec 2026); 60 s is 26 times that, room for a
+# loaded or slower machine and for longer campaigns, yet a hung run is noticed in a minute.
+DEFAULT_RUN_TIMEOUT_S = 60.0
+# Longest a parent waits between looks at its tasks' clocks when no limit is closer [s].
+POLL_S = 1.0
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    """How a campaign's runs are executed (campaign ``[execution]``), not what they compute.
+
+    ``run_timeout_s`` [s]: wall-time limit of one run, from when a worker takes it; a run
+    over it is stopped and recorded as failed.
+    """
+
+    run_timeout_s: float = DEFAULT_RUN_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -83,13 +117,60 @@ def describe_exit(exitcode: int | None) -> str:
     return f"worker process died (exit code {exitcode})"
 
 
+def timed_out(timeout_s: float) -> Outcome:
+    """The failed Outcome of a task stopped at the wall-time limit ``timeout_s`` [s]."""
+    return Outcome(ok=False, error=f"exceeded the {timeout_s:g} s wall-time limit")
+
+
+def check_timeout(timeout_s: float | None) -> float | None:
+    """``timeout_s`` [s] if it is None or positive and finite, else an InputError."""
+    if timeout_s is not None and not 0.0 < timeout_s < math.inf:
+        raise InputError(None, "run_timeout_s", f"must be positive and finite, got {timeout_s}")
+    return timeout_s
+
+
+class _Overdue(BaseException):
+    """Raised by SIGALRM in the serial executor (a BaseException: ``call_safely`` lets it by)."""
+
+
+@contextlib.contextmanager
+def _alarm(timeout_s: float | None):
+    """Raise ``_Overdue`` in this thread after ``timeout_s`` [s] (main thread only, else no-op)."""
+    if timeout_s is None or threading.current_thread() is not threading.main_thread() \
+            or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def overdue(signum, frame):
+        raise _Overdue
+
+    previous = signal.signal(signal.SIGALRM, overdue)
+    signal.setitimer(signal.ITIMER_REAL, timeout_s)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 class SerialExecutor:
-    """Runs the tasks one after another in this process (a dying task takes the process)."""
+    """Runs the tasks one after another in this process (a dying task takes the process).
+
+    ``timeout_s`` [s] is enforced with SIGALRM, which interrupts Python code only.
+    """
+
+    def __init__(self, timeout_s: float | None = None):
+        self.timeout_s = check_timeout(timeout_s)
 
     def map_unordered(self, fn: Callable[[T], Any],
                       tasks: Sequence[T]) -> Iterator[tuple[int, Outcome]]:
         for index, task in enumerate(tasks):
-            yield index, call_safely(fn, task)
+            try:
+                with _alarm(self.timeout_s):
+                    outcome = call_safely(fn, task)
+            except _Overdue:
+                outcome = timed_out(self.timeout_s)
+            yield index, outcome
 
 
 def _ignore_sigint() -> None:
@@ -102,17 +183,23 @@ def _default_context() -> str:
 
 
 class ProcessExecutor:
-    """A process pool (``spawn`` / ``forkserver``, never ``fork``) that survives dead workers."""
+    """A process pool (``spawn`` / ``forkserver``, never ``fork``) that survives dead workers
+    and stops tasks that exceed ``timeout_s`` [s] (None: no limit)."""
 
-    def __init__(self, jobs: int, context: str | None = None):
+    def __init__(self, jobs: int, context: str | None = None, timeout_s: float | None = None):
         if jobs < 1:
             raise InputError(None, "jobs", f"must be at least 1, got {jobs}")
         self.jobs = jobs
         self.context = multiprocessing.get_context(context or _default_context())
+        self.timeout_s = check_timeout(timeout_s)
 
     def _pool(self, workers: int) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=workers, mp_context=self.context,
                                    initializer=_ignore_sigint)
+
+    def _deadline(self) -> float:
+        """Monotonic time [s] by which a task handed to a worker now must be done."""
+        return time.monotonic() + (self.timeout_s if self.timeout_s is not None else math.inf)
 
     def map_unordered(self, fn: Callable[[T], Any],
                       tasks: Sequence[T]) -> Iterator[tuple[int, Outcome]]:
@@ -124,32 +211,53 @@ class ProcessExecutor:
                 yield index, self._run_isolated(call, tasks[index])
 
     def _run_pool(self, call, tasks, queue: deque) -> Iterator[tuple[int, Outcome]]:
-        """Run tasks from ``queue`` until it is empty or the pool breaks; return the suspects."""
+        """Run tasks from ``queue`` until it is empty, the pool breaks (return the suspects)
+        or a task is overdue (fail it, put the others in flight back in ``queue``)."""
         pool = self._pool(self.jobs)
-        in_flight: dict[Future, int] = {}
+        in_flight: dict[Future, tuple[int, float]] = {}  # future: (task index, deadline)
         suspects: list[int] = []
         try:
             while queue or in_flight:
-                while queue and not suspects and len(in_flight) < self.jobs:
-                    try:
-                        future = pool.submit(call, tasks[queue[0]])
-                    except BrokenProcessPool:
-                        break  # its in-flight futures report the break below
-                    in_flight[future] = queue.popleft()
+                self._fill(pool, call, tasks, queue, in_flight, suspects)
                 if not in_flight:
                     break
-                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                soonest = min(deadline for _, deadline in in_flight.values())
+                done, _ = wait(in_flight, return_when=FIRST_COMPLETED, timeout=None
+                               if soonest == math.inf else max(0.0, soonest - time.monotonic()))
                 for future in done:
-                    index = in_flight.pop(future)
+                    index, _ = in_flight.pop(future)
                     if isinstance(future.exception(), BrokenProcessPool):
                         suspects.append(index)
                     else:
                         yield index, _outcome_of(future)
+                overdue = [f for f, (_, d) in in_flight.items() if d <= time.monotonic()]
+                if overdue and not done:
+                    yield from self._stop_overdue(pool, overdue, in_flight, queue)
+                    return sorted(suspects)
         except BaseException:
             _kill(pool)
             raise
         pool.shutdown(wait=True)
         return sorted(suspects)
+
+    def _fill(self, pool, call, tasks, queue: deque, in_flight: dict, suspects: list) -> None:
+        """Hand tasks from ``queue`` to ``pool`` until every worker has one."""
+        while queue and not suspects and len(in_flight) < self.jobs:
+            try:
+                future = pool.submit(call, tasks[queue[0]])
+            except BrokenProcessPool:
+                return  # its in-flight futures report the break
+            in_flight[future] = (queue.popleft(), self._deadline())
+
+    def _stop_overdue(self, pool, overdue: list, in_flight: dict,
+                      queue: deque) -> Iterator[tuple[int, Outcome]]:
+        """Kill the pool; fail the overdue tasks; queue the others in flight to run again."""
+        _kill(pool)
+        for future in overdue:
+            index, _ = in_flight.pop(future)
+            yield index, timed_out(self.timeout_s)
+        queue.extendleft(sorted((index for index, _ in in_flight.values()), reverse=True))
+        in_flight.clear()
 
     def _run_isolated(self, call, task) -> Outcome:
         """Run one suspect alone; if it breaks this pool too, it is the culprit."""
@@ -158,12 +266,15 @@ class ProcessExecutor:
             future = pool.submit(call, task)
             workers = list((pool._processes or {}).values())  # spawned by submit (no fork)
             try:
-                return _outcome_of(future, wait_result=True)
+                return _outcome_of(future, wait_result=True, timeout_s=self.timeout_s)
             except BrokenProcessPool:
                 for worker in workers:
                     worker.join(timeout=5)
                 return Outcome(ok=False, error=describe_exit(
                     workers[0].exitcode if workers else None))
+            except FutureTimeout:
+                _kill(pool)
+                return timed_out(self.timeout_s)
         except BaseException:
             _kill(pool)
             raise
@@ -171,9 +282,14 @@ class ProcessExecutor:
             pool.shutdown(wait=True)
 
 
-def _outcome_of(future: Future, wait_result: bool = False) -> Outcome:
-    """The Outcome of a finished future; errors outside ``fn`` (pickling...) become failures."""
-    exc = future.exception()
+def _outcome_of(future: Future, wait_result: bool = False,
+                timeout_s: float | None = None) -> Outcome:
+    """The Outcome of a finished future; errors outside ``fn`` (pickling...) become failures.
+
+    ``wait_result``: wait up to ``timeout_s`` [s] (None: no limit) for the future, and let a
+    broken pool (``BrokenProcessPool``) and running out of time (``TimeoutError``) through.
+    """
+    exc = future.exception(timeout=timeout_s if wait_result else None)
     if exc is None:
         return future.result()
     if wait_result and isinstance(exc, BrokenProcessPool):
@@ -193,16 +309,19 @@ def _kill(pool: ProcessPoolExecutor) -> None:
 
 
 class DaskExecutor:
-    """Tasks on a dask.distributed cluster.
+    """Tasks on a dask.distributed cluster, with the wall-time limit ``timeout_s`` [s].
 
     ``address`` None starts a local cluster of ``jobs`` single-threaded worker processes on
-    loopback (no dashboard); otherwise the scheduler at ``address`` is used as it is.
+    loopback (no dashboard); otherwise the scheduler at ``address`` is used as it is. Each
+    task is self-contained (pickled with the function, which workers import by name), so
+    workers need the same clutch-judder installed, nothing else.
 
-    A worker lost mid-task is retried by Dask and, if it keeps dying, reported by Dask as a
-    ``KilledWorker`` exception, which becomes a failed Outcome here.
+    A worker lost mid-task is retried by Dask on another worker and, if it keeps dying,
+    reported by Dask as a ``KilledWorker`` exception, which becomes a failed Outcome here.
     """
 
-    def __init__(self, address: str | None = None, jobs: int | None = None):
+    def __init__(self, address: str | None = None, jobs: int | None = None,
+                 timeout_s: float | None = None):
         try:
             from dask import distributed
         except ImportError:
@@ -211,6 +330,7 @@ class DaskExecutor:
         self._distributed = distributed
         self.address = address
         self.jobs = jobs
+        self.timeout_s = check_timeout(timeout_s)
 
     @contextlib.contextmanager
     def _client(self):
@@ -229,31 +349,94 @@ class DaskExecutor:
                       tasks: Sequence[T]) -> Iterator[tuple[int, Outcome]]:
         call = functools.partial(call_safely, fn)
         with self._client() as client:
-            futures = client.map(call, list(tasks), pure=False)
-            index_of = {future.key: i for i, future in enumerate(futures)}
-            try:
-                for future in self._distributed.as_completed(futures):
-                    if future.status == "finished":
-                        yield index_of[future.key], future.result()
-                    else:
-                        yield index_of[future.key], Outcome(
-                            ok=False, error=describe_exception(future.exception()))
-            except BaseException:
-                client.cancel(futures)
-                raise
+            yield from _DaskMap(client, call, tasks, self.timeout_s).outcomes()
+
+
+class _DaskMap:
+    """One map over a Dask cluster: no more tasks submitted than the cluster has threads,
+    so that a submitted task starts at once; each task's clock starts when the scheduler
+    reports it processing on a worker (again if it moves to another after a worker died)."""
+
+    def __init__(self, client, call: Callable, tasks: Sequence, timeout_s: float | None):
+        self.client, self.call, self.tasks, self.timeout_s = client, call, tasks, timeout_s
+        self.queue = deque(range(len(tasks)))
+        self.in_flight: dict[Any, int] = {}            # future: task index
+        self.clock: dict[Any, tuple[str, float]] = {}  # key: (worker, monotonic start [s])
+
+    def outcomes(self) -> Iterator[tuple[int, Outcome]]:
+        try:
+            while self.queue or self.in_flight:
+                self._fill()
+                for future in self._wait():
+                    self.clock.pop(future.key, None)
+                    yield self.in_flight.pop(future), _dask_outcome(future)
+                yield from self._stop_overdue()
+        except BaseException:
+            self.client.cancel(list(self.in_flight))
+            raise
+
+    def _fill(self) -> None:
+        capacity = max(1, sum(self.client.nthreads().values()))
+        while self.queue and len(self.in_flight) < capacity:
+            index = self.queue.popleft()
+            self.in_flight[self.client.submit(self.call, self.tasks[index], pure=False)] = index
+
+    def _wait(self) -> list:
+        """The futures in flight that are done, after waiting at most ``POLL_S`` for one."""
+        from dask.distributed import wait as dask_wait
+
+        try:
+            dask_wait(list(self.in_flight), timeout=POLL_S, return_when="FIRST_COMPLETED")
+        except Exception:  # noqa: BLE001 - a timeout, or a cancelled future: judged below
+            pass
+        return [future for future in self.in_flight if future.done()]
+
+    def _stop_overdue(self) -> Iterator[tuple[int, Outcome]]:
+        """Cancel the tasks over the limit, restart their workers, fail them."""
+        if self.timeout_s is None or not self.in_flight:
+            return
+        where = {key: worker for worker, keys in self.client.processing().items()
+                 for key in keys}
+        now, overdue = time.monotonic(), {}
+        for future in self.in_flight:
+            worker = where.get(future.key)
+            if worker is None or self.clock.get(future.key, ("",))[0] != worker:
+                self.clock[future.key] = (worker, now)
+            elif now - self.clock[future.key][1] > self.timeout_s:
+                overdue[future] = worker
+        if not overdue:
+            return
+        self.client.cancel(list(overdue), force=True)  # first, or Dask would retry them
+        with contextlib.suppress(Exception):  # a worker without a nanny cannot be restarted
+            self.client.restart_workers(sorted(set(overdue.values())), raise_for_error=False)
+        for future in overdue:
+            self.clock.pop(future.key, None)
+            yield self.in_flight.pop(future), timed_out(self.timeout_s)
+
+
+def _dask_outcome(future) -> Outcome:
+    """The Outcome of a done Dask future; a task error (KilledWorker...) becomes a failure."""
+    if future.status == "finished":
+        return future.result()
+    if future.cancelled():
+        return Outcome(ok=False, error="cancelled by the Dask cluster")
+    return Outcome(ok=False, error=describe_exception(future.exception()))
 
 
 def make_executor(jobs: int | None = None, backend: str = "process",
-                  address: str | None = None) -> Executor:
-    """The executor for ``backend``; ``jobs`` None = one per CPU, 1 = serial in-process."""
+                  address: str | None = None, timeout_s: float | None = None) -> Executor:
+    """The executor for ``backend``; ``jobs`` None = one per CPU, 1 = serial in-process.
+
+    ``timeout_s`` [s] is the wall-time limit of one task (None: no limit).
+    """
     if backend not in BACKENDS:
         raise InputError(None, "backend", f"unknown executor {backend!r}; "
                          f"choose one of {', '.join(BACKENDS)}")
     if backend == "dask":
-        return DaskExecutor(address, jobs)
+        return DaskExecutor(address, jobs, timeout_s)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if jobs < 1:
         raise InputError(None, "jobs", f"must be at least 1, got {jobs}")
     if backend == "serial" or jobs == 1:
-        return SerialExecutor()
-    return ProcessExecutor(jobs)
+        return SerialExecutor(timeout_s)
+    return ProcessExecutor(jobs, timeout_s=timeout_s)

@@ -25,10 +25,11 @@ from clutch_judder.campaigns import Campaign, RunSpec
 from clutch_judder.engagement import Engagement, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.executor import make_executor
+from clutch_judder.locking import archive_lock
 from clutch_judder.physics.driveline import build_driveline
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.linear import assess_judder
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle_text
 from clutch_judder.scoring import (ScoringSettings, Thresholds, score_signals, takeup_window,
                                    verdict)
 
@@ -60,12 +61,15 @@ def base_fields(spec: RunSpec) -> dict:
 def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
     """Simulate and score one run; a failure is returned as a failed record.
 
-    BLAS is held to one thread so that a run gives the same bits in any process.
+    Reads no file: the vehicle is built from the text the spec carries, so the run can go
+    to a worker on another machine. BLAS is held to one thread so that a run gives the same
+    bits in any process.
     """
     start = time.perf_counter()
     with threadpool_limits(limits=1):
         try:
-            vehicle = load_vehicle(spec.vehicle_source, dict(spec.vehicle_overrides))
+            vehicle = load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
+                                        dict(spec.vehicle_overrides))
             curve = spec.material.curve()
             eng = simulate(vehicle, curve, spec.driver, spec.simulation)
             scores = score_engagement(eng, vehicle, curve, spec)
@@ -144,7 +148,8 @@ def materials_frame(campaign: Campaign) -> pd.DataFrame:
 
 def campaign_provenance(campaign: Campaign) -> dict:
     """Provenance of a campaign's archive: tool, git revision, input hashes, date."""
-    vehicle = load_vehicle(campaign.vehicle_source, dict(campaign.vehicle_overrides))
+    vehicle = load_vehicle_text(campaign.vehicle_text, campaign.vehicle_source,
+                                dict(campaign.vehicle_overrides))
     return archive.provenance(
         campaign=campaign.name, campaign_toml=campaign.toml_text,
         campaign_sha256=campaign.sha256, vehicle_sha256=vehicle.sha256,
@@ -152,54 +157,98 @@ def campaign_provenance(campaign: Campaign) -> dict:
 
 
 def new_archive_dir(out_root: Path, campaign: Campaign) -> Path:
-    """``<out_root>/<campaign>/<UTC stamp>``, unique."""
+    """``<out_root>/<campaign>/<UTC stamp>``, created here so that it is this run's alone."""
     stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     base = out_root / campaign.name / stamp
     path, n = base, 1
-    while path.exists():
-        path, n = base.with_name(f"{stamp}-{n}"), n + 1
-    return path
+    while True:
+        base.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            path, n = base.with_name(f"{stamp}-{n}"), n + 1
 
 
-def open_writer(campaign: Campaign, out_root: Path, resume_dir: Path | None):
-    """A new archive writer, or the one of an interrupted archive of the same campaign."""
+def open_writer(campaign: Campaign, directory: Path, resume: bool):
+    """A new archive writer in ``directory``, or (``resume``) the one of an interrupted
+    archive of the same campaign there."""
     planned = [r.run_id for r in campaign.runs]
-    if resume_dir is None:
-        return archive.ArchiveWriter(new_archive_dir(out_root, campaign), planned,
-                                     campaign_provenance(campaign))
-    writer = archive.ArchiveWriter.resume(resume_dir)
+    if not resume:
+        return archive.ArchiveWriter(directory, planned, campaign_provenance(campaign))
+    writer = archive.ArchiveWriter.resume(directory)
     if writer.provenance.get("campaign_sha256") != campaign.sha256 \
             or list(writer.planned_run_ids) != planned:
-        raise InputError(resume_dir, "campaign",
+        raise InputError(directory, "campaign",
                          f"the archive was made from a different campaign file than {campaign.path}")
     return writer
 
 
 ProgressFn = Callable[[int, int, int, dict], None]
 StartFn = Callable[[Path, int, int], None]
+NoteFn = Callable[[str], None]
 ExecuteFn = Callable[[RunSpec], tuple[dict, pd.DataFrame | None]]
+
+
+@contextlib.contextmanager
+def locked_archive_dir(campaign: Campaign, out_root: Path, resume_dir: Path | None,
+                       notify: NoteFn | None = None):
+    """The archive directory (new, or ``resume_dir``), locked for this process.
+
+    A new directory that is still empty when the block fails is removed again, so that bad
+    input leaves nothing behind.
+    """
+    directory = Path(resume_dir) if resume_dir is not None else new_archive_dir(
+        Path(out_root), campaign)
+    try:
+        with archive_lock(directory, notify):
+            yield directory
+    except BaseException:
+        if resume_dir is None:
+            with contextlib.suppress(OSError):
+                directory.rmdir()  # only if empty
+        raise
 
 
 def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int | None = None,
                  resume_dir: Path | None = None, backend: str = "process",
                  progress: ProgressFn | None = None, render: bool = True,
                  on_start: StartFn | None = None, address: str | None = None,
-                 execute: ExecuteFn = execute_run) -> CampaignResult:
+                 execute: ExecuteFn = execute_run,
+                 notify: NoteFn | None = None) -> CampaignResult:
     """Run every missing run of a campaign into its archive; render the report.
 
     ``on_start(archive_dir, n_done, total)`` is called once the archive exists (before any
-    run), ``progress(done, total, n_failed, record)`` after each archived run. ``address`` is
-    the Dask scheduler (backend "dask"). ``execute`` runs one spec in a worker: a top-level
-    function like ``execute_run`` (tests swap in one that kills its worker).
+    run), ``progress(done, total, n_failed, record)`` after each archived run, ``notify``
+    with a one-line note (a stale archive lock taken over). ``address`` is the Dask
+    scheduler (backend "dask"). ``execute`` runs one spec in a worker: a top-level function
+    like ``execute_run`` (tests swap in one that kills its worker). The archive is locked
+    while it is written: a second run on it is refused (``ArchiveError``).
     """
-    executor = make_executor(jobs, backend, address)  # bad jobs/backend: fail before writing
-    writer = open_writer(campaign, Path(out_root), resume_dir)
-    writer.add_materials(materials_frame(campaign))
-    done = writer.completed()
-    pending = [spec for spec in campaign.runs if spec.run_id not in done]
-    total, n_done = len(campaign.runs), len(done)
-    if on_start:
-        on_start(Path(writer.directory), n_done, total)
+    executor = make_executor(jobs, backend, address,  # bad jobs/backend: fail before writing
+                             campaign.execution.run_timeout_s)
+    with locked_archive_dir(campaign, out_root, resume_dir, notify) as directory:
+        writer = open_writer(campaign, directory, resume_dir is not None)
+        writer.add_materials(materials_frame(campaign))
+        done = writer.completed()
+        pending = [spec for spec in campaign.runs if spec.run_id not in done]
+        if on_start:
+            on_start(Path(writer.directory), len(done), len(campaign.runs))
+        _run_pending(executor, execute, pending, writer, progress, len(campaign.runs))
+        writer.finalize()
+        report = None
+        if render:
+            from clutch_judder.report.render import render_campaign_report
+            report = render_campaign_report(writer.directory)
+    n_failed = writer.n_failed()
+    return CampaignResult(Path(writer.directory), len(campaign.runs) - n_failed, n_failed,
+                          report)
+
+
+def _run_pending(executor, execute: ExecuteFn, pending: list[RunSpec], writer,
+                 progress: ProgressFn | None, total: int) -> None:
+    """Run ``pending`` on ``executor``, archiving each outcome (a failure as a failed row)."""
+    n_done = total - len(pending)
     with contextlib.closing(executor.map_unordered(execute, pending)) as outcomes:
         for index, outcome in outcomes:
             spec = pending[index]
@@ -212,10 +261,3 @@ def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int
             n_done += 1
             if progress:
                 progress(n_done, total, writer.n_failed(), record)
-    writer.finalize()
-    report = None
-    if render:
-        from clutch_judder.report.render import render_campaign_report
-        report = render_campaign_report(writer.directory)
-    n_failed = writer.n_failed()
-    return CampaignResult(Path(writer.directory), total - n_failed, n_failed, report)

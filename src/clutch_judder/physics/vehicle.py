@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from clutch_judder.errors import InputError
-from clutch_judder.textfile import read_toml
+from clutch_judder.textfile import decode_text, parse_toml, read_limited
 
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
 # 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
@@ -111,14 +111,35 @@ def reference_vehicle_path() -> Path:
     return Path(str(resources.files("clutch_judder") / "data" / "vehicles" / "reference.toml"))
 
 
+def vehicle_path(source: str | Path = "reference") -> Path:
+    """The file a vehicle source names: the packaged reference for ``"reference"``."""
+    return reference_vehicle_path() if str(source) == "reference" else Path(source)
+
+
+def read_vehicle_text(source: str | Path = "reference") -> str:
+    """The text of a vehicle file (``"reference"`` or a path), read as untrusted text."""
+    path = vehicle_path(source)
+    return decode_text(read_limited(path), path)
+
+
 def load_vehicle(source: str | Path = "reference", overrides: dict | None = None) -> Vehicle:
     """Load a vehicle file (``"reference"`` or a path) and apply dotted-key overrides.
 
     Override values are in the file's unit for that key. Any fault in the file or the
     overrides raises one ``InputError`` naming the file, the field and the reason.
     """
-    path = reference_vehicle_path() if str(source) == "reference" else Path(source)
-    raw_bytes, _text, doc = read_toml(path)
+    return load_vehicle_text(read_vehicle_text(source), source, overrides)
+
+
+def load_vehicle_text(text: str, source: str | Path = "reference",
+                      overrides: dict | None = None) -> Vehicle:
+    """A vehicle from the TEXT of its file (as a remote worker receives it), no file read.
+
+    ``source`` names the file in errors and provenance (``"reference"`` or its path);
+    the result equals ``load_vehicle(source, overrides)`` for that file's text.
+    """
+    path = vehicle_path(source)
+    raw_bytes, doc = text.encode("utf-8"), parse_toml(text, path)
     entries = _entries(path, doc)
     applied = []
     for key, value in sorted((overrides or {}).items(), key=lambda item: str(item[0])):
