@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import pandas as pd
 import pyarrow as pa
@@ -210,8 +211,12 @@ def _notes(baseline: Baseline | None, provenance: dict) -> list[str]:
 
 def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Policy,
                 database_dir: str | Path | None = None, out_root: str | Path = "reports",
-                jobs: int | None = None, update: bool = False) -> RegressOutcome:
+                jobs: int | None = None, update: bool = False, backend: str = "process",
+                address: str | None = None,
+                notify: Callable[[str], None] | None = None) -> RegressOutcome:
     """Run the regression campaign; compare with, or (``update``) rewrite, the baseline.
+
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
 
     Comparison uses the tolerances stored in the baseline; ``update`` stores those of
     ``policy`` and reports what changed against the previous baseline, if there was one.
@@ -221,7 +226,8 @@ def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Po
     baseline_path = Path(baseline_path)
     baseline = None if update and not baseline_path.exists() else read_baseline(baseline_path)
     campaign = load_campaign(campaign_path, database_dir)
-    done = run_campaign(campaign, Path(out_root), jobs=jobs, render=False)
+    done = run_campaign(campaign, Path(out_root), jobs=jobs, backend=backend, render=False,
+                        address=address, notify=notify)
     current = archive.read_archive(done.archive_dir)
     tolerances = policy.regression if update else baseline.tolerances
     changes = compare_results(current.results, baseline.results, tolerances) if baseline \

@@ -619,8 +619,11 @@ def prepare_signoff(material: Material, campaign_path: str | Path, policy: Polic
 
 def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
                 jobs: int | None = None, progress: Callable | None = None,
-                render: bool = True) -> SignoffOutcome:
+                render: bool = True, backend: str = "process", address: str | None = None,
+                notify: Callable[[str], None] | None = None) -> SignoffOutcome:
     """Run the prepared campaign into ``archive_dir``, evaluate the policy, write the report.
+
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
 
     The archive is created here with the sign-off provenance and then completed by
     ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
@@ -631,7 +634,8 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
                           signoff_provenance(campaign, material, policy))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
-                 progress=progress, render=False)
+                 backend=backend, progress=progress, render=False, address=address,
+                 notify=notify)
     results = archive.read_archive(archive_dir).results
     curve = material.curve()
     table_range = (curve.v_min_m_s, curve.v_max_m_s)

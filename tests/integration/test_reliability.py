@@ -19,6 +19,7 @@ import pytest
 from clutch_judder.archive import read_archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError
+from clutch_judder.locking import ARCHIVE_LOCK_NAME
 from clutch_judder.pipeline import run_campaign
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)
@@ -102,11 +103,23 @@ def test_interrupted_campaign_keeps_finished_runs_and_resumes_to_the_same_archiv
     # every row is committed; a commit may be newer than the last results rewrite
     assert set(kept["run_id"]) <= committed < set(QUICK_RUN_IDS)
 
+    # Ctrl-C releases the archive lock; SIGKILL cannot
+    assert (archive_dir / ARCHIVE_LOCK_NAME).exists() == (signum == signal.SIGKILL)
+
     resumed = invoke("run", QUICK, "--resume", archive_dir, "--jobs", "1")
     assert resumed.exit_code == 0, resumed.output
     assert archive_dir_of(resumed.stdout) == archive_dir
+    # a killed run leaves its archive lock behind: the resume takes it over and says so
+    notes = [line for line in resumed.stderr.splitlines() if line.startswith("note: ")]
+    if signum == signal.SIGKILL:
+        assert len(notes) == 1 and "took over the stale lock" in notes[0]
+        assert f"pid {child.pid} " in notes[0]
+    else:
+        assert notes == []
+    assert not (archive_dir / ARCHIVE_LOCK_NAME).exists()  # released at the end
     # only the missing runs were simulated: "resuming ..." and one line per run
-    assert len(resumed.stderr.splitlines()) == 1 + len(QUICK_RUN_IDS) - len(committed)
+    assert len(resumed.stderr.splitlines()) - len(notes) == (
+        1 + len(QUICK_RUN_IDS) - len(committed))
     assert_same_archive(archive_dir, reference_archive)
     kept_rows = kept.set_index("run_id").drop(columns=["wall_time_s"])
     final = read_archive(archive_dir).results.set_index("run_id").drop(columns=["wall_time_s"])

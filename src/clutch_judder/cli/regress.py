@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 
 DEFAULT_CAMPAIGN = Path("campaigns/regression.toml")
 DEFAULT_BASELINE = Path("tests/baseline/regression.parquet")
@@ -27,6 +28,8 @@ def regress(
         jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: CPUs)."),
         update: bool = typer.Option(False, "--update",
                                     help="Rewrite the baseline from this run (deliberately)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
 ) -> None:
     """Run the regression campaign and compare every score with the baseline.
 
@@ -37,7 +40,9 @@ def regress(
     from clutch_judder.regress import changes_table, run_regress, summary_by_material
     from clutch_judder.signoff import load_policy
 
-    outcome = run_regress(campaign, baseline, load_policy(policy), database, out, jobs, update)
+    check_backend_options(backend, dask_address)
+    outcome = run_regress(campaign, baseline, load_policy(policy), database, out, jobs, update,
+                          backend=backend, address=dask_address, notify=print_note)
     for note in outcome.notes:
         typer.echo(f"note: {note}")
     changes = list(outcome.changes)

@@ -15,8 +15,7 @@ import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
 from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
-from clutch_judder.errors import InputError
-from clutch_judder.executor import BACKENDS
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.report.render import format_number
 
 DEFAULT_OUT = Path("reports")
@@ -124,14 +123,6 @@ class BarProgress:
                                          highlight=False)
 
 
-def _check_options(backend: str, dask_address: str | None) -> None:
-    if backend not in BACKENDS:
-        raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
-                         f"{', '.join(BACKENDS)}")
-    if dask_address is not None and backend != "dask":
-        raise InputError(None, "--dask-address", "only applies with --backend dask")
-
-
 @handle_errors
 def run(
         # existence is checked by the loaders: one error line, not Click's usage box
@@ -146,13 +137,11 @@ def run(
             None, "--resume", metavar="ARCHIVE_DIR",
             help="Complete the missing runs of an interrupted archive "
                  "(give the same campaign file)."),
-        backend: str = typer.Option("process", "--backend",
-                                    help="Executor: process, serial or dask."),
-        dask_address: str | None = typer.Option(
-            None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
-    _check_options(backend, dask_address)
+    check_backend_options(backend, dask_address)
     loaded = load_campaign(campaign)
     if dry_run:
         typer.echo(dry_run_text(loaded))
@@ -170,7 +159,8 @@ def run(
     try:
         with display:
             result = pipeline.run_campaign(loaded, out, jobs, resume, backend, display.update,
-                                           on_start=on_start, address=dask_address)
+                                           on_start=on_start, address=dask_address,
+                                           notify=print_note)
     except KeyboardInterrupt:
         if "archive" not in started:
             raise

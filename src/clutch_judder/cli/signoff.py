@@ -10,6 +10,7 @@ from pathlib import Path
 import typer
 
 from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.errors import InputError
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")
@@ -71,6 +72,8 @@ def signoff(
         out: Path | None = typer.Option(None, "--out", help="Archive directory (default: "
                                         "reports/signoff/<material>/<stamp>)."),
         jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: CPUs)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
 ) -> None:
     """Run the sign-off campaign with MATERIAL and judge it against the sign-off policy.
 
@@ -81,6 +84,7 @@ def signoff(
 
     if jobs is not None and jobs < 1:
         raise InputError(None, "--jobs", f"must be at least 1, got {jobs}")
+    check_backend_options(backend, dask_address)
     loaded_policy = load_policy(policy)
     if not campaign.is_file():
         raise InputError(campaign, "--campaign", "campaign file not found")
@@ -88,7 +92,8 @@ def signoff(
     under_test = resolve_material(material, database_dir, material_id, supplier)
     prepared = prepare_signoff(under_test, campaign, loaded_policy, database)
     target = _archive_dir(out, under_test.id)
-    outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress)
+    outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress,
+                          backend=backend, address=dask_address, notify=print_note)
     m = under_test
     typer.echo(f"sign-off {m.id}: {outcome.verdict}")
     typer.echo(f"  {m.name} | supplier {m.supplier or '-'} | revision {m.revision} | "
