@@ -14,7 +14,8 @@ import pytest
 
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.executor import (
-    Outcome, ProcessExecutor, SerialExecutor, describe_exit, make_executor,
+    DEFAULT_RUN_TIMEOUT_S, ExecutionSettings, Outcome, ProcessExecutor, SerialExecutor,
+    check_timeout, describe_exit, make_executor,
 )
 
 # --- tiny task functions: top level so that spawn/forkserver workers can import them ---------
@@ -46,6 +47,13 @@ def sleep_unless_zero(n: int) -> int:
     if n:
         time.sleep(60)
     return n
+
+
+def hang_on_three(n: int) -> int:
+    """Task 3 hangs (a run stuck in compiled code looks the same to the parent)."""
+    if n == 3:
+        time.sleep(600)
+    return n * 10
 
 
 def _collect(executor, fn, tasks) -> dict[int, Outcome]:
@@ -136,3 +144,72 @@ def test_dask_backend_without_dask_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)
     with pytest.raises(ClutchJudderError, match="pip install"):
         make_executor(2, backend="dask")
+
+
+# --- the wall-time limit -------------------------------------------------------------------
+
+LIMIT_S = 3.0
+
+
+def test_a_task_over_the_limit_is_failed_and_the_others_still_complete_in_the_pool():
+    started = time.monotonic()
+    outcomes = _collect(ProcessExecutor(2, timeout_s=LIMIT_S), hang_on_three, list(range(7)))
+    assert outcomes[3] == Outcome(ok=False, value=None,
+                                  error="exceeded the 3 s wall-time limit")
+    # the tasks that were in flight beside it were run again in a fresh pool
+    assert {i: o for i, o in outcomes.items() if i != 3} == {
+        i: Outcome(ok=True, value=i * 10) for i in range(7) if i != 3}
+    assert time.monotonic() - started < 60  # did not wait for the 600 s task
+    assert multiprocessing.active_children() == []  # the hung worker was killed
+
+
+def test_the_limit_also_holds_for_a_suspect_run_alone():
+    """A pool broken by one task and hung by another: the hung one is isolated and stopped."""
+    outcomes = _collect(ProcessExecutor(2, timeout_s=LIMIT_S), hang_or_die, [0, 1, 2])
+    assert outcomes[1] == Outcome(ok=False, error="worker process died (exit code 1)")
+    assert outcomes[2] == Outcome(ok=False, error="exceeded the 3 s wall-time limit")
+    assert outcomes[0] == Outcome(ok=True, value=0)
+    assert multiprocessing.active_children() == []
+
+
+def hang_or_die(n: int) -> int:
+    """Task 1 kills its worker once task 2 is hanging beside it; task 2 hangs."""
+    if n == 1:
+        time.sleep(2.0)
+        os._exit(1)
+    if n == 2:
+        time.sleep(600)
+    return n
+
+
+def test_a_task_over_the_limit_is_failed_in_the_serial_executor():
+    previous = signal.getsignal(signal.SIGALRM)
+    outcomes = _collect(SerialExecutor(timeout_s=0.5), hang_on_three, [1, 3, 4])
+    assert outcomes[1] == Outcome(ok=False, error="exceeded the 0.5 s wall-time limit")
+    assert outcomes[0] == Outcome(ok=True, value=10) and outcomes[2] == Outcome(ok=True, value=40)
+    assert signal.getsignal(signal.SIGALRM) is previous  # the alarm is put back
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+
+
+def test_tasks_within_the_limit_are_untouched():
+    tasks = [10, 1000, 7]
+    limited = _collect(ProcessExecutor(2, timeout_s=DEFAULT_RUN_TIMEOUT_S), square_root_sum,
+                       tasks)
+    assert limited == _collect(SerialExecutor(timeout_s=DEFAULT_RUN_TIMEOUT_S),
+                               square_root_sum, tasks)
+    assert all(o.ok for o in limited.values())
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.inf, math.nan])
+def test_a_limit_must_be_positive_and_finite(bad):
+    with pytest.raises(InputError, match="run_timeout_s"):
+        check_timeout(bad)
+    with pytest.raises(InputError, match="run_timeout_s"):
+        make_executor(2, timeout_s=bad)
+
+
+def test_make_executor_passes_the_limit_on():
+    assert make_executor(1, timeout_s=5.0).timeout_s == 5.0
+    assert make_executor(3, timeout_s=5.0).timeout_s == 5.0
+    assert make_executor(3).timeout_s is None
+    assert ExecutionSettings().run_timeout_s == DEFAULT_RUN_TIMEOUT_S
