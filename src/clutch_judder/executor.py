@@ -59,6 +59,8 @@ BACKENDS = ("process", "serial", "dask")
 DEFAULT_RUN_TIMEOUT_S = 60.0
 # Longest a parent waits between looks at its tasks' clocks when no limit is closer [s].
 POLL_S = 1.0
+# Longest the Dask executor tries to reach a given scheduler before giving up [s].
+DASK_CONNECT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -331,12 +333,23 @@ class DaskExecutor:
         self.address = address
         self.jobs = jobs
         self.timeout_s = check_timeout(timeout_s)
+        if address is not None:
+            self._probe()
+
+    def _probe(self) -> None:
+        """Reach the scheduler now, so that a wrong address fails before anything is written."""
+        try:
+            with self._distributed.Client(self.address, timeout=DASK_CONNECT_S):
+                pass
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise InputError(None, "--dask-address", f"cannot reach a Dask scheduler at "
+                             f"{self.address!r}: {describe_exception(exc)}") from None
 
     @contextlib.contextmanager
     def _client(self):
         """A client of the given scheduler, or of a local cluster closed with it."""
         if self.address is not None:
-            with self._distributed.Client(self.address) as client:
+            with self._distributed.Client(self.address, timeout=DASK_CONNECT_S) as client:
                 yield client
             return
         with self._distributed.LocalCluster(

@@ -628,9 +628,12 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     The archive is created here with the sign-off provenance and then completed by
     ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
     """
+    from clutch_judder.executor import make_executor
     from clutch_judder.pipeline import run_campaign
 
     archive_dir = Path(archive_dir)
+    # bad jobs / backend / unreachable scheduler: fail before the archive is created
+    make_executor(jobs, backend, address, campaign.execution.run_timeout_s)
     archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
                           signoff_provenance(campaign, material, policy))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,

@@ -24,6 +24,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from clutch_judder import executor
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.executor import ExecutionSettings
 from clutch_judder.pipeline import run_campaign
@@ -35,6 +36,7 @@ from tests.integration.killer import (VICTIM_RUN_ID, execute_or_die, execute_or_
 distributed = pytest.importorskip("dask.distributed")
 
 REPO = Path(__file__).resolve().parents[2]
+SIGNOFF_QUICK = REPO / "tests" / "data" / "signoff-quick.toml"
 N_WORKERS = 2
 START_S = 90.0       # bound on the cluster coming up (a loaded 2-core machine)
 STOP_S = 30.0        # bound on each process ending after SIGTERM
@@ -184,3 +186,30 @@ def _assert_survivors_match(archive_dir: Path, reference_archive: Path) -> None:
     survivors = comparable_results(archive_dir).set_index("run_id").drop(VICTIM_RUN_ID)
     expected = comparable_results(reference_archive).set_index("run_id").drop(VICTIM_RUN_ID)
     pd.testing.assert_frame_equal(survivors, expected, check_exact=True)
+
+
+def test_regress_runs_on_the_scheduler_and_holds(cluster, tmp_path, monkeypatch):
+    monkeypatch.chdir(REPO)  # regress's defaults: campaigns/regression.toml, tests/baseline/
+    result = invoke("regress", "--backend", "dask", "--dask-address", cluster,
+                    "--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    assert "ok: all 8 runs hold against tests/baseline/regression.parquet" in result.stdout
+
+
+@pytest.mark.parametrize("command", [
+    ["run", str(QUICK)],
+    ["signoff", "paper-mu043-p008", "--campaign", str(SIGNOFF_QUICK)],
+    ["regress"],
+])
+def test_an_unreachable_scheduler_is_bad_input_and_nothing_is_written(command, tmp_path,
+                                                                      monkeypatch):
+    monkeypatch.chdir(REPO)
+    monkeypatch.setattr(executor, "DASK_CONNECT_S", 2.0)  # the default 10 s is for real use
+    out = tmp_path / "out"
+    nobody = f"tcp://127.0.0.1:{_free_port()}"  # closed again: nothing listens there
+    result = invoke(*command, "--backend", "dask", "--dask-address", nobody, "--out", out)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"error: <input>: --dask-address: cannot reach a Dask scheduler at '{nobody}'")
+    assert not out.exists()
