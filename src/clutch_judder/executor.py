@@ -413,7 +413,9 @@ class _DaskMap:
         now, overdue = time.monotonic(), {}
         for future in self.in_flight:
             worker = where.get(future.key)
-            if worker is None or self.clock.get(future.key, ("",))[0] != worker:
+            if worker is None:  # not started yet, or between workers after one died
+                self.clock.pop(future.key, None)
+            elif self.clock.get(future.key, ("",))[0] != worker:
                 self.clock[future.key] = (worker, now)
             elif now - self.clock[future.key][1] > self.timeout_s:
                 overdue[future] = worker

@@ -98,7 +98,7 @@ def _refusal(directory: Path, lock: Path, owner: LockOwner | None) -> ArchiveErr
                         "going on")
 
 
-def _take_over(directory: Path, lock: Path, stale: LockOwner, me: LockOwner) -> bool:
+def _take_over(lock: Path, stale: LockOwner, me: LockOwner) -> bool:
     """Replace a stale lock by ours under the takeover guard; False if someone else is."""
     guard = lock.with_name(lock.name + TAKEOVER_SUFFIX)
     if not create_exclusive(guard, me):
@@ -125,7 +125,7 @@ def acquire(directory: Path, notify: Callable[[str], None] | None = None) -> Loc
     owner = read_owner(lock)
     if owner is None or not is_stale(owner, me.host):
         raise _refusal(directory, lock, owner)
-    if not _take_over(directory, lock, owner, me):
+    if not _take_over(lock, owner, me):
         raise _refusal(directory, lock, read_owner(lock))
     if notify:
         notify(f"took over the stale lock of {directory} (its owner, {owner.describe()}, "

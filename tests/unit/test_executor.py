@@ -213,3 +213,48 @@ def test_make_executor_passes_the_limit_on():
     assert make_executor(3, timeout_s=5.0).timeout_s == 5.0
     assert make_executor(3).timeout_s is None
     assert ExecutionSettings().run_timeout_s == DEFAULT_RUN_TIMEOUT_S
+
+
+# --- the Dask executor's clock (a stand-in client: the real cluster is an integration test) --
+
+class _Key:
+    def __init__(self, key: str):
+        self.key = key
+
+
+class _FakeClient:
+    """Answers ``processing()`` from ``where`` (key -> worker); records cancels and restarts."""
+
+    def __init__(self):
+        self.where, self.cancelled, self.restarted = {}, [], []
+
+    def processing(self):
+        by_worker = {}
+        for key, worker in self.where.items():
+            by_worker.setdefault(worker, []).append(key)
+        return by_worker
+
+    def cancel(self, futures, force=False):
+        self.cancelled += [f.key for f in futures]
+
+    def restart_workers(self, workers, raise_for_error=True):
+        self.restarted += list(workers)
+
+
+def test_the_dask_clock_runs_only_while_a_task_is_processing_on_one_worker():
+    from clutch_judder.executor import _DaskMap
+
+    client = _FakeClient()
+    run = _DaskMap(client, call=None, tasks=[0, 1, 2], timeout_s=5.0)
+    running, moved, queued = _Key("a"), _Key("b"), _Key("c")
+    run.in_flight = {running: 0, moved: 1, queued: 2}
+    client.where = {"a": "w1", "b": "w1"}
+    assert list(run._stop_overdue()) == [] and set(run.clock) == {"a", "b"}
+    long_ago = time.monotonic() - 6.0
+    run.clock = {"a": ("w1", long_ago), "b": ("w1", long_ago), "c": ("w3", long_ago)}
+    client.where = {"a": "w1", "b": "w2"}  # b's worker died and Dask moved it; c is queued
+    assert list(run._stop_overdue()) == [(0, Outcome(ok=False,
+                                                     error="exceeded the 5 s wall-time limit"))]
+    assert client.cancelled == ["a"] and client.restarted == ["w1"]
+    assert run.clock["b"][0] == "w2" and run.clock["b"][1] > long_ago  # restarted its clock
+    assert "c" not in run.clock and list(run.in_flight.values()) == [1, 2]

@@ -20,7 +20,7 @@ from clutch_judder.engagement import SimulationSettings, initial_state, simulate
 from clutch_judder.materials import load_material
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.pipeline import score_engagement
 from clutch_judder.scoring import ScoringSettings, Thresholds
 from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJacobian,
@@ -51,7 +51,7 @@ def _scores(vehicle, material_id: str, settings: SimulationSettings) -> dict:
     eng = simulate(vehicle, curve, NORMAL, settings)
     spec = RunSpec(run_id=f"accuracy__{material_id}", campaign="accuracy", material=material,
                    driver=NORMAL, variant="base", vehicle_source="reference",
-                   vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
+                   vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
     scores = score_engagement(eng, vehicle, curve, spec)
     scores["lockup_event_s"] = eng.lockup_time_s
