@@ -1,4 +1,5 @@
-"""The settings of a run, as plain frozen dataclasses: integration, scoring, verdict limits.
+"""The settings of a run, as plain frozen dataclasses: integration, scoring, verdict
+limits, execution.
 
 They sit upstream of every stage (they import nothing of the package), so the campaign
 loader can build them without importing the solver or the scorer, and the stages that use
@@ -49,3 +50,21 @@ class Thresholds:
 
     max_amplitude_m_s2: float = 0.3
     min_damping_ratio: float = 0.0
+
+
+# Default wall-time limit of one run [s]. The slowest run of the shipped campaigns takes
+# 2.3 s with the reference solver on the 2-core development machine under load
+# (bench/bench_run_times.py, campaigns/*.toml, Dec 2026); 60 s is 26 times that, room for a
+# loaded or slower machine and for longer campaigns, yet a hung run is noticed in a minute.
+DEFAULT_RUN_TIMEOUT_S = 60.0
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    """How a campaign's runs are executed (campaign ``[execution]``), not what they compute.
+
+    ``run_timeout_s`` [s]: wall-time limit of one run, from when a worker takes it; a run
+    over it is stopped and recorded as failed.
+    """
+
+    run_timeout_s: float = DEFAULT_RUN_TIMEOUT_S

@@ -24,7 +24,7 @@ STAGES: tuple[tuple[str, ...], ...] = (
     ("clutch_judder.campaigns",),
     ("clutch_judder.engagement", "clutch_judder.scoring"),
     ("clutch_judder.scores",),
-    ("clutch_judder.archive", "clutch_judder.executor"),
+    ("clutch_judder.archive", "clutch_judder.executor", "clutch_judder.locking"),
     ("clutch_judder.pipeline",),
     ("clutch_judder.policyfields", "clutch_judder.tolerances", "clutch_judder.signoff",
      "clutch_judder.regress"),

@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors, output_dir, table_text
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.report.render import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/regression.toml")
@@ -70,6 +71,8 @@ def regress(
                                         help="Worker processes (default: CPUs)."),
         update: bool = typer.Option(False, "--update",
                                     help="Rewrite the baseline from this run (deliberately)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
 ) -> None:
     """Run the regression campaign and compare every score with the baseline.
 
@@ -80,6 +83,7 @@ def regress(
     from clutch_judder.regress import run_regress
     from clutch_judder.signoff.policy import load_policy
 
+    backend = check_backend_options(backend, dask_address)
     outcome = run_regress(campaign, baseline, load_policy(policy), database, output_dir(out),
-                          jobs, update)
+                          jobs, update, backend=backend, address=dask_address, notify=print_note)
     raise typer.Exit(_print_outcome(outcome))

@@ -10,6 +10,7 @@ import typer
 
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, handle_errors, output_dir,
                                       run_line, table_text)
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.report.render import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")
@@ -78,6 +79,8 @@ def signoff(
                                         "reports/signoff/<material>/<stamp>)."),
         jobs: int | None = typer.Option(None, "--jobs", min=1,
                                         help="Worker processes (default: CPUs)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
 ) -> None:
     """Run the sign-off campaign with MATERIAL and judge it against the sign-off policy.
 
@@ -89,12 +92,14 @@ def signoff(
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material, run_signoff
     from clutch_judder.signoff.policy import load_policy
 
+    backend = check_backend_options(backend, dask_address)
     loaded_policy = load_policy(policy)
     loaded = load_campaign(campaign, database)  # validated before its database is looked up
     database_dir = database if database is not None else _campaign_database(campaign)
     under_test = resolve_material(material, database_dir, material_id, supplier)
     prepared = prepare_signoff(under_test, loaded, loaded_policy)
     target = _archive_dir(out, under_test.id)
-    outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress)
+    outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress,
+                          backend=backend, address=dask_address, notify=print_note)
     _print_outcome(outcome, prepared, render_signoff_report(outcome.archive_dir, outcome))
     raise typer.Exit(EXIT_OK if outcome.verdict == PASS else EXIT_FAIL)

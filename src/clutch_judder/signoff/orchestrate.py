@@ -16,6 +16,7 @@ from typing import Callable
 from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, with_material
 from clutch_judder.errors import InputError
+from clutch_judder.executor import make_executor
 from clutch_judder.materials import ID_PATTERN, Material, import_csv, load_database, load_material
 from clutch_judder.pipeline import campaign_provenance, run_campaign
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
@@ -94,18 +95,24 @@ def prepare_signoff(material: Material, campaign: Campaign, policy: Policy) -> C
 
 
 def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
-                jobs: int | None = None, progress: Callable | None = None) -> SignoffOutcome:
+                jobs: int | None = None, progress: Callable | None = None,
+                backend: str = "process", address: str | None = None,
+                notify: Callable[[str], None] | None = None) -> SignoffOutcome:
     """Run the prepared campaign into ``archive_dir``, evaluate the policy, write signoff.json.
+
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
 
     The archive is created here with the sign-off provenance and then completed by
     ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
     The report is the caller's (``report.signoff.render_signoff_report``).
     """
     archive_dir = Path(archive_dir)
+    # bad jobs / backend / unreachable scheduler: fail before the archive is created
+    make_executor(jobs, backend, address, campaign.execution.run_timeout_s)
     archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
                           signoff_provenance(campaign, material, policy))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
-                 progress=progress)
+                 backend=backend, progress=progress, address=address, notify=notify)
     results = archive.read_archive(archive_dir).results
     curve = material.curve()
     table_range = (curve.v_min_m_s, curve.v_max_m_s)
