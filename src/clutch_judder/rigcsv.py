@@ -125,14 +125,15 @@ def _quantity(header_cell: str) -> str | None:
     """'speed', 'mu', 'other' or None: what a header cell's name and unit say it holds."""
     name, unit = split_unit(header_cell)
     words = _words(name)
-    if unit in SPEED_UNITS and not words & OTHER_WORDS:
-        return "speed"
-    if words & OTHER_WORDS or (unit is not None and unit not in DIMENSIONLESS
-                               and unit not in SPEED_UNITS):
+    if words & OTHER_WORDS:
         return "other"
+    if unit in SPEED_UNITS:
+        return "speed"
     is_speed, is_mu = bool(words & SPEED_WORDS), bool(words & MU_WORDS)
     if is_speed != is_mu:
-        return "speed" if is_speed else "mu"
+        return "speed" if is_speed else "mu"     # a wrong unit is refused by _check_units
+    if unit is not None and unit not in DIMENSIONLESS:
+        return "other"
     return None
 
 
@@ -168,9 +169,9 @@ def _pick_default(header: list[str], quantity: str, source: Path, field: str,
     hits = [i for i, cell in enumerate(header) if _quantity(cell) == quantity]
     if len(hits) == 1:
         return hits[0]
-    found = "no column" if not hits else f"columns {hits}"
+    found = "no column of the header reads" if not hits else f"columns {hits} read"
     what = "slip speed" if quantity == "speed" else "friction coefficient mu"
-    raise InputError(source, field, f"{found} of the header reads as {what}; choose one with "
+    raise InputError(source, field, f"{found} as {what}; choose one with "
                      f"--{field.replace('_', '-')} NAME|INDEX ({_header_list(header)})",
                      line=line)
 
