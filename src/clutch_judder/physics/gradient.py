@@ -80,14 +80,21 @@ def range_indices(speed_m_s: np.ndarray, v_lo_m_s: float, v_hi_m_s: float) -> np
     return np.array([int(np.argmin(np.abs(speed_m_s - middle)))])
 
 
+def covered_range(speed: np.ndarray, v_lo_m_s: float, v_hi_m_s: float) -> tuple[float, float]:
+    """The part of [v_lo, v_hi] the grid covers [m/s] (a point if it lies beside the grid)."""
+    lo = min(max(v_lo_m_s, float(speed[0])), float(speed[-1]))
+    return lo, max(lo, min(v_hi_m_s, float(speed[-1])))
+
+
 def worst_interval(speed: np.ndarray, slope: np.ndarray, window: np.ndarray, chosen: np.ndarray,
-                   worst: int, limit_s_m: float) -> tuple[float, float]:
-    """(lo, hi) [m/s]: the run of chosen grid speeds around ``worst`` with slope below the
-    limit, or, when the slope holds there, the data window of the worst grid speed."""
-    lo_speed, hi_speed = float(speed[chosen[0]]), float(speed[chosen[-1]])
+                   worst: int, limit_s_m: float,
+                   bounds: tuple[float, float]) -> tuple[float, float]:
+    """(lo, hi) [m/s] within ``bounds``: the run of chosen grid speeds around ``worst`` with
+    slope below the limit (to the bound when the run reaches the last chosen speed), or, when
+    the slope holds there, the data window of the worst grid speed."""
     if slope[worst] >= limit_s_m:
-        return (max(lo_speed, float(speed[worst] - window[worst])),
-                min(hi_speed, float(speed[worst] + window[worst])))
+        return (max(bounds[0], float(speed[worst] - window[worst])),
+                min(bounds[1], float(speed[worst] + window[worst])))
     below = slope[chosen] < limit_s_m
     position = int(np.searchsorted(chosen, worst))
     start, stop = position, position
@@ -95,7 +102,9 @@ def worst_interval(speed: np.ndarray, slope: np.ndarray, window: np.ndarray, cho
         start -= 1
     while stop < chosen.size - 1 and below[stop + 1]:
         stop += 1
-    return float(speed[chosen[start]]), float(speed[chosen[stop]])
+    lo = bounds[0] if start == 0 else float(speed[chosen[start]])
+    hi = bounds[1] if stop == chosen.size - 1 else float(speed[chosen[stop]])
+    return min(lo, float(speed[worst])), max(hi, float(speed[worst]))
 
 
 def _classify(worst_slope: float, bound: float, limit_s_m: float) -> str:
@@ -133,15 +142,16 @@ def gradient_assessment(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float,
     worst = int(chosen[np.argmin(slope[chosen])])
     upper = slope[chosen] + c * se[chosen]
     bound_at = int(chosen[np.argmin(upper)])
+    bounds = covered_range(speed, v_lo_m_s, v_hi_m_s)
     interval = worst_interval(speed, slope, np.asarray(curve.window_m_s), chosen, worst,
-                              limit_s_m)
+                              limit_s_m, bounds)
     return GradientAssessment(
         classification=_classify(float(slope[worst]), float(upper.min()), limit_s_m),
         worst_slope_s_m=float(slope[worst]), worst_speed_m_s=float(speed[worst]),
         interval_m_s=interval, slope_bound_s_m=float(upper.min()),
         bound_speed_m_s=float(speed[bound_at]), critical_value=c, confidence=confidence,
         limit_s_m=float(limit_s_m),
-        range_m_s=(float(speed[chosen[0]]), float(speed[chosen[-1]])),
+        range_m_s=bounds,
         margin_s_m=float(slope[worst] - limit_s_m), needed_slope_s_m=float(limit_s_m),
         needed_slope_confident_s_m=float(limit_s_m + c * se[worst]),
         mu_rise_needed=_mu_rise_needed(curve, interval, limit_s_m))
