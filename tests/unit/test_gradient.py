@@ -3,8 +3,9 @@ noisy pair is not failed, a falling one is, and the false-alarm rate is the stat
 
 from __future__ import annotations
 
-import importlib.util
+import functools
 import math
+import runpy
 from pathlib import Path
 
 import numpy as np
@@ -24,18 +25,16 @@ REACHED_M_S = (0.0, 17.0)       # the slip range a take-up reaches (policy: ~17 
 LIMITS_S_M = (0.0, -0.0015)
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_rig_csvs",
-                                                  REPO / "tools" / "make_rig_csvs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+@functools.cache
+def _generator() -> dict:
+    """The namespace of tools/make_rig_csvs.py (run as a script module, not imported)."""
+    return runpy.run_path(str(REPO / "tools" / "make_rig_csvs.py"))
 
 
 def _synthetic(mu0: float, slope: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The generator's supplier curve for another seed (its noisy pair included)."""
     gen = _generator()
-    lines = gen.supplier_csv(mu0, slope, seed).splitlines()[3:]
+    lines = gen["supplier_csv"](mu0, slope, seed).splitlines()[3:]
     points = np.array([[float(c) for c in line.split(",")] for line in lines])
     return points[:, 0], points[:, 1]
 
@@ -82,7 +81,7 @@ def test_over_50_seeds_good_never_and_negative_always_beyond_noise(limit):
 
 
 def test_a_lining_exactly_at_the_limit_is_called_negative_at_most_at_the_stated_rate():
-    speed = np.array(_generator().RIG_SPEEDS_M_S)
+    speed = np.array(_generator()["RIG_SPEEDS_M_S"])
     replicates = 300
     calls = sum(gradient_assessment(
         smooth_curve(speed, 0.40 + np.random.default_rng(seed).normal(0, 0.002, speed.size)),

@@ -7,8 +7,8 @@ The expected values are written by hand from the file texts in tools/make_rig_cs
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import math
+import runpy
 from pathlib import Path
 
 import pytest
@@ -179,11 +179,7 @@ def test_quoted_cells_and_a_bom_are_read(tmp_path):
 
 
 def test_committed_files_are_what_the_generator_writes():
-    spec = importlib.util.spec_from_file_location("make_rig_csvs",
-                                                  REPO / "tools" / "make_rig_csvs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    files = module.all_files()
+    files = runpy.run_path(str(REPO / "tools" / "make_rig_csvs.py"))["all_files"]()
     assert sorted(files) == sorted(p.name for p in RIG.glob("*.csv"))
     for name, text in files.items():
         assert (RIG / name).read_text(encoding="utf-8") == text, name
