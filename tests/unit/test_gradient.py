@@ -13,8 +13,9 @@ import pytest
 
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
-                                            gradient_assessment, range_indices)
-from clutch_judder.physics.smoothing import METHOD_EXACT, smooth_curve
+                                            gradient_assessment, mean_gradient_assessment,
+                                            range_indices)
+from clutch_judder.physics.smoothing import METHOD_EXACT, mean_slope, smooth_curve
 from clutch_judder.rigcsv import read_rig_csv
 
 REPO = Path(__file__).resolve().parents[2]
@@ -39,9 +40,13 @@ def _synthetic(mu0: float, slope: float, seed: int) -> tuple[np.ndarray, np.ndar
     return points[:, 0], points[:, 1]
 
 
-def _assess_file(name: str, limit: float):
+def _curve_of(name: str):
     rig = read_rig_csv(RIG / name)
-    return gradient_assessment(smooth_curve(rig.speed_m_s, rig.mu), *REACHED_M_S, limit)
+    return smooth_curve(rig.speed_m_s, rig.mu)
+
+
+def _assess_file(name: str, limit: float):
+    return gradient_assessment(_curve_of(name), *REACHED_M_S, limit)
 
 
 def test_the_supplier_files_have_the_noisy_pair_that_fails_a_raw_table_today():
@@ -153,3 +158,47 @@ def test_range_and_confidence_errors():
     curve = smooth_curve((0.0, 1.0), (0.4, 0.4), method=METHOD_EXACT)
     with pytest.raises(ValueError, match="confidence"):
         gradient_assessment(curve, 0.0, 1.0, 0.0, confidence=1.0)
+
+
+def test_mean_gradient_of_an_exact_law_is_its_slope_with_no_error():
+    law = FrictionCurve.linear(0.43, -0.004)
+    curve = smooth_curve(law.speed_m_s, law.mu, method=METHOD_EXACT)
+    assert mean_slope(curve, 0.0, 17.0) == (pytest.approx(-0.004, rel=1e-12), 0.0)
+    result = mean_gradient_assessment(curve, 0.0, 17.0, 0.0)
+    assert result.classification == NEGATIVE_BEYOND_NOISE
+    assert result.mu_rise_needed == pytest.approx(0.004 * 17.0, rel=1e-9)
+
+
+def test_mean_slope_is_the_secant_and_its_error_the_spread_over_replicates():
+    speed = np.array(_generator()["RIG_SPEEDS_M_S"])
+    clean = 0.40 + 0.002 * speed - 0.00005 * speed ** 2        # reproduced exactly
+    exact_secant = 0.002 - 0.00005 * 17.0                      # (mu(17) - mu(0)) / 17
+    assert mean_slope(smooth_curve(speed, clean), 0.0, 17.0)[0] == pytest.approx(
+        exact_secant, abs=1e-12)
+    pairs = [mean_slope(smooth_curve(speed, clean + np.random.default_rng(s).normal(
+        0, 0.002, speed.size)), 0.0, 17.0) for s in range(300)]
+    estimates, errors = np.array(pairs).T
+    assert np.mean(estimates) == pytest.approx(exact_secant, abs=3 * np.std(estimates) / 17)
+    assert np.mean(errors) == pytest.approx(np.std(estimates, ddof=1), rel=0.12)
+    point = smooth_curve(speed, clean + 0.001 * np.sin(speed))
+    at = point.speed_m_s.index(5.0)
+    assert mean_slope(point, 5.0, 5.0) == pytest.approx(
+        (point.dmu_dv_s_m[at], point.dmu_dv_se_s_m[at]), rel=1e-9)
+
+
+def test_mean_gradient_judgement_of_issue_11s_linings():
+    good = mean_gradient_assessment(_curve_of("good-lining.csv"), 0.0, 17.0, 0.0)
+    bad = mean_gradient_assessment(_curve_of("negative-lining.csv"), 0.0, 17.0, 0.0)
+    assert good.classification == HOLDS and good.worst_slope_s_m == pytest.approx(0.0025,
+                                                                                  abs=0.0005)
+    assert bad.classification == NEGATIVE_BEYOND_NOISE
+    assert bad.slope_bound_s_m < 0.0 and bad.interval_m_s == (0.0, 17.0)
+
+
+def test_mean_gradient_false_alarms_at_the_limit_are_the_stated_rate():
+    speed = np.array(_generator()["RIG_SPEEDS_M_S"])
+    replicates = 400
+    calls = sum(mean_gradient_assessment(
+        smooth_curve(speed, 0.40 + np.random.default_rng(seed).normal(0, 0.002, speed.size)),
+        0.0, 17.0, 0.0).classification == NEGATIVE_BEYOND_NOISE for seed in range(replicates))
+    assert abs(calls / replicates - 0.1) <= 3 * math.sqrt(0.09 / replicates)

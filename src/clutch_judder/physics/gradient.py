@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder.physics.smoothing import SmoothedCurve, simultaneous_critical_value
+from clutch_judder.physics.smoothing import (SmoothedCurve, mean_slope,
+                                             simultaneous_critical_value, t_quantile)
 
 NEGATIVE_BEYOND_NOISE = "negative beyond noise"
 WITHIN_NOISE = "within noise"
@@ -107,6 +108,11 @@ def worst_interval(speed: np.ndarray, slope: np.ndarray, window: np.ndarray, cho
     return min(lo, float(speed[worst])), max(hi, float(speed[worst]))
 
 
+def _check_confidence(confidence: float) -> None:
+    if not 0.5 <= confidence < 1.0:
+        raise ValueError(f"confidence must be in [0.5, 1), got {confidence}")
+
+
 def _classify(worst_slope: float, bound: float, limit_s_m: float) -> str:
     if bound < limit_s_m:
         return NEGATIVE_BEYOND_NOISE
@@ -131,8 +137,7 @@ def gradient_assessment(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float,
     ``min(slope + c se)`` over the range with ``c`` the simultaneous one-sided critical value
     at ``confidence`` (``kappa0`` = length of the curve's slope-weight path over the range).
     """
-    if not 0.5 <= confidence < 1.0:
-        raise ValueError(f"confidence must be in [0.5, 1), got {confidence}")
+    _check_confidence(confidence)
     speed = np.asarray(curve.speed_m_s)
     slope, se = np.asarray(curve.dmu_dv_s_m), np.asarray(curve.dmu_dv_se_s_m)
     chosen = range_indices(speed, v_lo_m_s, v_hi_m_s)
@@ -155,3 +160,24 @@ def gradient_assessment(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float,
         margin_s_m=float(slope[worst] - limit_s_m), needed_slope_s_m=float(limit_s_m),
         needed_slope_confident_s_m=float(limit_s_m + c * se[worst]),
         mu_rise_needed=_mu_rise_needed(curve, interval, limit_s_m))
+
+
+def mean_gradient_assessment(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float,
+                             limit_s_m: float, confidence: float = 0.9) -> GradientAssessment:
+    """Judge the mean gradient (mu(v_hi) - mu(v_lo)) / (v_hi - v_lo) [s/m] against a limit.
+
+    One statistic, so the bound is the pointwise one-sided Student-t bound; the interval is
+    the whole covered range (clipped to the data, as the model holds mu flat beyond it).
+    """
+    _check_confidence(confidence)
+    lo, hi = covered_range(np.asarray(curve.speed_m_s), v_lo_m_s, v_hi_m_s)
+    estimate, se = mean_slope(curve, lo, hi)
+    c = t_quantile(confidence, curve.sigma_dof)
+    return GradientAssessment(
+        classification=_classify(estimate, estimate + c * se, limit_s_m),
+        worst_slope_s_m=estimate, worst_speed_m_s=0.5 * (lo + hi), interval_m_s=(lo, hi),
+        slope_bound_s_m=estimate + c * se, bound_speed_m_s=0.5 * (lo + hi), critical_value=c,
+        confidence=confidence, limit_s_m=float(limit_s_m), range_m_s=(lo, hi),
+        margin_s_m=estimate - limit_s_m, needed_slope_s_m=float(limit_s_m),
+        needed_slope_confident_s_m=float(limit_s_m + c * se),
+        mu_rise_needed=float(max(0.0, (limit_s_m - estimate) * (hi - lo))))

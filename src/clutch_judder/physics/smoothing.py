@@ -307,6 +307,24 @@ def smooth_curve(speed_m_s, mu, *, method: str = METHOD_LOCAL,
         raw_speed_m_s=_tup(speed), raw_mu=_tup(values))
 
 
+def mean_slope(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float) -> tuple[float, float]:
+    """Mean gradient (mu(v_hi) - mu(v_lo)) / (v_hi - v_lo) [s/m] and its standard error.
+
+    The slope at the point when v_hi == v_lo. The curve is re-evaluated from its raw points
+    and span, so the error accounts for the correlation of mu(v_lo) and mu(v_hi).
+    """
+    if not v_lo_m_s <= v_hi_m_s:
+        raise ValueError(f"empty speed range [{v_lo_m_s}, {v_hi_m_s}] m/s")
+    if curve.method == METHOD_EXACT:
+        friction = curve.friction_curve()
+        return friction.mean_gradient(v_lo_m_s, v_hi_m_s), 0.0
+    speed, mu = np.asarray(curve.raw_speed_m_s), np.asarray(curve.raw_mu)
+    at = np.array([v_lo_m_s, v_hi_m_s])
+    l0, l1 = equivalent_kernels(speed, at, kernel_halfwidths(np.unique(speed), at, curve.span))
+    weights = l1[0] if v_hi_m_s == v_lo_m_s else (l0[1] - l0[0]) / (v_hi_m_s - v_lo_m_s)
+    return float(weights @ mu), float(curve.sigma_mu * np.linalg.norm(weights))
+
+
 def exact_curve(speed_m_s, mu) -> SmoothedCurve:
     """An exact table as a SmoothedCurve: its own points, PCHIP between, zero error.
 
