@@ -187,10 +187,12 @@ def equivalent_kernels(speed_m_s: np.ndarray, at_m_s: np.ndarray,
     moments = [np.sum(w * u ** k, axis=1) for k in range(5)]
     gram = np.stack([np.stack(moments[r:r + 3], axis=-1) for r in range(3)], axis=1)
     inverse = np.linalg.inv(gram)
-    basis = np.stack([np.ones_like(u), u, u * u], axis=1)            # (E, 3, n)
-    l0 = np.einsum("ej,ejn->en", inverse[:, 0, :], basis) * w
-    l1 = np.einsum("ej,ejn->en", inverse[:, 1, :], basis) * w / halfwidth_m_s[:, None]
-    return l0, l1
+
+    def row(j: int) -> np.ndarray:        # e_j' G^-1 [1, u, u^2]' w: coefficient j's weights
+        c = inverse[:, j, :, None]
+        return (c[:, 0] + c[:, 1] * u + c[:, 2] * u * u) * w
+
+    return row(0), row(1) / halfwidth_m_s[:, None]
 
 
 def candidate_spans(n_distinct: int) -> tuple[float, ...]:
