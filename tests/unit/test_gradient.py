@@ -182,8 +182,9 @@ def test_mean_slope_is_the_secant_and_its_error_the_spread_over_replicates():
     assert np.mean(errors) == pytest.approx(np.std(estimates, ddof=1), rel=0.12)
     point = smooth_curve(speed, clean + 0.001 * np.sin(speed))
     at = point.speed_m_s.index(5.0)
+    # a 1e-4 m/s secant against the grid's second-order differences (0.1 m/s steps)
     assert mean_slope(point, 5.0, 5.0) == pytest.approx(
-        (point.dmu_dv_s_m[at], point.dmu_dv_se_s_m[at]), rel=1e-9)
+        (point.dmu_dv_s_m[at], point.dmu_dv_se_s_m[at]), rel=0.03)
 
 
 def test_mean_gradient_judgement_of_issue_11s_linings():

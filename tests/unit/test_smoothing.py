@@ -11,8 +11,10 @@ import pytest
 
 from clutch_judder.materials import load_material
 from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.rigcsv import read_rig_csv
 from clutch_judder.physics.smoothing import (DEFAULT_SPAN, METHOD_EXACT, SPAN_CV,
-                                             choose_span, equivalent_kernels,
+                                             choose_span, curve_slope_weights,
+                                             equivalent_kernels,
                                              kernel_halfwidths, loo_cv_score, repeat_scatter,
                                              simultaneous_critical_value, smooth_curve,
                                              t_quantile)
@@ -145,6 +147,22 @@ def test_the_grid_spans_the_data_and_holds_every_measured_speed():
     assert curve.friction_curve().speed_m_s == curve.speed_m_s
 
 
+@pytest.mark.parametrize("name", ["good-lining.csv", "negative-lining.csv"])
+def test_the_model_sees_the_slope_that_is_judged(name):
+    """The PCHIP the model builds through the grid has the smoother's slope, at the grid
+    speeds and between them, to a small fraction of its standard error."""
+    rig = read_rig_csv(REPO / "tests" / "data" / "rig" / name)
+    curve = smooth_curve(rig.speed_m_s, rig.mu)
+    grid = np.array(curve.speed_m_s)
+    assert np.all(np.diff(grid) >= 1e-6)                   # a valid material table
+    fine = np.linspace(grid[0], grid[-1], 40001)
+    model = curve.friction_curve().dmu_dv_at(fine)
+    judged = np.interp(fine, grid, curve.dmu_dv_s_m)
+    se = np.interp(fine, grid, curve.dmu_dv_se_s_m)
+    assert np.max(np.abs(model - judged) / se) < 0.5
+    assert np.allclose(curve.friction_curve().mu_at(grid), curve.mu, rtol=0, atol=1e-15)
+
+
 def test_cross_validation_prefers_wide_windows_on_a_line_and_narrow_ones_on_a_dip():
     speed = np.linspace(0, 20, 41)
     noise = np.random.default_rng(4).normal(0, 0.002, speed.size)
@@ -163,11 +181,13 @@ def test_simultaneous_critical_value_limits():
 
 
 def test_tube_formula_against_monte_carlo_of_the_slope_process():
-    """P(min_v z(v) < -c) for z = l1 e / ||l1||, e ~ N(0, I): the stated 10 %."""
+    """P(min_v z(v) < -c) for z = l e / ||l||, e ~ N(0, I) (l: slope weights): 10 %."""
     speed = RIG_SPEEDS
     curve = smooth_curve(speed, gentle(speed)[0] + 1e-4 * np.sin(7 * speed))
     grid = np.array(curve.speed_m_s)
-    _, l1 = equivalent_kernels(speed, grid, np.array(curve.window_m_s))
+    l0, _ = equivalent_kernels(speed, grid, np.array(curve.window_m_s))
+    l1 = curve_slope_weights(l0, grid)
+    assert np.allclose(l1 @ curve.raw_mu, curve.dmu_dv_s_m, atol=1e-14)
     unit = l1 / np.linalg.norm(l1, axis=1, keepdims=True)
     c = simultaneous_critical_value(curve.slope_path[-1], math.inf, 0.9)
     draws = np.random.default_rng(5).normal(size=(speed.size, 4000))

@@ -3,17 +3,21 @@
 Method (``"local-quadratic"``): local quadratic regression with the tricube kernel
 (Cleveland 1979's LOESS without the robustness iterations). At a speed ``v0`` the fit minimises
 ``sum_i w_i (mu_i - b0 - b1 u_i - b2 u_i^2)^2`` with ``u_i = (v_i - v0)/h``,
-``w_i = (1 - |u_i|^3)^3`` for ``|u_i| < 1``; ``mu(v0) = b0`` and ``dmu/dv(v0) = b1 / h``.
-A quadratic (not a linear) local fit is used because the slope is the quantity judged:
-for a derivative the local polynomial degree should exceed the derivative order by one
-(Fan & Gijbels 1996, Sect. 3.3: ``p - nu`` odd), which removes the boundary bias of the slope.
+``w_i = (1 - |u_i|^3)^3`` for ``|u_i| < 1``; the curve is ``mu(v0) = b0``. Its slope dmu/dv is
+the derivative of that curve - the curve the model uses, so the slope judged is the slope the
+model's PCHIP through the grid shows (tested) - taken from the value weights by second-order
+differences on the grid. A quadratic (not a linear) local fit reproduces any quadratic
+exactly, at the ends of the range too, so a straight or gently curved lining's slope is not
+biased where a linear local fit would bend it toward flat (the end effect of local linear
+fits, Fan & Gijbels 1996, Ch. 3).
 The half-width ``h(v0)`` is nearest-neighbour: ``NN_INFLATE`` times the distance to the k-th
 nearest distinct measured speed, ``k = ceil(span m)`` of the ``m`` distinct speeds (so the fit
-adapts to rigs that measure densely at low speed); a span above 1 widens the largest distance.
+adapts to rigs that measure densely at low speed), interpolated by PCHIP between measured
+speeds so that the curve is C1; a span above 1 widens the largest distance.
 The span is fixed by the speeds alone (DEFAULT_SPAN, or a span given), or on request chosen
 by leave-one-out cross-validation over a fixed candidate list.
 
-Both estimates are linear in the data, ``b = sum_i l_i(v0) mu_i``, so with independent
+Curve and slope are linear in the data, ``sum_i l_i(v0) mu_i``, so with independent
 scatter ``sigma`` their standard errors are ``sigma ||l(v0)||`` (the hat-matrix rows).
 ``sigma`` is the pooled within-speed standard deviation of repeated speeds when the sweep has
 repeats (``N - G`` degrees of freedom), else ``sqrt(RSS / nu)`` with the residual degrees of
@@ -32,6 +36,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq
 from scipy.stats import norm, t as student_t
 
@@ -51,6 +56,9 @@ DEFAULT_SPAN = 0.5
 SPAN_CV = "loo-cv"
 MIN_K = 4                   # distinct speeds in every window (3 parameters + 1)
 GRID_POINTS = 201           # uniform evaluation grid, plus every distinct measured speed
+GRID_CLEARANCE = 0.25       # of a uniform step: closest a uniform point comes to a measured one
+MIN_GRID_STEP_M_S = 1e-6    # as a material table (materials.MIN_SPEED_STEP_M_S)
+POINT_SLOPE_STEP_M_S = 1e-4  # secant of mean_slope at a point (the curve is C1)
 SPANS_ABOVE_ONE = (1.25, 1.5, 2.0, 3.0, 5.0)   # toward a global quadratic
 MAX_SPANS_BELOW_ONE = 24
 EXACT_REFINE = 8            # sub-intervals per table interval for an exact table's slope
@@ -69,7 +77,7 @@ class SmoothedCurve:
         dmu_dv_s_m: its slope [s/m].
         mu_se: standard error of ``mu`` [-]; dmu_dv_se_s_m: of the slope [s/m].
         window_m_s: half-width of the data window behind each grid value [m/s].
-        slope_path: cumulative length of the unit slope-weight path ``l1/||l1||`` along the
+        slope_path: cumulative length of the unit slope-weight path ``l/||l||`` along the
             grid [-] (the ``kappa0`` of simultaneous bounds over a speed range).
         sigma_mu: measurement scatter (standard deviation of one point) [-].
         sigma_source: ``"repeats"``, ``"residuals"`` or ``"exact"``.
@@ -165,14 +173,32 @@ def residual_scatter(mu: np.ndarray, hat: np.ndarray) -> tuple[float, float]:
 
 # --------------------------------------------------------------------------- the smoother
 
-def kernel_halfwidths(distinct_m_s: np.ndarray, at_m_s: np.ndarray, span: float) -> np.ndarray:
-    """Nearest-neighbour kernel half-widths h [m/s] at ``at_m_s`` for a span [-]."""
+def nearest_neighbour_widths(distinct_m_s: np.ndarray, at_m_s: np.ndarray,
+                             span: float) -> np.ndarray:
+    """NN_INFLATE x the distance to the k-th nearest distinct speed [m/s], k = ceil(span m)
+    (at least MIN_K); for a span above 1, span x the largest distance."""
     m = distinct_m_s.size
     distance = np.sort(np.abs(distinct_m_s[None, :] - at_m_s[:, None]), axis=1)
     if span > 1.0:
         return NN_INFLATE * span * distance[:, -1]
     k = max(MIN_K, math.ceil(span * m - 1e-9))
     return NN_INFLATE * distance[:, min(k, m) - 1]
+
+
+def kernel_halfwidths(distinct_m_s: np.ndarray, at_m_s: np.ndarray, span: float) -> np.ndarray:
+    """Kernel half-widths h [m/s] at ``at_m_s``: the nearest-neighbour widths at the measured
+    speeds, interpolated between them by PCHIP.
+
+    The raw nearest-neighbour width has kinks between measured speeds, which put kinks in
+    the smoothed curve and noise into the model's PCHIP slope of it; interpolated, h(v) is
+    C1 and so is the curve (the tricube kernel is C2). It is never below the width that
+    keeps MIN_K distinct speeds in the window.
+    """
+    at_knots = nearest_neighbour_widths(distinct_m_s, distinct_m_s, span)
+    smooth = PchipInterpolator(distinct_m_s, at_knots)(np.clip(at_m_s, distinct_m_s[0],
+                                                               distinct_m_s[-1]))
+    floor = nearest_neighbour_widths(distinct_m_s, at_m_s, MIN_K / distinct_m_s.size)
+    return np.maximum(smooth, floor)
 
 
 def equivalent_kernels(speed_m_s: np.ndarray, at_m_s: np.ndarray,
@@ -193,6 +219,12 @@ def equivalent_kernels(speed_m_s: np.ndarray, at_m_s: np.ndarray,
         return (c[:, 0] + c[:, 1] * u + c[:, 2] * u * u) * w
 
     return row(0), row(1) / halfwidth_m_s[:, None]
+
+
+def curve_slope_weights(value_weights: np.ndarray, grid_m_s: np.ndarray) -> np.ndarray:
+    """Weights [s/m] of d mu/dv of the smoothed curve on the grid: second-order differences
+    (exact for quadratics, ends included) of its value weights along the grid."""
+    return np.gradient(value_weights, grid_m_s, axis=0, edge_order=2)
 
 
 def candidate_spans(n_distinct: int) -> tuple[float, ...]:
@@ -221,9 +253,22 @@ def choose_span(speed_m_s: np.ndarray, mu: np.ndarray) -> float:
 
 
 def evaluation_grid(speed_m_s: np.ndarray) -> np.ndarray:
-    """Uniform grid of GRID_POINTS over the measured range plus every measured speed [m/s]."""
-    uniform = np.linspace(speed_m_s.min(), speed_m_s.max(), GRID_POINTS)
-    return np.unique(np.concatenate([uniform, speed_m_s]))
+    """Every measured speed plus a uniform grid of GRID_POINTS over their range [m/s].
+
+    Uniform points within GRID_CLEARANCE of a step from a measured speed are left out, and
+    no two grid speeds are closer than MIN_GRID_STEP_M_S: a near-duplicate knot (0.3 and
+    0.30000000000000004) would make the model's PCHIP slope there meaningless.
+    """
+    measured = np.unique(speed_m_s)
+    uniform = np.linspace(measured[0], measured[-1], GRID_POINTS)
+    step = uniform[1] - uniform[0]
+    gap = np.min(np.abs(uniform[:, None] - measured[None, :]), axis=1)
+    grid = np.unique(np.concatenate([measured, uniform[gap > GRID_CLEARANCE * step]]))
+    keep = [0]
+    for i in range(1, grid.size):
+        if grid[i] - grid[keep[-1]] >= MIN_GRID_STEP_M_S:
+            keep.append(i)
+    return grid[keep]
 
 
 def unit_path_length(weights: np.ndarray) -> np.ndarray:
@@ -297,7 +342,8 @@ def smooth_curve(speed_m_s, mu, *, method: str = METHOD_LOCAL,
     sigma, source, dof = _scatter(speed, values, hat)
     grid = evaluation_grid(speed)
     halfwidth = kernel_halfwidths(distinct, grid, span)
-    l0, l1 = equivalent_kernels(speed, grid, halfwidth)
+    l0, _ = equivalent_kernels(speed, grid, halfwidth)
+    l1 = curve_slope_weights(l0, grid)
     return SmoothedCurve(
         method=METHOD_LOCAL, span=span,
         span_rule="leave-one-out CV" if bandwidth == SPAN_CV else "given",
@@ -312,7 +358,8 @@ def smooth_curve(speed_m_s, mu, *, method: str = METHOD_LOCAL,
 def mean_slope(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float) -> tuple[float, float]:
     """Mean gradient (mu(v_hi) - mu(v_lo)) / (v_hi - v_lo) [s/m] and its standard error.
 
-    The slope at the point when v_hi == v_lo. The curve is re-evaluated from its raw points
+    The slope at the point for a range under POINT_SLOPE_STEP_M_S. The curve is re-evaluated
+    from its raw points
     and span, so the error accounts for the correlation of mu(v_lo) and mu(v_hi).
     """
     if not v_lo_m_s <= v_hi_m_s:
@@ -321,9 +368,13 @@ def mean_slope(curve: SmoothedCurve, v_lo_m_s: float, v_hi_m_s: float) -> tuple[
         friction = curve.friction_curve()
         return friction.mean_gradient(v_lo_m_s, v_hi_m_s), 0.0
     speed, mu = np.asarray(curve.raw_speed_m_s), np.asarray(curve.raw_mu)
+    if v_hi_m_s - v_lo_m_s < POINT_SLOPE_STEP_M_S:     # the slope at a point: a tiny secant
+        middle = 0.5 * (v_lo_m_s + v_hi_m_s)
+        v_lo_m_s = max(speed.min(), middle - POINT_SLOPE_STEP_M_S / 2)
+        v_hi_m_s = min(speed.max(), v_lo_m_s + POINT_SLOPE_STEP_M_S)
     at = np.array([v_lo_m_s, v_hi_m_s])
-    l0, l1 = equivalent_kernels(speed, at, kernel_halfwidths(np.unique(speed), at, curve.span))
-    weights = l1[0] if v_hi_m_s == v_lo_m_s else (l0[1] - l0[0]) / (v_hi_m_s - v_lo_m_s)
+    l0, _ = equivalent_kernels(speed, at, kernel_halfwidths(np.unique(speed), at, curve.span))
+    weights = (l0[1] - l0[0]) / (v_hi_m_s - v_lo_m_s)
     return float(weights @ mu), float(curve.sigma_mu * np.linalg.norm(weights))
 
 
