@@ -74,7 +74,7 @@ class SmoothedCurve:
         span_rule: how the span was chosen (``"leave-one-out CV"``, ``"given"``, ``"none"``).
         speed_m_s: grid speeds, strictly increasing [m/s].
         mu: curve at the grid speeds [-].
-        dmu_dv_s_m: its slope [s/m].
+        dmu_dv_s_m: the slope of that curve [s/m] (the one the model's PCHIP shows).
         mu_se: standard error of ``mu`` [-]; dmu_dv_se_s_m: of the slope [s/m].
         window_m_s: half-width of the data window behind each grid value [m/s].
         slope_path: cumulative length of the unit slope-weight path ``l/||l||`` along the
@@ -203,10 +203,11 @@ def kernel_halfwidths(distinct_m_s: np.ndarray, at_m_s: np.ndarray, span: float)
 
 def equivalent_kernels(speed_m_s: np.ndarray, at_m_s: np.ndarray,
                        halfwidth_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weights l0 [-] and l1 [s/m] with mu(v0) = l0 @ mu and dmu/dv(v0) = l1 @ mu.
+    """Weights l0 [-] and l1 [s/m] with b0(v0) = l0 @ mu and b1(v0)/h = l1 @ mu.
 
     Rows are the evaluation speeds, columns the points: the local quadratic tricube fit of
-    the module docstring written as a linear map (its hat-matrix rows).
+    the module docstring written as a linear map (its hat-matrix rows). The curve is b0;
+    its slope is taken from l0 (curve_slope_weights), not from the local coefficient b1.
     """
     u = (speed_m_s[None, :] - at_m_s[:, None]) / halfwidth_m_s[:, None]
     w = np.clip(1.0 - np.abs(u) ** 3, 0.0, None) ** 3
