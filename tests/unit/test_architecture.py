@@ -16,11 +16,13 @@ PACKAGE = "clutch_judder"
 SRC = Path(__file__).resolve().parents[2] / "src" / PACKAGE
 
 # The stages, upstream first (docs/architecture.md). A module may import modules of its own
-# stage or of an earlier one, never of a later one. Matched by the longest prefix.
+# stage or of an earlier one, never of a later one. Matched by the longest prefix (the root
+# package only by its own name, so that a new top-level module must be given a stage).
 STAGES: tuple[tuple[str, ...], ...] = (
     ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile",
      "clutch_judder.atomicfile", "clutch_judder.settings"),
-    ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials"),
+    ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials",
+     "clutch_judder.rigcsv"),
     ("clutch_judder.campaigns",),
     ("clutch_judder.engagement", "clutch_judder.scoring"),
     ("clutch_judder.scores",),
@@ -75,7 +77,8 @@ def stage_of(module: str) -> int:
     best, best_len = None, -1
     for index, prefixes in enumerate(STAGES):
         for prefix in prefixes:
-            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best_len:
+            below = prefix != PACKAGE and module.startswith(prefix + ".")  # the root: itself
+            if (module == prefix or below) and len(prefix) > best_len:
                 best, best_len = index, len(prefix)
     if best is None:
         raise AssertionError(f"{module} is in no stage of STAGES: add it")
