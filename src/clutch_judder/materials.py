@@ -9,24 +9,22 @@ content either becomes a valid :class:`Material` or raises one
 
 from __future__ import annotations
 
-import csv
 import difflib
 import fnmatch
 import hashlib
-import io
-import math
 import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import NoReturn
 
 import tomli_w
 
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
-from clutch_judder.textfile import MAX_FILE_BYTES, decode_text, parse_toml, read_limited
+from clutch_judder.inputs.csvtable import read_csv_rows
+from clutch_judder.inputs.fields import Document, Spec, optional, type_name
+from clutch_judder.inputs.files import read_toml
 from clutch_judder.physics.friction import FrictionCurve
 
 SCHEMA_VERSION = 1
@@ -94,156 +92,110 @@ class Material:
 
 # --------------------------------------------------------------------------- validation
 
-def _key_line(text: str | None, table: str | None, key: str) -> int | None:
-    """Best-effort 1-based line of ``key = ...`` inside ``[table]`` (None: top level)."""
-    if text is None:
-        return None
-    current = None
-    key_re = re.compile(rf"""\s*(?:{re.escape(key)}|"{re.escape(key)}"|'{re.escape(key)}')\s*=""")
-    for number, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if stripped.startswith("[") and not stripped.startswith("[["):
-            current = stripped[1:].split("]", 1)[0].strip()
-            if current == (f"{table}.{key}" if table else key):
-                return number  # the key is itself a table header, e.g. a misspelt [curv]
-            continue
-        if current == table and key_re.match(line):
-            return number
-    return None
+def _text_spec(name: str, description: str, required: bool = True) -> Spec:
+    return Spec(name, "text", required, description=description)
 
 
-class _Checker:
-    """Validation context: raises InputError naming the source, field and line."""
-
-    def __init__(self, source: Path | str, text: str | None):
-        self.source = source
-        self.text = text
-
-    def fail(self, field: str | None, reason: str, table: str | None = None,
-             key: str | None = None) -> NoReturn:
-        line = _key_line(self.text, table, key) if key else None
-        raise InputError(self.source, field, reason, line=line)
-
-    def keys(self, mapping: Mapping, required: tuple, optional: tuple,
-             prefix: str, table: str | None) -> None:
-        """Reject unknown keys (suggesting the closest known one), then missing ones."""
-        known = required + optional
-        for key in mapping:
-            if key not in known:
-                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-                hint = f"; did you mean '{close[0]}'?" if close else \
-                    f"; known keys: {', '.join(known)}"
-                self.fail(prefix + str(key), f"unknown key '{key}'{hint}", table, str(key))
-        for key in required:
-            if key not in mapping:
-                self.fail(prefix + key, "missing required key")
-
-    def text_field(self, doc: Mapping, key: str) -> str:
-        value = doc.get(key, "")
-        if not isinstance(value, str):
-            self.fail(key, f"must be a string, got {_type_name(value)}", None, key)
-        if key in NON_EMPTY_FIELDS and not value.strip():
-            self.fail(key, "must not be empty", None, key)
-        if key in ONE_LINE_FIELDS and any(c in value for c in "\n\r\t"):
-            self.fail(key, "must be a single line", None, key)
-        return value
-
-    def number(self, value: object, field: str, table: str | None, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(field, f"must be a number, got {_type_name(value)}", table, key)
-        try:
-            number = float(value)
-        except OverflowError:
-            number = math.inf
-        if not math.isfinite(number):
-            self.fail(field, f"must be finite, got {value!r}"[:120], table, key)
-        return number
-
-    def mu_value(self, value: object, field: str, table: str | None, key: str) -> float:
-        mu = self.number(value, field, table, key)
-        if not MU_MIN <= mu <= MU_MAX:
-            self.fail(field, f"friction coefficient {mu:g} is outside the physical range "
-                             f"[{MU_MIN:g}, {MU_MAX:g}] of a dry clutch lining", table, key)
-        return mu
-
-    def array(self, curve: Mapping, key: str) -> list:
-        value = curve[key]
-        if not isinstance(value, list):
-            self.fail(f"curve.{key}", f"must be an array of numbers, got {_type_name(value)}",
-                      "curve", key)
-        return value
+TOP_SPECS = (
+    Spec("schema", "integer", description=f"format version, the integer {SCHEMA_VERSION}"),
+    _text_spec("id", "identifier, equal to the file stem"),
+    _text_spec("name", "human-readable name"),
+    _text_spec("supplier", "who makes the lining"),
+    _text_spec("grade", "the supplier's grade"),
+    _text_spec("revision", "revision of the data"),
+    _text_spec("source", "where the numbers come from"),
+    _text_spec("test_conditions", "how and where the curve was measured"),
+    Spec("curve", "table", description="the mu-v table"),
+    _text_spec("notes", "free text", required=False),
+    optional("mu_static", "number", unit=MU_UNIT, low=MU_MIN, high=MU_MAX,
+             description="static friction coefficient at v = 0 (default: mu at v = 0)"),
+)
+CURVE_SPECS = (
+    Spec("slip_speed_unit", "text", description=f'the unit of the speeds, "{SPEED_UNIT}"'),
+    Spec("mu_unit", "text", description=f'the unit of mu, "{MU_UNIT}"'),
+    Spec("slip_speed_m_s", "array", unit=SPEED_UNIT,
+         description="slip speeds at the mean friction radius, increasing"),
+    Spec("mu", "array", unit=MU_UNIT, description="kinetic friction coefficient per speed"),
+)
+TOP_REQUIRED = tuple(s.name for s in TOP_SPECS if s.required)
+TOP_OPTIONAL = tuple(s.name for s in TOP_SPECS if not s.required)
+CURVE_REQUIRED = tuple(s.name for s in CURVE_SPECS)
 
 
-def _type_name(value: object) -> str:
-    names = {bool: "a boolean", str: "a string", int: "an integer", float: "a float",
-             list: "an array", dict: "a table"}
-    return names.get(type(value), f"a {type(value).__name__}")
+def _text_field(doc: Document, table: Mapping, key: str) -> str:
+    """A metadata string; some must not be empty, some must fit on one line."""
+    value = doc.text_value(table.get(key, ""), (key,))
+    if key in NON_EMPTY_FIELDS and not value.strip():
+        doc.fail((key,), "must not be empty")
+    if key in ONE_LINE_FIELDS and any(c in value for c in "\n\r\t"):
+        doc.fail((key,), "must be a single line")
+    return value
 
 
-def _check_schema(check: _Checker, doc: Mapping) -> None:
-    schema = doc["schema"]
-    if isinstance(schema, bool) or not isinstance(schema, int):
-        check.fail("schema", f"must be the integer {SCHEMA_VERSION}, got {_type_name(schema)}",
-                   None, "schema")
-    if schema != SCHEMA_VERSION:
-        check.fail("schema", f"unsupported schema {schema}; this tool reads schema "
-                             f"{SCHEMA_VERSION}", None, "schema")
+def _mu_value(doc: Document, value: object, where: tuple) -> float:
+    """A friction coefficient [-] inside the physical range of a dry clutch lining."""
+    mu = doc.number(value, where)
+    if not MU_MIN <= mu <= MU_MAX:
+        doc.fail(where, f"friction coefficient {mu:g} is outside the physical range "
+                        f"[{MU_MIN:g}, {MU_MAX:g}] of a dry clutch lining")
+    return mu
 
 
-def _check_id(check: _Checker, doc: Mapping, stem: str | None) -> str:
-    material_id = check.text_field(doc, "id")
+def _check_id(doc: Document, table: Mapping, stem: str | None) -> str:
+    material_id = _text_field(doc, table, "id")
     if not ID_PATTERN.fullmatch(material_id):
-        check.fail("id", f"'{material_id[:80]}' is not a valid id (1-64 characters of "
-                         "a-z 0-9 . _ -, starting with a letter or digit)", None, "id")
+        doc.fail(("id",), f"'{material_id[:80]}' is not a valid id (1-64 characters of "
+                          "a-z 0-9 . _ -, starting with a letter or digit)")
     if stem is not None and material_id != stem:
-        check.fail("id", f"'{material_id}' does not match the file name '{stem}.toml'",
-                   None, "id")
+        doc.fail(("id",), f"'{material_id}' does not match the file name '{stem}.toml'")
     return material_id
 
 
-def _check_speeds(check: _Checker, values: list) -> tuple[float, ...]:
-    speeds = []
+def _speed_reason(speed: float, previous: float | None) -> str | None:
+    """Why a slip speed [m/s] cannot follow ``previous`` in the table (None: it can)."""
+    if speed < 0:
+        return f"slip speed {speed:g} m/s is negative"
+    if previous is not None and speed == previous:
+        return f"duplicate slip speed {speed:g} m/s"
+    if previous is not None and speed < previous:
+        return f"slip speeds must be increasing: {speed:g} follows {previous:g} m/s"
+    if previous is not None and speed - previous < MIN_SPEED_STEP_M_S:
+        return (f"slip speed {speed:g} m/s is closer than {MIN_SPEED_STEP_M_S:g} m/s to the "
+                "previous point")
+    if speed > MAX_SLIP_SPEED_M_S:
+        return f"slip speed {speed:g} m/s is above {MAX_SLIP_SPEED_M_S:g} m/s (a speed in rpm or km/h?)"
+    return None
+
+
+def _check_speeds(doc: Document, values: list) -> tuple[float, ...]:
+    speeds: list[float] = []
     for index, value in enumerate(values):
-        field = f"curve.slip_speed_m_s[{index}]"
-        speed = check.number(value, field, "curve", "slip_speed_m_s")
-        if speed < 0:
-            check.fail(field, f"slip speed {speed:g} m/s is negative", "curve", "slip_speed_m_s")
-        if speeds and speed == speeds[-1]:
-            check.fail(field, f"duplicate slip speed {speed:g} m/s", "curve", "slip_speed_m_s")
-        if speeds and speed < speeds[-1]:
-            check.fail(field, f"slip speeds must be increasing: {speed:g} follows "
-                              f"{speeds[-1]:g} m/s", "curve", "slip_speed_m_s")
-        if speeds and speed - speeds[-1] < MIN_SPEED_STEP_M_S:
-            check.fail(field, f"slip speed {speed:g} m/s is closer than "
-                              f"{MIN_SPEED_STEP_M_S:g} m/s to the previous point",
-                       "curve", "slip_speed_m_s")
-        if speed > MAX_SLIP_SPEED_M_S:
-            check.fail(field, f"slip speed {speed:g} m/s is above {MAX_SLIP_SPEED_M_S:g} m/s "
-                              "(a speed in rpm or km/h?)", "curve", "slip_speed_m_s")
+        where = ("curve", "slip_speed_m_s", index)
+        speed = doc.number(value, where)
+        reason = _speed_reason(speed, speeds[-1] if speeds else None)
+        if reason:
+            doc.fail(where, reason)
         speeds.append(speed)
     return tuple(speeds)
 
 
-def _check_curve(check: _Checker, doc: Mapping) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    curve = doc["curve"]
-    if not isinstance(curve, dict):
-        check.fail("curve", f"must be a table, got {_type_name(curve)}", None, "curve")
-    check.keys(curve, CURVE_REQUIRED, (), "curve.", "curve")
+def _check_curve(doc: Document, table: Mapping) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    curve = doc.keys(table["curve"], ("curve",), CURVE_SPECS)
     for key, unit in (("slip_speed_unit", SPEED_UNIT), ("mu_unit", MU_UNIT)):
         if curve[key] != unit:
-            check.fail(f"curve.{key}", f"unit must be \"{unit}\", got {curve[key]!r}"[:160],
-                       "curve", key)
-    raw_speeds = check.array(curve, "slip_speed_m_s")
-    raw_mu = check.array(curve, "mu")
-    speeds = _check_speeds(check, raw_speeds)
-    mu = tuple(check.mu_value(value, f"curve.mu[{index}]", "curve", "mu")
+            doc.fail(("curve", key), f"unit must be \"{unit}\", got {curve[key]!r}"[:160])
+    raw_speeds = doc.array(curve["slip_speed_m_s"], ("curve", "slip_speed_m_s"),
+                           "an array of numbers")
+    raw_mu = doc.array(curve["mu"], ("curve", "mu"), "an array of numbers")
+    speeds = _check_speeds(doc, raw_speeds)
+    mu = tuple(_mu_value(doc, value, ("curve", "mu", index))
                for index, value in enumerate(raw_mu))
     if len(speeds) < MIN_POINTS:
-        check.fail("curve.slip_speed_m_s", f"needs at least {MIN_POINTS} points, got "
-                                           f"{len(speeds)}", "curve", "slip_speed_m_s")
+        doc.fail(("curve", "slip_speed_m_s"), f"needs at least {MIN_POINTS} points, got "
+                                              f"{len(speeds)}")
     if len(mu) != len(speeds):
-        check.fail("curve.mu", f"has {len(mu)} values but curve.slip_speed_m_s has "
-                               f"{len(speeds)}", "curve", "mu")
+        doc.fail(("curve", "mu"), f"has {len(mu)} values but curve.slip_speed_m_s has "
+                                  f"{len(speeds)}")
     return speeds, mu
 
 
@@ -259,26 +211,26 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
         stem: the file stem the id must equal, or None (built in memory).
         path, sha256: recorded on the material; sha256 defaults to that of the canonical TOML.
     """
-    check = _Checker(source, text)
+    check = Document(source, text)
     if not isinstance(doc, Mapping):
-        check.fail(None, "a material must be a TOML table")
+        check.fail((), "a material must be a TOML table")
     if not doc:
-        check.fail(None, "no material in the file (no keys)")
-    check.keys(doc, TOP_REQUIRED, TOP_OPTIONAL, "", None)
-    _check_schema(check, doc)
+        check.fail((), "no material in the file (no keys)")
+    check.keys(doc, (), TOP_SPECS)
+    check.schema(doc, SCHEMA_VERSION)
     material_id = _check_id(check, doc, stem)
-    texts = {key: check.text_field(doc, key) for key in
+    texts = {key: _text_field(check, doc, key) for key in
              ("name", "supplier", "grade", "revision", "source", "test_conditions", "notes")}
     mu_static = None
     if "mu_static" in doc:
-        mu_static = check.mu_value(doc["mu_static"], "mu_static", None, "mu_static")
+        mu_static = _mu_value(check, doc["mu_static"], ("mu_static",))
     speeds, mu = _check_curve(check, doc)
     material = Material(id=material_id, mu_static=mu_static, speed_m_s=speeds, mu=mu,
                         path=path, sha256="", **texts)
     try:
         material.curve()
     except ValueError as exc:  # a last guard: whatever loads must be usable by the physics
-        check.fail("curve", f"not a usable friction curve: {exc}", None, "curve")
+        check.fail(("curve",), f"not a usable friction curve: {exc}")
     if sha256 is None:
         sha256 = hashlib.sha256(material_to_toml(material).encode("utf-8")).hexdigest()
     return replace(material, sha256=sha256)
@@ -287,9 +239,7 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
 def load_material(path: str | Path) -> Material:
     """Load and validate one material file; any fault raises one InputError."""
     path = Path(path)
-    data = read_limited(path)
-    text = decode_text(data, path)
-    doc = parse_toml(text, path)
+    data, text, doc = read_toml(path)
     return material_from_mapping(doc, path, text=text, stem=path.stem, path=path,
                                  sha256=hashlib.sha256(data).hexdigest())
 
@@ -328,7 +278,7 @@ def resolve_materials(patterns: list[str], database: Mapping[str, Material],
     for index, pattern in enumerate(patterns):
         where = f"{field}[{index}]"
         if not isinstance(pattern, str):
-            raise InputError(source, where, f"must be a string, got {_type_name(pattern)}")
+            raise InputError(source, where, f"must be a string, got {type_name(pattern)}")
         chosen.update(_match_pattern(pattern, database, source, where))
     return [chosen[key] for key in sorted(chosen)]
 
@@ -411,16 +361,6 @@ def _pick_column(header: list[str], choice: str | int | None, default: int,
                                    f"{', '.join(repr(n) for n in names)}")
 
 
-def _csv_rows(text: str) -> list[tuple[int, list[str]]]:
-    """(line number, cells) of each non-blank, non-comment CSV line."""
-    rows = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        rows.append((number, next(csv.reader(io.StringIO(line)))))
-    return rows
-
-
 def _csv_number(cells: list[str], column: int, source: Path, line: int, what: str) -> float:
     if column >= len(cells) or not cells[column].strip():
         raise InputError(source, what, "missing value", line=line)
@@ -441,7 +381,7 @@ def _is_number(cell: str) -> bool:
 
 def _read_csv_points(csv_path: Path, speed_column, mu_column):
     """Speeds [m/s], mu [-] and the CSV line of each point."""
-    rows = _csv_rows(decode_text(read_limited(csv_path), csv_path))
+    rows = read_csv_rows(csv_path)
     if not rows:
         raise InputError(csv_path, None, "no header row")
     header_line, header = rows[0]

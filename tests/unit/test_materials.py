@@ -11,7 +11,8 @@ import pytest
 import tomli_w
 
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (MAX_FILE_BYTES, MU_MAX, MU_MIN, Material, import_csv,
+from clutch_judder.inputs.files import MAX_FILE_BYTES
+from clutch_judder.materials import (MU_MAX, MU_MIN, Material, import_csv,
                                      index_by_id, load_database, load_material,
                                      material_to_toml, resolve_materials, write_material)
 
