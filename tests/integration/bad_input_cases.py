@@ -257,7 +257,7 @@ def _vehicle_value(key: str, value) -> Callable[[dict], None]:
 
 
 VEHICLE_CASES = [
-    _vehicle("missing-table", lambda d: _drop(d, "engine"), "engine", "missing table"),
+    _vehicle("missing-table", lambda d: _drop(d, "engine"), "engine", "missing required table"),
     _vehicle("missing-key", lambda d: _drop(d, "inertia.hub"), "inertia.hub", "missing entry"),
     _vehicle("misspelt-key", lambda d: _rename(d, "inertia.flywheel", "flywhel"),
              "inertia.flywhel", "did you mean 'flywheel'"),

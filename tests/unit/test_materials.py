@@ -139,7 +139,7 @@ def test_missing_top_level_key(tmp_path, key):
     doc = valid_doc()
     del doc[key]
     path = write_doc(tmp_path, doc)
-    assert_names(load_error(path), path, key, "missing required key")
+    assert_names(load_error(path), path, key, "missing required")
 
 
 @pytest.mark.parametrize("key", ["slip_speed_unit", "mu_unit", "slip_speed_m_s", "mu"])

@@ -154,9 +154,9 @@ def test_override_of_an_unknown_key_suggests_the_closest():
 
 
 @pytest.mark.parametrize("value, fragment", [
-    ("3.89", "must be a number, got str"), (True, "must be a number, got bool"),
-    ([3.89, 4.0], "must be a number, got list"), (math.nan, "must be finite"),
-    (math.inf, "must be finite"), ({"value": 3.0}, "must be a number, got dict")])
+    ("3.89", "must be a number, got a string"), (True, "must be a number, got a boolean"),
+    ([3.89, 4.0], "must be a number, got an array"), (math.nan, "must be finite"),
+    (math.inf, "must be finite"), ({"value": 3.0}, "must be a number, got a table")])
 def test_override_with_a_bad_value(value, fragment):
     expect_error(reference_vehicle_path(), "overrides.driveline.gear_ratio", fragment,
                  overrides={"driveline.gear_ratio": value})
@@ -177,7 +177,7 @@ def test_override_that_breaks_the_physics_names_the_key():
 def test_missing_table(tmp_path):
     doc = reference_doc()
     del doc["engine"]
-    expect_error(write_doc(tmp_path, doc), "engine", "missing table")
+    expect_error(write_doc(tmp_path, doc), "engine", "missing required table")
 
 
 def test_section_that_is_not_a_table(tmp_path):
@@ -214,7 +214,7 @@ def test_unknown_table_suggests_the_closest(tmp_path):
 def test_unknown_field_of_an_entry(tmp_path):
     doc = reference_doc()
     doc["inertia"]["hub"]["uint"] = "kg m^2"
-    expect_error(write_doc(tmp_path, doc), "inertia.hub", "unknown field 'uint'")
+    expect_error(write_doc(tmp_path, doc), "inertia.hub.uint", "unknown key 'uint'")
 
 
 @pytest.mark.parametrize("unit", ["N m/rad", "Nm/deg", "", 150])
@@ -266,8 +266,8 @@ def test_name_must_be_text(tmp_path):
 # --------------------------------------------------------------------------- values
 
 @pytest.mark.parametrize("value, fragment", [
-    (True, "must be a number, got bool"), ("2900", "must be a number, got str"),
-    ([2900.0], "must be a number, got list"), (None, "must be a number, got NoneType")])
+    (True, "must be a number, got a boolean"), ("2900", "must be a number, got a string"),
+    ([2900.0], "must be a number, got an array"), (None, "must be a number, got nothing")])
 def test_value_of_the_wrong_type(tmp_path, value, fragment):
     doc = reference_doc()
     if value is None:
@@ -363,7 +363,7 @@ def test_table_needs_two_numbers(tmp_path, value):
 def test_table_with_a_string_point(tmp_path):
     doc = with_value("actuation.cushion_force", [0.0, "120"] + [0.0] * 6)
     expect_error(write_doc(tmp_path, doc), "actuation.cushion_force.value[1]",
-                 "must be a number, got str")
+                 "must be a number, got a string")
 
 
 def test_table_length_mismatch(tmp_path):
@@ -482,3 +482,38 @@ def test_implausible_magnitude_inside_a_table(tmp_path):
 def test_engine_whose_friction_exceeds_its_full_load_torque(tmp_path):
     expect_error(write_doc(tmp_path, with_value("engine.friction_torque_idle", 500.0)),
                  "engine.friction_torque_idle", "could not run")
+
+
+# --------------------------------------------------------------------------- line numbers
+
+def _edited_reference(tmp_path, key: str, old: str, new: str):
+    """The reference file with ``old`` replaced by ``new`` on the line of ``key = {...}``,
+    and that line's number (found by scanning the text, independently of the loader)."""
+    lines = REFERENCE_TEXT.splitlines()
+    section, name = key.split(".")
+    start = lines.index(f"[{section}]")
+    index = next(i for i in range(start, len(lines)) if lines[i].startswith(f"{name} ="))
+    assert old in lines[index]
+    lines[index] = lines[index].replace(old, new, 1)
+    path = tmp_path / "edited.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path, index + 1
+
+
+@pytest.mark.parametrize("key, old, new, field, fragment", [
+    ("inertia.flywheel", "0.25", "-0.25", "inertia.flywheel", "must be positive"),
+    ("lining.inner_radius", "0.095", "0.2", "lining.inner_radius", "outer_radius"),
+    ("vehicle.mass", "2900.0", '"2900"', "vehicle.mass.value", "must be a number"),
+    ("inertia.flywheel", "flywheel =", "flywhel =", "inertia.flywhel", "did you mean"),
+    ("vehicle.mass", 'unit = "kg"', 'unit = "g"', "vehicle.mass.unit", "must be 'kg'")])
+def test_vehicle_errors_name_the_line_of_the_key(tmp_path, key, old, new, field, fragment):
+    path, line = _edited_reference(tmp_path, key, old, new)
+    exc = expect_error(path, field, fragment, line=line)
+    assert str(exc).startswith(f"{path}:{line}: {field}: ")
+
+
+def test_a_bad_override_names_no_line_of_the_file():
+    """The overridden value is not the one written at the key's line."""
+    exc = expect_error(reference_vehicle_path(), "driveline.gear_ratio", "must be positive",
+                       overrides={"driveline.gear_ratio": -3.89})
+    assert exc.line is None

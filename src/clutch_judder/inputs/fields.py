@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from clutch_judder.errors import InputError
-from clutch_judder.inputs.locate import FieldPath, locate_line, render_field
+from clutch_judder.inputs.locate import FieldPath, locate_line, parse_field, render_field
 
+MAX_LISTED = 12  # known keys listed when no close match exists
 KINDS = ("text", "number", "integer", "boolean", "table", "array", "any")
 
 
@@ -52,6 +53,8 @@ def optional(name: str, kind: str = "any", **kwargs) -> Spec:
 
 def type_name(value: Any) -> str:
     """A parsed TOML value's type as a user would say it: ``a string``, ``an array``."""
+    if value is None:
+        return "nothing"
     for kind, name in ((bool, "a boolean"), (int, "an integer"), (float, "a float"),
                        (str, "a string"), (list, "an array"), (dict, "a table")):
         if isinstance(value, kind):
@@ -64,8 +67,16 @@ def unknown_key_reason(key: str, known: Iterable[str], what: str = "key",
     """``unknown key 'x'; did you mean 'y'?`` -- or the list of what is known."""
     known = list(known)
     close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
-    hint = f"did you mean {close[0]!r}?" if close else f"{listing}: {', '.join(known)}"
+    shown = ", ".join(known[:MAX_LISTED]) + (", ..." if len(known) > MAX_LISTED else "")
+    hint = f"did you mean {close[0]!r}?" if close else f"{listing}: {shown}"
     return f"unknown {what} {key!r}; {hint}"
+
+
+def child(where: FieldPath | str, part: str | int) -> FieldPath | str:
+    """The field ``part`` below ``where`` (parts, or dotted text such as ``overrides.x``)."""
+    if isinstance(where, tuple):
+        return where + (part,)
+    return f"{where}[{part}]" if isinstance(part, int) else f"{where}.{part}"
 
 
 def range_reason(value: float, spec: Spec) -> str | None:
@@ -95,8 +106,10 @@ class Document:
 
     def error(self, where: FieldPath | str, reason: str, line: int | None = None
               ) -> InputError:
-        """An InputError on field ``where`` (parts, or an already rendered name)."""
+        """An InputError on field ``where`` (parts, or a dotted name shown as written)."""
         if isinstance(where, str):
+            if line is None:
+                line = locate_line(self.text, parse_field(where))
             return InputError(self.source, where or None, reason, line=line)
         if line is None:
             line = locate_line(self.text, where)
@@ -121,7 +134,8 @@ class Document:
                 self.fail(where + (key,), unknown_key_reason(key, names))
         for spec in specs:
             if spec.required and spec.name not in table:
-                self.fail(where + (spec.name,), "missing required key",)
+                what = "table" if spec.kind == "table" else "key"
+                self.fail(where + (spec.name,), f"missing required {what}")
         return table
 
     def value(self, table: Mapping, where: FieldPath, spec: Spec, default: Any = None) -> Any:
@@ -187,5 +201,5 @@ class Document:
 
     def numbers(self, value: Any, where: FieldPath) -> tuple[float, ...]:
         """An array of finite numbers."""
-        return tuple(self.number(item, where + (i,))
+        return tuple(self.number(item, child(where, i))
                      for i, item in enumerate(self.array(value, where)))

@@ -33,6 +33,15 @@ def render_field(parts: FieldPath) -> str:
     return out
 
 
+_FIELD_PART = re.compile(r"\[(\d+)\]|([^.\[\]]+)")
+
+
+def parse_field(text: str) -> FieldPath:
+    """``"criteria[2].limit"`` -> ``("criteria", 2, "limit")`` (the inverse of render_field
+    for bare keys; used to locate fields that were written as dotted text)."""
+    return tuple(int(index) if index else key for index, key in _FIELD_PART.findall(text))
+
+
 def split_key(text: str) -> tuple[str, ...]:
     """Split a TOML dotted key (bare or quoted parts) into its parts."""
     parts = re.findall(_KEY_PART, text)

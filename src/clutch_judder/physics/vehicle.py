@@ -8,16 +8,16 @@ whose values are in the file's unit for that key.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
 from clutch_judder.errors import InputError
-from clutch_judder.textfile import read_toml
+from clutch_judder.inputs.fields import Document, Spec, optional, unknown_key_reason
+from clutch_judder.inputs.files import read_toml
 
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
 # 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
@@ -118,98 +118,90 @@ def load_vehicle(source: str | Path = "reference", overrides: dict | None = None
     overrides raises one ``InputError`` naming the file, the field and the reason.
     """
     path = reference_vehicle_path() if str(source) == "reference" else Path(source)
-    raw_bytes, _text, doc = read_toml(path)
-    entries = _entries(path, doc)
+    raw_bytes, text, parsed = read_toml(path)
+    doc = Document(path, text)
+    entries = _entries(doc, parsed)
     applied = []
     for key, value in sorted((overrides or {}).items(), key=lambda item: str(item[0])):
         canonical = _OVERRIDE_ALIASES.get(key, key)
         if canonical not in entries:
-            raise InputError(path, f"overrides.{key}", _unknown_key_reason(str(canonical),
+            raise InputError(path, f"overrides.{key}", unknown_key_reason(str(canonical),
                                                                           entries))
-        entries[canonical] = (_check_value(path, f"overrides.{key}", canonical, value),
+        entries[canonical] = (_check_value(Document(path), f"overrides.{key}", canonical, value),
                               entries[canonical][1], f"override ({key} = {value!r})")
         applied.append((canonical, value))
-    si = {k: _to_si(path, k, v, u) for k, (v, u, _s) in entries.items()}
-    _check_physics(path, si, {k: (v, u) for k, (v, u, _s) in entries.items()})
+    si = _checked_si(doc, entries, {key for key, _value in applied})
     digest = hashlib.sha256(raw_bytes + repr(applied).encode()).hexdigest()
-    return Vehicle(name=doc.get("name", path.stem), si=si,
+    return Vehicle(name=parsed.get("name", path.stem), si=si,
                    sources={k: s for k, (_v, _u, s) in entries.items()},
                    path=str(path), sha256=digest, overrides=tuple(applied))
 
 
-def _entries(path: Path, doc: dict) -> dict:
-    """Check the document against SCHEMA; return {key: (value, unit, source)}."""
-    schema = doc.get("schema")
-    if isinstance(schema, bool) or schema != 1:
-        raise InputError(path, "schema", f"must be the integer 1, got {schema!r}"[:120])
-    if not isinstance(doc.get("name", ""), str):
-        raise InputError(path, "name", "must be a string")
-    for section in doc:
-        if section not in SCHEMA and section not in ("schema", "name"):
-            raise InputError(path, section, _unknown_key_reason(section, SCHEMA))
-    out = {}
-    for section, keys in SCHEMA.items():
-        table = doc.get(section)
-        if table is None:
-            raise InputError(path, section, "missing table")
-        if not isinstance(table, dict):
-            raise InputError(path, section, f"must be a table, got {type(table).__name__}")
-        for name in table:
-            if name not in keys:
-                raise InputError(path, f"{section}.{name}", _unknown_key_reason(name, keys))
-        for name, unit in keys.items():
-            out[f"{section}.{name}"] = _entry(path, f"{section}.{name}", table.get(name), unit)
-    return out
+ENTRY_SPECS = (Spec("value", description="the number (or list of numbers) in `unit`"),
+               Spec("unit", "text", description="must be the unit SCHEMA expects"),
+               Spec("source", description="where the value comes from"),
+               optional("note", "text", description="how a contradiction was resolved"))
+TOP_SPECS = (optional("schema", "integer", description="format version, 1 (checked first)"),
+             optional("name", "text", description="the vehicle's name"),
+             *(Spec(section, "table") for section in SCHEMA))
 
 
-def _entry(path: Path, key: str, entry, unit: str) -> tuple:
-    """(value, unit, source) of one ``{ value, unit, source, note? }`` entry."""
-    if not isinstance(entry, dict):
-        raise InputError(path, key, "missing entry { value, unit, source }")
-    extra = set(entry) - {"value", "unit", "source", "note"}
-    if extra:
-        raise InputError(path, key, f"unknown field {sorted(extra)[0]!r}")
-    if entry.get("unit") != unit:
-        raise InputError(path, f"{key}.unit", f"must be {unit!r}, got {entry.get('unit')!r}"[:160])
-    if not isinstance(entry.get("source"), str) or not entry["source"].strip():
-        raise InputError(path, f"{key}.source", "every value needs a source")
-    if "note" in entry and not isinstance(entry["note"], str):
-        raise InputError(path, f"{key}.note", "must be a string")
-    return _check_value(path, f"{key}.value", key, entry.get("value")), unit, entry["source"]
-
-
-def _check_value(path: Path, field_name: str, key: str, value):
-    if key in TABLE_KEYS:
-        if not isinstance(value, list) or len(value) < 2:
-            raise InputError(path, field_name, "must be a list of at least two numbers")
-        return tuple(_number(path, f"{field_name}[{i}]", v) for i, v in enumerate(value))
-    return _number(path, field_name, value)
-
-
-def _number(path: Path, field_name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(path, field_name, f"must be a number, got {type(value).__name__}")
+def _checked_si(doc: Document, entries: dict, overridden: set) -> dict:
+    """The SI values of the entries, checked; a fault in an overridden value names no line
+    (the value is not the one at that line of the file)."""
     try:
-        number = float(value)
-    except OverflowError:
-        number = math.inf
-    if not math.isfinite(number):
-        raise InputError(path, field_name, f"must be finite, got {value!r}"[:120])
-    return number
-
-
-def _to_si(path: Path, key: str, value, unit: str):
-    factor = UNIT_TO_SI[unit]
-    si = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
-    if not all(map(math.isfinite, si if isinstance(si, tuple) else (si,))):
-        raise InputError(path, key, f"too large: overflows when converted from {unit!r} to SI")
+        si = {k: _to_si(doc, k, v, u) for k, (v, u, _s) in entries.items()}
+        _check_physics(doc, si, {k: (v, u) for k, (v, u, _s) in entries.items()})
+    except InputError as exc:
+        if exc.field in overridden:
+            raise InputError(exc.source, exc.field, exc.reason) from None
+        raise
     return si
 
 
-def _unknown_key_reason(name: str, known) -> str:
-    close = difflib.get_close_matches(name, list(known), n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    return f"unknown key {name!r}{hint}"
+def _entries(doc: Document, parsed: dict) -> dict:
+    """Check the document against SCHEMA; return {key: (value, unit, source)}."""
+    doc.keys(parsed, (), TOP_SPECS)
+    doc.schema(parsed, 1)
+    doc.value(parsed, (), TOP_SPECS[1])
+    out = {}
+    for section, keys in SCHEMA.items():
+        table = doc.table(parsed[section], (section,))
+        doc.keys(table, (section,), [optional(name, unit=unit) for name, unit in keys.items()])
+        for name, unit in keys.items():
+            out[f"{section}.{name}"] = _entry(doc, (section, name), table.get(name), unit)
+    return out
+
+
+def _entry(doc: Document, where: tuple, entry, unit: str) -> tuple:
+    """(value, unit, source) of one ``{ value, unit, source, note? }`` entry."""
+    if not isinstance(entry, dict):
+        doc.fail(where, "missing entry { value, unit, source }")
+    doc.keys(entry, where, [replace(spec, required=False) for spec in ENTRY_SPECS])
+    if entry.get("unit") != unit:
+        doc.fail(where + ("unit",), f"must be {unit!r}, got {entry.get('unit')!r}"[:160])
+    if not isinstance(entry.get("source"), str) or not entry["source"].strip():
+        doc.fail(where + ("source",), "every value needs a source")
+    doc.value(entry, where, ENTRY_SPECS[3])
+    key = ".".join(where)
+    return _check_value(doc, where + ("value",), key, entry.get("value")), unit, entry["source"]
+
+
+def _check_value(doc: Document, where: tuple | str, key: str, value):
+    """A scalar, or for a table key a list of at least two numbers, in the file's unit."""
+    if key in TABLE_KEYS:
+        if not isinstance(value, list) or len(value) < 2:
+            doc.fail(where, "must be a list of at least two numbers")
+        return doc.numbers(value, where)
+    return doc.number(value, where)
+
+
+def _to_si(doc: Document, key: str, value, unit: str):
+    factor = UNIT_TO_SI[unit]
+    si = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+    if not all(map(math.isfinite, si if isinstance(si, tuple) else (si,))):
+        raise doc.error(key, f"too large: overflows when converted from {unit!r} to SI")
+    return si
 
 
 # Every scalar must be positive except these: zero is a physical value for them...
@@ -230,44 +222,44 @@ RANGES = (("damping.modal_damping_ratio", 0.0, 1.0, False),
           ("actuation.strap_torque_sign", -1.0, 1.0, True))
 
 
-def _check_physics(path: Path, si: dict, given: dict) -> None:
+def _check_physics(doc: Document, si: dict, given: dict) -> None:
     """Reject a vehicle the model cannot build or integrate (``given``: file value, unit)."""
-    _check_magnitudes(path, si)
+    _check_magnitudes(doc, si)
     for key, value in si.items():
         if isinstance(value, tuple) or key in ANY_SIGN:
             continue
         shown = f"{given[key][0]:g} {given[key][1]}".rstrip(" -")
         if key in NON_NEGATIVE and value < 0:
-            raise InputError(path, key, f"must not be negative, got {shown}")
+            raise doc.error(key, f"must not be negative, got {shown}")
         if key not in NON_NEGATIVE and value <= 0:
-            raise InputError(path, key, f"must be positive, got {shown}")
+            raise doc.error(key, f"must be positive, got {shown}")
     for key in INTEGER_KEYS:
         if si[key] != int(si[key]):
-            raise InputError(path, key, f"must be a whole number, got {si[key]:g}")
+            raise doc.error(key, f"must be a whole number, got {si[key]:g}")
     for key, low, high, inclusive in RANGES:
         if not low <= si[key] <= high or (si[key] == high and not inclusive):
             bracket = "]" if inclusive else ")"
-            raise InputError(path, key, f"must lie in [{low:g}, {high:g}{bracket} (SI), "
+            raise doc.error(key, f"must lie in [{low:g}, {high:g}{bracket} (SI), "
                                         f"got {si[key]:g}")
-    _check_relations(path, si)
-    _check_tables(path, si)
+    _check_relations(doc, si)
+    _check_tables(doc, si)
 
 
-def _check_magnitudes(path: Path, si: dict) -> None:
+def _check_magnitudes(doc: Document, si: dict) -> None:
     for key, value in si.items():
         for index, number in enumerate(value if isinstance(value, tuple) else (value,)):
             if number and not MIN_MAGNITUDE_SI <= abs(number) <= MAX_MAGNITUDE_SI:
                 where = f"{key}[{index}]" if isinstance(value, tuple) else key
-                raise InputError(path, where, f"{number:g} (SI) is outside the plausible "
+                raise doc.error(where, f"{number:g} (SI) is outside the plausible "
                                               f"magnitude [{MIN_MAGNITUDE_SI:g}, "
                                               f"{MAX_MAGNITUDE_SI:g}]: a unit or exponent slip?")
 
 
-def _check_relations(path: Path, si: dict) -> None:
+def _check_relations(doc: Document, si: dict) -> None:
     if si["lining.inner_radius"] >= si["lining.outer_radius"]:
-        raise InputError(path, "lining.inner_radius", "must be smaller than outer_radius")
+        raise doc.error("lining.inner_radius", "must be smaller than outer_radius")
     if si["engine.max_governed_speed"] <= si["engine.idle_speed"]:
-        raise InputError(path, "engine.max_governed_speed", "must exceed idle_speed")
+        raise doc.error("engine.max_governed_speed", "must exceed idle_speed")
     idle_friction_nm = (si["engine.friction_torque_idle"]
                         + si["engine.friction_torque_slope"] * si["engine.idle_speed"])
     # A full-load curve of zeros is an engine that gives no torque at all (a rig with the
@@ -275,33 +267,33 @@ def _check_relations(path: Path, si: dict) -> None:
     # own friction at idle.
     full_load_nm = max(si["engine.full_load_torque"])
     if full_load_nm > 0.0 and idle_friction_nm >= full_load_nm:
-        raise InputError(path, "engine.friction_torque_idle",
+        raise doc.error("engine.friction_torque_idle",
                          f"friction at idle ({idle_friction_nm:g} N m) is not below the largest "
                          "full-load torque: the engine could not run")
     if si["actuation.diaphragm_installed_deflection"] >= si["actuation.diaphragm_cone_height"]:
-        raise InputError(path, "actuation.diaphragm_installed_deflection",
+        raise doc.error("actuation.diaphragm_installed_deflection",
                          "must be smaller than diaphragm_cone_height (the spring would be "
                          "installed past flat)")
 
 
-def _check_tables(path: Path, si: dict) -> None:
+def _check_tables(doc: Document, si: dict) -> None:
     for x_key, y_key in (("actuation.cushion_compression", "actuation.cushion_force"),
                          ("engine.full_load_speed", "engine.full_load_torque")):
         x, y = si[x_key], si[y_key]
         if len(x) != len(y):
-            raise InputError(path, y_key, f"has {len(y)} points but {x_key} has {len(x)}")
+            raise doc.error(y_key, f"has {len(y)} points but {x_key} has {len(x)}")
         if x[0] < 0.0:
-            raise InputError(path, x_key, "must not start below zero")
+            raise doc.error(x_key, "must not start below zero")
         if any(b - a <= MIN_TABLE_STEP * max(abs(a), abs(b), 1.0) for a, b in zip(x, x[1:])):
-            raise InputError(path, x_key, "must be strictly increasing")
+            raise doc.error(x_key, "must be strictly increasing")
         if any(v < 0.0 for v in y):
-            raise InputError(path, y_key, "must not be negative")
+            raise doc.error(y_key, "must not be negative")
     force = si["actuation.cushion_force"]
     if force[0] != 0.0 or si["actuation.cushion_compression"][0] != 0.0:
-        raise InputError(path, "actuation.cushion_force", "must start at (0 mm, 0 N)")
+        raise doc.error("actuation.cushion_force", "must start at (0 mm, 0 N)")
     if any(b <= a for a, b in zip(force, force[1:])):
-        raise InputError(path, "actuation.cushion_force", "must be strictly increasing (a "
+        raise doc.error("actuation.cushion_force", "must be strictly increasing (a "
                                                           "cushion spring stiffens as it closes)")
     if si["actuation.clamp_load_nominal"] >= force[-1]:
-        raise InputError(path, "actuation.clamp_load_nominal",
+        raise doc.error("actuation.clamp_load_nominal",
                          "exceeds the cushion curve's last force: the cushion would be solid")
