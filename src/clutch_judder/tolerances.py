@@ -8,12 +8,8 @@ always travel together.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
-
-from clutch_judder import archive
-from clutch_judder.policyfields import _Ctx, _check_keys, _column, _number
-
-REGRESSION_KEYS = ("rel", "exact", "not_compared", "abs_floor")
+from clutch_judder.inputs.fields import Document, Spec, optional
+from clutch_judder.policyfields import column_list, results_column
 
 
 @dataclass(frozen=True)
@@ -31,38 +27,32 @@ class RegressionTolerances:
 
 
 
-def _column_list(ctx: _Ctx, value: Any, where: str, key: str) -> tuple[str, ...]:
-    if not isinstance(value, list):
-        raise ctx.error(where, "expected an array of results column names", key)
-    for i, item in enumerate(value):
-        if item not in archive.RESULT_COLUMNS:
-            raise ctx.error(f"{where}[{i}]", f"{item!r} is not a results column", key)
-    return tuple(value)
+REGRESSION_SPECS = (
+    Spec("rel", "number", low=0.0, description="relative tolerance of a score [-]"),
+    optional("exact", "array", description="columns compared exactly"),
+    optional("not_compared", "array", description="columns not compared (wall time)"),
+    optional("abs_floor", "table", description="column = absolute tolerance floor"),
+)
 
 
-def parse_regression(ctx: _Ctx, doc: dict) -> RegressionTolerances:
-    table = _check_keys(ctx, doc.get("regression"), "regression", REGRESSION_KEYS[:1],
-                        REGRESSION_KEYS[1:])
-    rel = _number(ctx, table["rel"], "regression.rel", "rel")
-    if rel < 0.0:
-        raise ctx.error("regression.rel", "must be >= 0", "rel")
-    exact = _column_list(ctx, table.get("exact", []), "regression.exact", "exact")
-    skipped = _column_list(ctx, table.get("not_compared", []), "regression.not_compared",
-                           "not_compared")
-    floors = table.get("abs_floor", {})
-    if not isinstance(floors, dict):
-        raise ctx.error("regression.abs_floor", "expected a table of column = floor")
+def parse_regression(doc: Document, policy: dict) -> RegressionTolerances:
+    """The ``[regression]`` section of a policy file, checked."""
+    where = ("regression",)
+    table = doc.keys(policy.get("regression"), where, REGRESSION_SPECS)
+    rel = doc.value(table, where, REGRESSION_SPECS[0])
+    exact = column_list(doc, table.get("exact", []), where + ("exact",))
+    skipped = column_list(doc, table.get("not_compared", []), where + ("not_compared",))
+    floors = doc.value(table, where, REGRESSION_SPECS[3], default={})
     both = set(exact) & set(skipped)
     if both:
-        raise ctx.error("regression.not_compared", f"{sorted(both)} also listed in exact",
-                        "not_compared")
+        doc.fail(where + ("not_compared",), f"{sorted(both)} also listed in exact")
     checked = {}
     for key, value in floors.items():
-        where = f"regression.abs_floor.{key}"
-        _column(ctx, key, where, key, None)
+        at = where + ("abs_floor", key)
+        results_column(doc, key, at)
         if key in exact or key in skipped:
-            raise ctx.error(where, "column is also listed in exact / not_compared", key)
-        checked[key] = _number(ctx, value, where, key)
+            doc.fail(at, "column is also listed in exact / not_compared")
+        checked[key] = doc.number(value, at)
         if checked[key] < 0.0:
-            raise ctx.error(where, "must be >= 0", key)
+            doc.fail(at, f"must not be negative, got {checked[key]:g}")
     return RegressionTolerances(rel, exact, skipped, checked)

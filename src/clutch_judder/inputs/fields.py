@@ -23,7 +23,7 @@ from clutch_judder.errors import InputError
 from clutch_judder.inputs.locate import FieldPath, locate_line, parse_field, render_field
 
 MAX_LISTED = 12  # known keys listed when no close match exists
-KINDS = ("text", "number", "integer", "boolean", "table", "array", "any")
+KINDS = ("text", "nonempty", "number", "integer", "boolean", "table", "array", "any")
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ class Document:
             return default
         at = where + (spec.name,)
         value = table[spec.name]
-        checker = {"text": self.text_value, "number": self.number, "integer": self.integer,
+        checker = {"text": self.text_value, "nonempty": self.nonempty_text, "number": self.number, "integer": self.integer,
                    "boolean": self.boolean, "table": self.table, "array": self.array}
         if spec.kind in checker:
             value = checker[spec.kind](value, at)
@@ -154,10 +154,17 @@ class Document:
                 self.fail(at, reason)
         return value
 
-    def text_value(self, value: Any, where: FieldPath) -> str:
+    def text_value(self, value: Any, where: FieldPath, nonempty: bool = False) -> str:
+        """A string; with ``nonempty``, one that holds more than white space."""
         if not isinstance(value, str):
-            self.fail(where, f"must be a string, got {type_name(value)}")
+            self.fail(where, f"must be {'a non-empty' if nonempty else 'a'} string, got "
+                             f"{type_name(value)}")
+        if nonempty and not value.strip():
+            self.fail(where, "must be a non-empty string")
         return value
+
+    def nonempty_text(self, value: Any, where: FieldPath) -> str:
+        return self.text_value(value, where, nonempty=True)
 
     def number(self, value: Any, where: FieldPath) -> float:
         """A finite float; integers are accepted, booleans are not."""

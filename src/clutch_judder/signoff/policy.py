@@ -16,20 +16,39 @@ from typing import Any
 from clutch_judder.campaigns import Campaign
 from clutch_judder.errors import InputError
 from clutch_judder.materials import ID_PATTERN
-from clutch_judder.policyfields import _Ctx, _check_keys, _column, _number, _text
-from clutch_judder.textfile import read_toml
+from clutch_judder.inputs.fields import Document, Spec, optional
+from clutch_judder.inputs.files import read_toml
+from clutch_judder.policyfields import results_column
 from clutch_judder.tolerances import RegressionTolerances, parse_regression
 
 POLICY_SCHEMA = 1
 DEFAULT_POLICY = "signoff.toml"
 BOUNDS = ("min", "max")
 
-TOP_REQUIRED = ("schema", "policy", "criteria", "extrapolation")
-TOP_OPTIONAL = ("regression",)
-POLICY_KEYS = ("name", "version", "description")
-CRITERION_REQUIRED = ("id", "title", "column", "bound", "threshold", "unit", "basis")
-CRITERION_OPTIONAL = ("subtract", "reference", "floor", "drivers", "per_driver")
-EXTRAPOLATION_KEYS = ("max_beyond_table_m_s", "basis")
+TOP_SPECS = (Spec("schema", "integer", description=f"format version, {POLICY_SCHEMA}"),
+             Spec("policy", "table"), Spec("criteria", description="[[criteria]] blocks"),
+             Spec("extrapolation", "table"), optional("regression", "table"))
+POLICY_SPECS = (Spec("name", "nonempty"), Spec("version", "nonempty"),
+                Spec("description", "nonempty"))
+CRITERION_SPECS = (
+    Spec("id", "nonempty", description="criterion id, [a-z0-9][a-z0-9._-]*"),
+    Spec("title", "nonempty"),
+    Spec("column", description="numeric results column measured"),
+    Spec("bound", description='"min" or "max"'),
+    Spec("threshold", "number", description="the limit, in `unit`"),
+    Spec("unit", "nonempty", description="unit of the measure"),
+    Spec("basis", "nonempty", description="the physical basis of the threshold"),
+    optional("subtract", description="a column subtracted from `column`"),
+    optional("reference", "nonempty", description="material id the measure is divided by"),
+    optional("floor", "number", description="values of `column` at or below it are exempt"),
+    optional("drivers", description="drivers the criterion applies to (default all)"),
+    optional("per_driver", "boolean", description="one verdict per driver"),
+)
+EXTRAPOLATION_SPECS = (
+    Spec("max_beyond_table_m_s", "number", unit="m/s", low=0.0,
+         description="how far a reached slip may lie outside the mu-v table"),
+    Spec("basis", "nonempty", description="why that distance is acceptable"),
+)
 
 
 @dataclass(frozen=True)
@@ -91,130 +110,106 @@ def default_policy_path() -> Path:
 
 
 
-def _parse_criterion(ctx: _Ctx, index: int, table: Any) -> Criterion:
-    where = f"criteria[{index}]"
-    _check_keys(ctx, table, where, CRITERION_REQUIRED, CRITERION_OPTIONAL, index)
-    f = lambda key: f"{where}.{key}"  # noqa: E731
-    cid = _text(ctx, table["id"], f("id"), "id", index)
+def _parse_criterion(doc: Document, index: int, table: Any) -> Criterion:
+    where = ("criteria", index)
+    doc.keys(table, where, CRITERION_SPECS)
+    at = lambda key: where + (key,)  # noqa: E731
+    cid = doc.nonempty_text(table["id"], at("id"))
     if not ID_PATTERN.fullmatch(cid):
-        raise ctx.error(f("id"), f"{cid!r} is not a valid id ([a-z0-9][a-z0-9._-]*)", "id", index)
+        doc.fail(at("id"), f"{cid!r} is not a valid id ([a-z0-9][a-z0-9._-]*)")
     bound = table["bound"]
     if bound not in BOUNDS:
-        raise ctx.error(f("bound"), f"must be \"min\" or \"max\", got {bound!r}", "bound", index)
+        doc.fail(at("bound"), f"must be \"min\" or \"max\", got {bound!r}")
+    values = {spec.name: doc.value(table, where, spec) for spec in CRITERION_SPECS
+              if spec.kind != "any"}
     crit = Criterion(
-        id=cid, title=_text(ctx, table["title"], f("title"), "title", index),
-        column=_column(ctx, table["column"], f("column"), "column", index), bound=bound,
-        threshold=_number(ctx, table["threshold"], f("threshold"), "threshold", index),
-        unit=_text(ctx, table["unit"], f("unit"), "unit", index),
-        basis=_text(ctx, table["basis"], f("basis"), "basis", index),
-        subtract=(_column(ctx, table["subtract"], f("subtract"), "subtract", index)
+        bound=bound, column=results_column(doc, table["column"], at("column")),
+        subtract=(results_column(doc, table["subtract"], at("subtract"))
                   if "subtract" in table else None),
-        reference=(_text(ctx, table["reference"], f("reference"), "reference", index)
-                   if "reference" in table else None),
-        floor=(_number(ctx, table["floor"], f("floor"), "floor", index)
-               if "floor" in table else None),
-        drivers=_drivers(ctx, table, f("drivers"), index),
-        per_driver=_flag(ctx, table.get("per_driver", False), f("per_driver"), index))
-    _check_criterion(ctx, crit, where, index)
+        drivers=_drivers(doc, table, at("drivers")),
+        per_driver=values["per_driver"] or False,
+        **{k: v for k, v in values.items() if k not in ("per_driver",)})
+    _check_criterion(doc, crit, where)
     return crit
 
 
-def _drivers(ctx: _Ctx, table: dict, where: str, index: int) -> tuple[str, ...] | None:
+def _drivers(doc: Document, table: dict, where: tuple) -> tuple[str, ...] | None:
     if "drivers" not in table:
         return None
     value = table["drivers"]
     if not isinstance(value, list) or not value or \
             not all(isinstance(v, str) and v for v in value):
-        raise ctx.error(where, "expected a non-empty array of driver names", "drivers", index)
+        doc.fail(where, "must be a non-empty array of driver names")
     return tuple(dict.fromkeys(value))
 
 
-def _flag(ctx: _Ctx, value: Any, where: str, index: int) -> bool:
-    if not isinstance(value, bool):
-        raise ctx.error(where, "expected true or false", "per_driver", index)
-    return value
-
-
-def _check_criterion(ctx: _Ctx, crit: Criterion, where: str, index: int) -> None:
+def _check_criterion(doc: Document, crit: Criterion, where: tuple) -> None:
     """Rules a single criterion must obey to be satisfiable and meaningful."""
     if crit.subtract and crit.reference:
-        raise ctx.error(f"{where}.reference", "cannot be combined with subtract", "reference",
-                        index)
+        doc.fail(where + ("reference",), "cannot be combined with subtract")
     if crit.reference is not None:
         if not ID_PATTERN.fullmatch(crit.reference):
-            raise ctx.error(f"{where}.reference", f"{crit.reference!r} is not a material id",
-                            "reference", index)
+            doc.fail(where + ("reference",), f"{crit.reference!r} is not a material id")
         if crit.bound != "max" or crit.threshold <= 0.0:
-            raise ctx.error(f"{where}.threshold", "a ratio to a reference needs bound = \"max\" "
-                                                  "and a threshold > 0", "threshold", index)
+            doc.fail(where + ("threshold",), "a ratio to a reference needs bound = \"max\" "
+                                             "and a threshold > 0")
     if crit.floor is not None and (crit.reference is None or crit.floor < 0.0):
-        raise ctx.error(f"{where}.floor", "needs a reference and must be >= 0", "floor", index)
+        doc.fail(where + ("floor",), "needs a reference and must be >= 0")
     plain = crit.subtract is None and crit.reference is None
     if plain and crit.column == "damping_ratio" and not -1.0 < crit.threshold < 1.0:
-        raise ctx.error(f"{where}.threshold", f"a damping ratio limit of {crit.threshold:g} "
-                                              "is outside (-1, 1)", "threshold", index)
+        doc.fail(where + ("threshold",), f"a damping ratio limit of {crit.threshold:g} "
+                                         "is outside (-1, 1)")
     if plain and "amplitude" in crit.column and crit.bound == "max" and crit.threshold <= 0.0:
-        raise ctx.error(f"{where}.threshold", "an amplitude is >= 0: a limit <= 0 can never be "
-                                              "met", "threshold", index)
+        doc.fail(where + ("threshold",), "an amplitude is >= 0: a limit <= 0 can never be met")
 
 
-def _check_contradictions(ctx: _Ctx, criteria: list[Criterion]) -> None:
+def _check_contradictions(doc: Document, criteria: list[Criterion]) -> None:
     """Ids are unique; a min and a max on the same measure and drivers must leave a range."""
     for j, b in enumerate(criteria):
         for i, a in enumerate(criteria[:j]):
             if a.id == b.id:
-                raise ctx.error(f"criteria[{j}].id", f"duplicate id {b.id!r} (criteria[{i}])",
-                                "id", j)
+                doc.fail(("criteria", j, "id"), f"duplicate id {b.id!r} (criteria[{i}])")
             same = (a.column, a.subtract, a.reference) == (b.column, b.subtract, b.reference)
             shared = a.drivers is None or b.drivers is None or set(a.drivers) & set(b.drivers)
             if same and shared and a.bound != b.bound:
                 low, high = (a, b) if a.bound == "min" else (b, a)
                 if low.threshold > high.threshold:
-                    raise ctx.error(f"criteria[{j}].threshold",
-                                    f"contradicts criteria[{i}] ({a.id!r}): {a.measure_text()} "
-                                    f"cannot be >= {low.threshold:g} and <= {high.threshold:g}",
-                                    "threshold", j)
+                    doc.fail(("criteria", j, "threshold"),
+                             f"contradicts criteria[{i}] ({a.id!r}): {a.measure_text()} "
+                             f"cannot be >= {low.threshold:g} and <= {high.threshold:g}")
 
 
-def _parse_extrapolation(ctx: _Ctx, doc: dict) -> tuple[float, str]:
-    table = _check_keys(ctx, doc.get("extrapolation"), "extrapolation", EXTRAPOLATION_KEYS)
-    beyond = _number(ctx, table["max_beyond_table_m_s"], "extrapolation.max_beyond_table_m_s",
-                     "max_beyond_table_m_s")
-    if beyond < 0.0:
-        raise ctx.error("extrapolation.max_beyond_table_m_s", "must be >= 0",
-                        "max_beyond_table_m_s")
-    return beyond, _text(ctx, table["basis"], "extrapolation.basis", "basis")
-
+def _parse_extrapolation(doc: Document, policy: dict) -> tuple[float, str]:
+    where = ("extrapolation",)
+    table = doc.keys(policy.get("extrapolation"), where, EXTRAPOLATION_SPECS)
+    return (doc.value(table, where, EXTRAPOLATION_SPECS[0]),
+            doc.value(table, where, EXTRAPOLATION_SPECS[1]))
 
 
 def load_policy(path: str | Path | None = None) -> Policy:
     """Load and validate a sign-off policy file (default: the packaged one).
 
-    Any fault raises one ``InputError`` naming the file, the dotted field and the reason:
-    unknown or missing keys, wrong types, unknown results columns, unsatisfiable or
+    Any fault raises one ``InputError`` naming the file, the dotted field, its line and the
+    reason: unknown or missing keys, wrong types, unknown results columns, unsatisfiable or
     mutually contradicting thresholds, duplicate criterion ids.
     """
     path = Path(path) if path is not None else default_policy_path()
-    data, text, doc = read_toml(path)
-    ctx = _Ctx(path, text)
-    _check_keys(ctx, doc, "", TOP_REQUIRED, TOP_OPTIONAL)
-    if doc["schema"] != POLICY_SCHEMA or isinstance(doc["schema"], bool):
-        raise ctx.error("schema", f"unsupported schema {doc['schema']!r}; this tool reads "
-                                  f"{POLICY_SCHEMA}", "schema")
-    head = _check_keys(ctx, doc["policy"], "policy", POLICY_KEYS)
-    blocks = doc["criteria"]
+    data, text, parsed = read_toml(path)
+    doc = Document(path, text)
+    doc.keys(parsed, (), TOP_SPECS)
+    doc.schema(parsed, POLICY_SCHEMA)
+    head = doc.keys(parsed["policy"], ("policy",), POLICY_SPECS)
+    blocks = parsed["criteria"]
     if not isinstance(blocks, list) or not blocks:
-        raise ctx.error("criteria", "expected one or more [[criteria]] blocks")
-    criteria = [_parse_criterion(ctx, i, block) for i, block in enumerate(blocks)]
-    _check_contradictions(ctx, criteria)
-    beyond, basis = _parse_extrapolation(ctx, doc)
-    regression = (parse_regression(ctx, doc) if "regression" in doc
+        doc.fail(("criteria",), "expected one or more [[criteria]] blocks")
+    criteria = [_parse_criterion(doc, i, block) for i, block in enumerate(blocks)]
+    _check_contradictions(doc, criteria)
+    beyond, basis = _parse_extrapolation(doc, parsed)
+    regression = (parse_regression(doc, parsed) if "regression" in parsed
                   else RegressionTolerances(0.0, (), ()))
-    return Policy(_text(ctx, head["name"], "policy.name", "name"),
-                  _text(ctx, head["version"], "policy.version", "version"),
-                  _text(ctx, head["description"], "policy.description", "description"),
-                  tuple(criteria), beyond, basis, regression, path, text,
-                  hashlib.sha256(data).hexdigest())
+    name, version, description = (doc.value(head, ("policy",), spec) for spec in POLICY_SPECS)
+    return Policy(name, version, description, tuple(criteria), beyond, basis, regression,
+                  path, text, hashlib.sha256(data).hexdigest())
 
 
 def check_policy_against_campaign(policy: Policy, campaign: Campaign) -> None:
