@@ -17,9 +17,7 @@ normal-speed ones).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
-import math
 import re
 import typing
 from dataclasses import dataclass
@@ -29,7 +27,9 @@ from typing import TYPE_CHECKING, Any
 
 from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
-from clutch_judder.textfile import read_toml
+from clutch_judder.inputs.fields import Document, Spec, type_name, unknown_key_reason
+from clutch_judder.inputs.files import read_toml
+from clutch_judder.inputs.locate import locate_line, render_field
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle
 from clutch_judder.scoring import ScoringSettings, Thresholds
@@ -119,137 +119,18 @@ class _Block:
 
 # --------------------------------------------------------------------------- errors
 
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
-_KEY_PART = r'(?:[A-Za-z0-9_-]+|"[^"\\]*"|\'[^\']*\')'
-_HEADER = re.compile(rf"^\s*(\[\[?)\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*\]\]?\s*(?:#.*)?$")
-_KEY_LINE = re.compile(rf"^\s*({_KEY_PART}(?:\s*\.\s*{_KEY_PART})*)\s*=")
-
-
-def _render_field(parts: Field) -> str:
-    """``("drivers", "hasty", "x")`` -> ``drivers.hasty.x``; ints become ``[i]``."""
-    out = ""
-    for part in parts:
-        if isinstance(part, int):
-            out += f"[{part}]"
-            continue
-        key = part if _BARE_KEY.fullmatch(part) else '"' + part.replace('"', '\\"') + '"'
-        out += f".{key}" if out else key
-    return out
-
-
-def _split_key(text: str) -> tuple[str, ...]:
-    """Split a TOML dotted key (bare or quoted parts) into its parts."""
-    parts = re.findall(_KEY_PART, text)
-    return tuple(p[1:-1] if p[:1] in "\"'" else p for p in parts)
-
-
-def _index_sections(text: str) -> dict[Field, tuple[int, dict[Field, int]]]:
-    """Map each table header path to (its line, {key path: line}) -- a best-effort scan."""
-    sections: dict[Field, tuple[int, dict[Field, int]]] = {(): (0, {})}
-    counts: dict[Field, int] = {}
-    current: Field = ()
-    for number, line in enumerate(text.splitlines(), start=1):
-        header = _HEADER.match(line)
-        if header:
-            keys = _split_key(header.group(2))
-            if header.group(1) == "[[":
-                counts[keys] = counts.get(keys, -1) + 1
-                current = keys + (counts[keys],)
-            else:
-                current = keys
-            sections.setdefault(current, (number, {}))
-            continue
-        key = _KEY_LINE.match(line)
-        if key:
-            sections.setdefault(current, (0, {}))[1].setdefault(_split_key(key.group(1)), number)
-    return sections
-
-
-def _locate_line(text: str, parts: Field) -> int | None:
-    """Line of the deepest table header / key that ``parts`` points at, if found."""
-    sections = _index_sections(text)
-    for cut in range(len(parts), -1, -1):
-        section = sections.get(tuple(parts[:cut]))
-        if section is None:
-            continue
-        header_line, keys = section
-        rest = tuple(parts[cut:])
-        for depth in range(len(rest), 0, -1):
-            if rest[:depth] in keys:
-                return keys[rest[:depth]]
-        return header_line or None
-    return None
-
-
-@dataclass(frozen=True)
-class _Context:
-    """The file being read, for error messages."""
-
-    path: Path
-    text: str = ""
-
-    def error(self, parts: Field, reason: str) -> InputError:
-        line = _locate_line(self.text, parts) if parts and self.text else None
-        return InputError(self.path, _render_field(parts) or None, reason, line=line)
-
-
-def _toml_type(value: Any) -> str:
-    """Name of a parsed TOML value's type, as a user would write it."""
-    for kind, name in ((bool, "boolean"), (int, "integer"), (float, "float"),
-                       (str, "string"), (list, "array"), (dict, "table")):
-        if isinstance(value, kind):
-            return name
-    return type(value).__name__  # datetimes
-
-
-def _unknown_key_reason(key: str, allowed: typing.Iterable[str], what: str,
-                        listing: str = "known keys") -> str:
-    """``unknown key 'x'; did you mean 'y'?`` -- or the list of what is allowed."""
-    allowed = sorted(allowed)
-    close = difflib.get_close_matches(key, allowed, n=1)
-    hint = f"did you mean {close[0]!r}?" if close else f"{listing}: {', '.join(allowed)}"
-    return f"unknown {what} {key!r}; {hint}"
-
-
-def _check_keys(ctx: _Context, table: Any, where: Field, allowed: typing.Iterable[str],
+def _check_keys(ctx: Document, table: Any, where: Field, allowed: typing.Iterable[str],
                 required: typing.Iterable[str] = ()) -> dict:
     """Require ``table`` to be a table holding only ``allowed`` keys and all ``required``."""
-    if not isinstance(table, dict):
-        raise ctx.error(where, f"expected a table, got {_toml_type(table)}")
-    allowed = tuple(allowed)
-    for key in table:
-        if key not in allowed:
-            raise ctx.error(where + (key,), _unknown_key_reason(key, allowed, "key"))
-    for key in required:
-        if key not in table:
-            raise ctx.error(where, f"missing required key {key!r}")
-    return table
+    required = tuple(required)
+    return ctx.keys(table, where, [Spec(key, required=key in required) for key in allowed])
 
 
 # --------------------------------------------------------------------------- values
 
-def _number(ctx: _Context, value: Any, where: Field) -> float:
-    """A finite float; ints are accepted, booleans are not."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ctx.error(where, f"expected a number, got {_toml_type(value)}")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ctx.error(where, "number out of range") from None
-    if not math.isfinite(number):
-        raise ctx.error(where, f"must be a finite number, got {value}")
-    return number
-
-
-def _string(ctx: _Context, value: Any, where: Field) -> str:
-    if not isinstance(value, str):
-        raise ctx.error(where, f"expected a string, got {_toml_type(value)}")
-    return value
-
-
-def _name(ctx: _Context, value: Any, where: Field, what: str) -> str:
+def _name(ctx: Document, value: Any, where: Field, what: str) -> str:
     """A filename-safe name: ``[a-z0-9][a-z0-9._-]{0,63}`` without the run-id separator."""
-    name = _string(ctx, value, where)
+    name = ctx.text_value(value, where)
     if not NAME_PATTERN.fullmatch(name):
         raise ctx.error(where, f"{what} {name!r} must match ^{NAME_PATTERN.pattern}$")
     if RUN_ID_SEPARATOR in name:
@@ -258,46 +139,41 @@ def _name(ctx: _Context, value: Any, where: Field, what: str) -> str:
     return name
 
 
-def _coerce(ctx: _Context, value: Any, hint: Any, where: Field) -> Any:
+def _coerce(ctx: Document, value: Any, hint: Any, where: Field) -> Any:
     """Check ``value`` against a dataclass field's type hint and convert it."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if hint is float:
-        return _number(ctx, value, where)
+        return ctx.number(value, where)
     if hint is str:
-        return _string(ctx, value, where)
+        return ctx.text_value(value, where)
     if hint is bool:
-        if not isinstance(value, bool):
-            raise ctx.error(where, f"expected true or false, got {_toml_type(value)}")
-        return value
+        return ctx.boolean(value, where)
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ctx.error(where, f"expected an integer, got {_toml_type(value)}")
-        return value
+        return ctx.integer(value, where)
     if origin is tuple:
-        if not isinstance(value, list):
-            raise ctx.error(where, f"expected an array, got {_toml_type(value)}")
+        ctx.array(value, where)
         variadic = len(args) == 2 and args[1] is Ellipsis
         if not variadic and len(value) != len(args):
-            raise ctx.error(where, f"expected an array of {len(args)} values, got {len(value)}")
+            raise ctx.error(where, f"must be an array of {len(args)} values, got {len(value)}")
         item_hints = [args[0]] * len(value) if variadic else list(args)
         return tuple(_coerce(ctx, item, h, where + (i,))
                      for i, (item, h) in enumerate(zip(value, item_hints)))
     return _plain_value(ctx, value, where)
 
 
-def _plain_value(ctx: _Context, value: Any, where: Field) -> Any:
+def _plain_value(ctx: Document, value: Any, where: Field) -> Any:
     """A scalar or array of scalars, arrays as tuples (hashable, picklable)."""
     if isinstance(value, list):
         return tuple(_plain_value(ctx, item, where + (i,)) for i, item in enumerate(value))
     if isinstance(value, (bool, str)):
         return value
     if isinstance(value, (int, float)):
-        _number(ctx, value, where)
+        ctx.number(value, where)
         return value
-    raise ctx.error(where, f"expected a number, string, boolean or array, got {_toml_type(value)}")
+    raise ctx.error(where, f"must be a number, string, boolean or array, got {type_name(value)}")
 
 
-def _check_range(ctx: _Context, name: str, value: Any, where: Field) -> None:
+def _check_range(ctx: Document, name: str, value: Any, where: Field) -> None:
     """Apply the value rules of the known settings fields."""
     if not isinstance(value, float):
         return
@@ -309,7 +185,7 @@ def _check_range(ctx: _Context, name: str, value: Any, where: Field) -> None:
         raise ctx.error(where, f"must lie in [0, 1], got {value:g}")
 
 
-def _dataclass_kwargs(ctx: _Context, cls: type, table: Any, where: Field,
+def _dataclass_kwargs(ctx: Document, cls: type, table: Any, where: Field,
                       exclude: tuple[str, ...] = ()) -> dict[str, Any]:
     """Validate ``table`` against the fields of ``cls`` (new fields are picked up)."""
     hints = typing.get_type_hints(cls)
@@ -326,20 +202,20 @@ def _dataclass_kwargs(ctx: _Context, cls: type, table: Any, where: Field,
 
 # --------------------------------------------------------------------------- sections
 
-def _parse_header(ctx: _Context, doc: dict) -> tuple[str, str]:
+def _parse_header(ctx: Document, doc: dict) -> tuple[str, str]:
     if "campaign" not in doc:
         raise ctx.error((), "missing required table [campaign]")
     table = _check_keys(ctx, doc["campaign"], ("campaign",), CAMPAIGN_KEYS, ("name",))
     name = _name(ctx, table["name"], ("campaign", "name"), "campaign name")
-    description = _string(ctx, table.get("description", ""), ("campaign", "description"))
+    description = ctx.text_value(table.get("description", ""), ("campaign", "description"))
     return name, description
 
 
-def _flatten_overrides(ctx: _Context, table: Any, where: Field, prefix: str = ""
+def _flatten_overrides(ctx: Document, table: Any, where: Field, prefix: str = ""
                        ) -> list[tuple[str, Any]]:
     """Overrides as (dotted key, value); unquoted dotted keys (nested tables) are joined."""
     if not isinstance(table, dict):
-        raise ctx.error(where, f"expected a table of overrides, got {_toml_type(table)}")
+        raise ctx.error(where, f"must be a table of overrides, got {type_name(table)}")
     items: list[tuple[str, Any]] = []
     for key, value in table.items():
         dotted = f"{prefix}{key}"
@@ -353,14 +229,14 @@ def _flatten_overrides(ctx: _Context, table: Any, where: Field, prefix: str = ""
     return items
 
 
-def _parse_vehicle(ctx: _Context, doc: dict) -> tuple[str, tuple[tuple[str, Any], ...]]:
+def _parse_vehicle(ctx: Document, doc: dict) -> tuple[str, tuple[tuple[str, Any], ...]]:
     """(vehicle source, campaign-wide overrides); a path is resolved against the file."""
     table = _check_keys(ctx, doc.get("vehicle", {}), ("vehicle",), VEHICLE_KEYS)
-    source = _string(ctx, table.get("file", REFERENCE_VEHICLE), ("vehicle", "file"))
+    source = ctx.text_value(table.get("file", REFERENCE_VEHICLE), ("vehicle", "file"))
     if source != REFERENCE_VEHICLE:
         if not source or "\x00" in source:
-            raise ctx.error(("vehicle", "file"), "expected 'reference' or a path")
-        resolved = (ctx.path.parent / source).resolve()
+            raise ctx.error(("vehicle", "file"), "must be 'reference' or a path")
+        resolved = (Path(ctx.source).parent / source).resolve()
         if not resolved.is_file():
             raise ctx.error(("vehicle", "file"), f"vehicle file {source!r} not found "
                                                  f"(looked for {resolved})")
@@ -369,13 +245,13 @@ def _parse_vehicle(ctx: _Context, doc: dict) -> tuple[str, tuple[tuple[str, Any]
     return source, tuple(overrides)
 
 
-def _parse_variants(ctx: _Context, doc: dict) -> dict[str, tuple[tuple[str, Any], ...]]:
+def _parse_variants(ctx: Document, doc: dict) -> dict[str, tuple[tuple[str, Any], ...]]:
     """Variant name -> its vehicle overrides; ``{"base": ()}`` when there is no axis."""
     if "variants" not in doc:
         return {DEFAULT_VARIANT: ()}
     table = doc["variants"]
     if not isinstance(table, dict):
-        raise ctx.error(("variants",), f"expected a table of variants, got {_toml_type(table)}")
+        raise ctx.error(("variants",), f"must be a table of variants, got {type_name(table)}")
     if not table:
         raise ctx.error(("variants",), "no variants defined; define one or leave out [variants]")
     variants = {}
@@ -385,7 +261,7 @@ def _parse_variants(ctx: _Context, doc: dict) -> dict[str, tuple[tuple[str, Any]
     return variants
 
 
-def _check_driver_rules(ctx: _Context, kwargs: dict, where: Field) -> None:
+def _check_driver_rules(ctx: Document, kwargs: dict, where: Field) -> None:
     """Rules between a driver's fields that the field types cannot express."""
     shape = kwargs.get("shape", DriverProfile.shape)
     if shape not in SHAPES:
@@ -403,7 +279,7 @@ def _check_driver_rules(ctx: _Context, kwargs: dict, where: Field) -> None:
         _check_table_profile(ctx, kwargs, where)
 
 
-def _check_table_profile(ctx: _Context, kwargs: dict, where: Field) -> None:
+def _check_table_profile(ctx: Document, kwargs: dict, where: Field) -> None:
     times = kwargs.get("table_time_s", ())
     travel = kwargs.get("table_travel", ())
     if len(times) < 2:
@@ -418,7 +294,7 @@ def _check_table_profile(ctx: _Context, kwargs: dict, where: Field) -> None:
         raise ctx.error(where + ("table_travel",), "pedal travel must lie in [0, 1]")
 
 
-def _parse_driver(ctx: _Context, name: str, table: Any) -> DriverProfile:
+def _parse_driver(ctx: Document, name: str, table: Any) -> DriverProfile:
     where = ("drivers", name)
     _name(ctx, name, where, "driver name")
     kwargs = _dataclass_kwargs(ctx, DriverProfile, table, where, exclude=("name",))
@@ -430,18 +306,18 @@ def _parse_driver(ctx: _Context, name: str, table: Any) -> DriverProfile:
         raise ctx.error(where + ((culprit,) if culprit else ()), str(exc)) from None
 
 
-def _parse_drivers(ctx: _Context, doc: dict) -> dict[str, DriverProfile]:
+def _parse_drivers(ctx: Document, doc: dict) -> dict[str, DriverProfile]:
     table = doc.get("drivers")
     if table is None:
         raise ctx.error((), "missing required table [drivers]")
     if not isinstance(table, dict):
-        raise ctx.error(("drivers",), f"expected a table of drivers, got {_toml_type(table)}")
+        raise ctx.error(("drivers",), f"must be a table of drivers, got {type_name(table)}")
     if not table:
         raise ctx.error(("drivers",), "no drivers defined")
     return {name: _parse_driver(ctx, name, value) for name, value in table.items()}
 
 
-def _parse_simulation(ctx: _Context, table: Any, where: Field,
+def _parse_simulation(ctx: Document, table: Any, where: Field,
                       base: SimulationSettings) -> SimulationSettings:
     settings = dataclasses.replace(base, **_dataclass_kwargs(ctx, SimulationSettings, table,
                                                               where))
@@ -450,7 +326,7 @@ def _parse_simulation(ctx: _Context, table: Any, where: Field,
     return settings
 
 
-def _parse_scoring(ctx: _Context, doc: dict) -> ScoringSettings:
+def _parse_scoring(ctx: Document, doc: dict) -> ScoringSettings:
     kwargs = _dataclass_kwargs(ctx, ScoringSettings, doc.get("scoring", {}), ("scoring",))
     for key, value in kwargs.items():
         if isinstance(value, str) and not value:
@@ -458,7 +334,7 @@ def _parse_scoring(ctx: _Context, doc: dict) -> ScoringSettings:
     return ScoringSettings(**kwargs)
 
 
-def _check_band(ctx: _Context, scoring: ScoringSettings, simulation: SimulationSettings,
+def _check_band(ctx: Document, scoring: ScoringSettings, simulation: SimulationSettings,
                 where: Field) -> None:
     """The judder band must be ordered and resolvable at the output rate (no aliasing)."""
     low_hz, high_hz = scoring.band_hz
@@ -473,7 +349,7 @@ def _check_band(ctx: _Context, scoring: ScoringSettings, simulation: SimulationS
                         "band_hz must lie in (0, output_rate_hz/2)")
 
 
-def _parse_thresholds(ctx: _Context, doc: dict) -> Thresholds:
+def _parse_thresholds(ctx: Document, doc: dict) -> Thresholds:
     kwargs = _dataclass_kwargs(ctx, Thresholds, doc.get("thresholds", {}), ("thresholds",))
     thresholds = Thresholds(**kwargs)
     ratio = getattr(thresholds, "min_damping_ratio", None)
@@ -484,7 +360,7 @@ def _parse_thresholds(ctx: _Context, doc: dict) -> Thresholds:
     return thresholds
 
 
-def _check_min_max_pairs(ctx: _Context, thresholds: Thresholds) -> None:
+def _check_min_max_pairs(ctx: Document, thresholds: Thresholds) -> None:
     """Any ``min_X`` must not exceed its ``max_X`` (the limits would contradict)."""
     values = dataclasses.asdict(thresholds)
     for key, low in values.items():
@@ -493,28 +369,28 @@ def _check_min_max_pairs(ctx: _Context, thresholds: Thresholds) -> None:
             raise ctx.error(("thresholds", key), f"{low:g} exceeds max_{key[4:]} = {high:g}")
 
 
-def _name_list(ctx: _Context, value: Any, where: Field, known: dict, what: str
+def _name_list(ctx: Document, value: Any, where: Field, known: dict, what: str
                ) -> tuple[str, ...]:
     """A non-empty array of names, each defined in ``known``."""
     if not isinstance(value, list) or not value:
-        raise ctx.error(where, f"expected a non-empty array of {what} names")
+        raise ctx.error(where, f"must be a non-empty array of {what} names")
     for i, item in enumerate(value):
-        name = _string(ctx, item, where + (i,))
+        name = ctx.text_value(item, where + (i,))
         if name not in known:
-            raise ctx.error(where, _unknown_key_reason(name, known, what, f"defined {what}s"))
+            raise ctx.error(where, unknown_key_reason(name, sorted(known), what, f"defined {what}s"))
     return tuple(dict.fromkeys(value))
 
 
-def _parse_block(ctx: _Context, index: int, table: Any, drivers: dict, variants: dict,
+def _parse_block(ctx: Document, index: int, table: Any, drivers: dict, variants: dict,
                  simulation: SimulationSettings) -> _Block:
     where = ("matrix", index)
     _check_keys(ctx, table, where, MATRIX_KEYS, ("materials", "drivers"))
     patterns = table["materials"]
     if not isinstance(patterns, list) or not patterns:
-        raise ctx.error(where + ("materials",), "expected a non-empty array of material ids, "
+        raise ctx.error(where + ("materials",), "must be a non-empty array of material ids, "
                                                 "globs or \"all\"")
     for i, pattern in enumerate(patterns):
-        if not _string(ctx, pattern, where + ("materials", i)):
+        if not ctx.text_value(pattern, where + ("materials", i)):
             raise ctx.error(where + ("materials", i), "empty material pattern")
     block_drivers = _name_list(ctx, table["drivers"], where + ("drivers",), drivers, "driver")
     block_variants = _name_list(ctx, table.get("variants", sorted(variants)),
@@ -524,21 +400,21 @@ def _parse_block(ctx: _Context, index: int, table: Any, drivers: dict, variants:
     return _Block(index, tuple(patterns), block_drivers, block_variants, block_simulation)
 
 
-def _parse_matrix(ctx: _Context, doc: dict, drivers: dict, variants: dict,
+def _parse_matrix(ctx: Document, doc: dict, drivers: dict, variants: dict,
                   simulation: SimulationSettings) -> list[_Block]:
     blocks = doc.get("matrix")
     if blocks is None:
         raise ctx.error((), "no [[matrix]] blocks: the campaign has zero runs")
     if not isinstance(blocks, list):
-        raise ctx.error(("matrix",), "expected [[matrix]] blocks (an array of tables), "
-                                     f"got {_toml_type(blocks)}")
+        raise ctx.error(("matrix",), "must be [[matrix]] blocks (an array of tables), "
+                                     f"got {type_name(blocks)}")
     if not blocks:
         raise ctx.error(("matrix",), "no [[matrix]] blocks: the campaign has zero runs")
     return [_parse_block(ctx, i, block, drivers, variants, simulation)
             for i, block in enumerate(blocks)]
 
 
-def _check_durations(ctx: _Context, blocks: list[_Block], drivers: dict,
+def _check_durations(ctx: Document, blocks: list[_Block], drivers: dict,
                      simulation_in_file: dict) -> None:
     """Every run must simulate past the end of its driver's pedal release."""
     for block in blocks:
@@ -554,7 +430,7 @@ def _check_durations(ctx: _Context, blocks: list[_Block], drivers: dict,
 
 # --------------------------------------------------------------------------- vehicle
 
-def _validate_vehicle(ctx: _Context, source: str, base: tuple, variants: dict) -> None:
+def _validate_vehicle(ctx: Document, source: str, base: tuple, variants: dict) -> None:
     """Load the vehicle with the campaign's overrides, then with each variant's on top."""
     checks = [(("vehicle", "overrides") if base else ("vehicle",), base, base)]
     checks += [(("variants", name), base + own, own) for name, own in variants.items() if own]
@@ -580,31 +456,31 @@ def _override_key(field: str | None, overrides: tuple) -> tuple[str, ...]:
 
 # --------------------------------------------------------------------------- materials
 
-def _database_dir(ctx: _Context, doc: dict, database_dir: str | Path | None) -> Path:
+def _database_dir(ctx: Document, doc: dict, database_dir: str | Path | None) -> Path:
     table = _check_keys(ctx, doc.get("materials", {}), ("materials",), MATERIALS_KEYS)
     if database_dir is not None:
         directory = Path(database_dir)
     else:
-        relative = _string(ctx, table.get("database", DEFAULT_DATABASE),
+        relative = ctx.text_value(table.get("database", DEFAULT_DATABASE),
                            ("materials", "database"))
         if not relative or "\x00" in relative:
-            raise ctx.error(("materials", "database"), "expected a directory path")
-        directory = ctx.path.parent / relative
+            raise ctx.error(("materials", "database"), "must be a directory path")
+        directory = Path(ctx.source).parent / relative
     if not directory.is_dir():
         raise ctx.error(("materials", "database"), f"material database {directory} is not a "
                                                    "directory")
     return directory
 
 
-def _resolve_block_materials(ctx: _Context, block: _Block, database: dict) -> list:
+def _resolve_block_materials(ctx: Document, block: _Block, database: dict) -> list:
     """The block's materials sorted by id (the materials module resolves ids and globs)."""
     from clutch_judder.materials import resolve_materials
 
     where = ("matrix", block.index, "materials")
     try:
-        found = resolve_materials(list(block.patterns), database, ctx.path, _render_field(where))
+        found = resolve_materials(list(block.patterns), database, Path(ctx.source), render_field(where))
     except InputError as exc:
-        line = exc.line if exc.line is not None else _locate_line(ctx.text, where)
+        line = exc.line if exc.line is not None else locate_line(ctx.text, where)
         raise InputError(exc.source, exc.field, exc.reason, line=line) from None
     for material in found:
         if RUN_ID_SEPARATOR in material.id:
@@ -648,7 +524,7 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
     """
     path = Path(path)
     data, text, doc = read_toml(path)
-    ctx = _Context(path, text)
+    ctx = Document(path, text)
     _check_keys(ctx, doc, (), TOP_LEVEL_KEYS)
     name, description = _parse_header(ctx, doc)
     vehicle_source, base_overrides = _parse_vehicle(ctx, doc)
@@ -675,7 +551,7 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
                     thresholds, runs, tuple(used))
 
 
-def _load_database(ctx: _Context, directory: Path) -> dict:
+def _load_database(ctx: Document, directory: Path) -> dict:
     from clutch_judder.materials import load_database
 
     try:
