@@ -472,6 +472,16 @@ def _database_dir(ctx: Document, doc: dict, database_dir: str | Path | None) -> 
     return directory
 
 
+def campaign_database_dir(path: str | Path) -> Path:
+    """The material database directory a campaign file names (``[materials] database``,
+    resolved against the file), read and checked like the whole file would be there."""
+    path = Path(path)
+    _data, text, doc = read_toml(path)
+    ctx = Document(path, text)
+    _check_keys(ctx, doc, (), TOP_LEVEL_KEYS)
+    return _database_dir(ctx, doc, None)
+
+
 def _resolve_block_materials(ctx: Document, block: _Block, database: dict) -> list:
     """The block's materials sorted by id (the materials module resolves ids and globs)."""
     from clutch_judder.materials import resolve_materials

@@ -12,6 +12,7 @@ from __future__ import annotations
 import difflib
 import fnmatch
 import hashlib
+import os
 import re
 import tomllib
 from collections.abc import Mapping
@@ -46,6 +47,7 @@ MAX_SLIP_SPEED_M_S = 100.0
 MIN_SPEED_STEP_M_S = 1e-6
 
 MIN_POINTS = 2
+MATERIAL_SUFFIXES = (".toml", ".csv")  # a material file, or a supplier CSV to import
 GLOB_CHARS = "*?["
 
 TOP_REQUIRED = ("schema", "id", "name", "supplier", "grade", "revision", "source",
@@ -242,6 +244,41 @@ def load_material(path: str | Path) -> Material:
     data, text, doc = read_toml(path)
     return material_from_mapping(doc, path, text=text, stem=path.stem, path=path,
                                  sha256=hashlib.sha256(data).hexdigest())
+
+
+_NOT_ID_CHARS = re.compile(r"[^a-z0-9._-]+")
+
+
+def sanitise_id(stem: str) -> str:
+    """A material id from a file stem: lower case, other characters to '-', max 64."""
+    text = _NOT_ID_CHARS.sub("-", stem.lower())
+    text = re.sub(r"_{2,}", "_", text).lstrip("._-")[:64].rstrip("._-")
+    if not ID_PATTERN.fullmatch(text):
+        raise InputError(stem, "--id", "cannot make a material id from the file name; give --id")
+    return text
+
+
+def is_material_file(spec: str | Path) -> bool:
+    """Whether a material argument names a file (rather than a database id or glob)."""
+    text = str(spec)
+    return (Path(text).suffix.lower() in MATERIAL_SUFFIXES or os.sep in text
+            or Path(text).is_file())
+
+
+def load_material_file(path: str | Path, material_id: str | None = None, supplier: str = "",
+                       imported_by: str = "clutch-judder") -> Material:
+    """A material from a file: a material ``.toml``, or a supplier ``.csv`` of slip speed
+    [m/s] and mu [-] imported in memory (nothing is written).
+
+    A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``; its
+    test conditions say which command imported it. Any fault raises one InputError.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".csv":
+        return load_material(path)
+    return import_csv(path, material_id or sanitise_id(path.stem),
+                      name=f"{path.stem} (imported from {path.name})", supplier=supplier,
+                      test_conditions=f"supplier CSV, imported by {imported_by}")
 
 
 def index_by_id(materials: list[Material], source: Path | str) -> dict[str, Material]:

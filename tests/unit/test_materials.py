@@ -787,3 +787,31 @@ def test_every_shipped_material_states_its_source_and_stays_in_range(database):
         assert m.source and m.test_conditions and m.notes
         assert all(MU_MIN <= mu <= MU_MAX for mu in m.mu)
         assert all(math.isfinite(v) for v in m.speed_m_s)
+
+
+# --------------------------------------------------------------------------- any material file
+
+def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
+    """Every command takes a material as TOML or CSV: both paths give the same mu-v table."""
+    from clutch_judder.materials import is_material_file, load_material_file
+
+    csv_path = tmp_path / "Rig Export 7.csv"
+    csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,0.44\n5.0,0.42\n", encoding="utf-8")
+    from_csv = load_material_file(csv_path, imported_by="a test")
+    assert from_csv.id == "rig-export-7" and "imported by a test" in from_csv.test_conditions
+    toml_path = write_material(from_csv, tmp_path / f"{from_csv.id}.toml")
+    from_toml = load_material_file(toml_path)
+    assert (from_toml.speed_m_s, from_toml.mu) == (from_csv.speed_m_s, from_csv.mu)
+    assert load_material_file(csv_path, material_id="given").id == "given"
+    assert is_material_file(str(csv_path)) and is_material_file("x.toml")
+    assert not is_material_file("paper-mu043-flat") and not is_material_file("paper-*")
+
+
+def test_a_bad_csv_given_as_a_material_names_its_line(tmp_path):
+    from clutch_judder.materials import load_material_file
+
+    csv_path = tmp_path / "curve.csv"
+    csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,4.4\n", encoding="utf-8")
+    with pytest.raises(InputError) as info:
+        load_material_file(csv_path)
+    assert info.value.line == 3 and info.value.field == "curve.mu[1]"

@@ -9,8 +9,8 @@ import typer
 
 from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (Material, import_csv, load_database, load_material,
-                                     resolve_materials, write_material)
+from clutch_judder.materials import (Material, import_csv, is_material_file, load_database,
+                                     load_material_file, resolve_materials, write_material)
 
 app = typer.Typer(help="The friction-material database: list, show, validate, import.",
                   no_args_is_help=True)
@@ -94,12 +94,14 @@ def _plot(materials: list[Material], plot_path: Path) -> None:
 @app.command("show")
 @handle_errors
 def show(material_id: str = typer.Argument(..., metavar="ID",
-                                           help="Material id (or a glob such as 'paper-*')."),
+                                           help="Material id, a glob such as 'paper-*', or a material .toml / supplier CSV."),
          plot: Path | None = typer.Option(None, "--plot", help="Write a PNG of the curve here."),
          database: Path = DatabaseOption) -> None:
     """Show a material's metadata and its curve table; optionally plot it."""
     try:
-        materials = resolve_materials([material_id], load_database(database), database, "ID")
+        materials = ([load_material_file(material_id, imported_by="materials show")]
+                     if is_material_file(material_id) else
+                     resolve_materials([material_id], load_database(database), database, "ID"))
     except InputError as exc:
         raise InputError(exc.source, "ID" if exc.field == "ID[0]" else exc.field, exc.reason,
                          line=exc.line) from None
@@ -120,7 +122,8 @@ def _validation_targets(paths: list[Path]) -> list[Path]:
 @app.command("validate")
 @handle_errors
 def validate(paths: list[Path] | None = typer.Argument(
-        None, help="Material files or directories (default: the whole database)."),
+        None, help="Material .toml or supplier .csv files, or directories of .toml files "
+                   "(default: the whole database)."),
         database: Path = DatabaseOption) -> None:
     """Check material files: 'ok <path>' per good file, one error line per bad one."""
     if not paths and not database.is_dir():
@@ -131,7 +134,7 @@ def validate(paths: list[Path] | None = typer.Argument(
     bad = 0
     for target in targets:
         try:
-            load_material(target)
+            load_material_file(target, imported_by="materials validate")
         except InputError as exc:
             bad += 1
             typer.echo(f"error: {exc}", err=True)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-import tomllib
 from pathlib import Path
 
 import typer
@@ -17,9 +16,10 @@ DEFAULT_OUT_ROOT = Path("reports/signoff")
 
 
 def _campaign_database(campaign_path: Path) -> Path:
-    """The ``[materials] database`` of a (validated) campaign file, resolved."""
-    doc = tomllib.loads(campaign_path.read_text(encoding="utf-8"))
-    return campaign_path.parent / doc.get("materials", {}).get("database", "../materials")
+    """The ``[materials] database`` of a campaign file, resolved (read by the input layer)."""
+    from clutch_judder.campaigns import campaign_database_dir
+
+    return campaign_database_dir(campaign_path)
 
 
 def _archive_dir(out: Path | None, material_id: str) -> Path:

@@ -34,16 +34,19 @@ DRIVER_NAME = "cli"
 # --------------------------------------------------------------------------- inputs
 
 def is_material_path(material: str) -> bool:
-    """A material argument names a file (rather than a database id) if it looks like one."""
-    return material.endswith(".toml") or os.sep in material or Path(material).is_file()
+    """A material argument names a file (.toml or .csv) rather than a database id."""
+    from clutch_judder.materials import is_material_file
+
+    return is_material_file(material)
 
 
 def resolve_material(material: str, database: Path):
-    """The material with id ``material`` in ``database``, or the material file ``material``."""
-    from clutch_judder.materials import load_database, load_material, resolve_materials
+    """The material with id ``material`` in ``database``, or the material file (TOML or a
+    supplier CSV) ``material``."""
+    from clutch_judder.materials import load_database, load_material_file, resolve_materials
 
     if is_material_path(material):
-        return load_material(Path(material))
+        return load_material_file(Path(material), imported_by="simulate")
     found = resolve_materials([material], load_database(database), database, "MATERIAL")
     if len(found) != 1:
         raise InputError(database, "MATERIAL", f"{material!r} matches {len(found)} materials "
@@ -175,7 +178,7 @@ def summary_lines(material, eng, scores: dict) -> list[str]:
 @handle_errors
 def simulate(
         material: str = typer.Argument(DEFAULT_MATERIAL, metavar="MATERIAL",
-                                       help="Material id in --database, or a material .toml."),
+                                       help="Material id in --database, a material .toml, or a supplier CSV."),
         database: Path = typer.Option(DEFAULT_DATABASE, "--database",
                                       help="Directory of <id>.toml material files."),
         pedal_release_s: float = typer.Option(5.0, "--pedal-release-s",

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -16,24 +15,13 @@ from typing import Callable
 from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, load_campaign, with_material
 from clutch_judder.errors import InputError
-from clutch_judder.materials import ID_PATTERN, Material, import_csv, load_database, load_material
+from clutch_judder.materials import (MATERIAL_SUFFIXES, Material, load_database,
+                                     load_material_file, sanitise_id)  # noqa: F401
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
 from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
 
 # --------------------------------------------------------------------------- the material
-
-_NOT_ID_CHARS = re.compile(r"[^a-z0-9._-]+")
-
-
-def sanitise_id(stem: str) -> str:
-    """A material id from a file stem: lower case, other characters to '-', max 64."""
-    text = _NOT_ID_CHARS.sub("-", stem.lower())
-    text = re.sub(r"_{2,}", "_", text).lstrip("._-")[:64].rstrip("._-")
-    if not ID_PATTERN.fullmatch(text):
-        raise InputError(stem, "--id", "cannot make a material id from the file name; give --id")
-    return text
-
 
 def resolve_material(spec: str, database_dir: str | Path, material_id: str | None = None,
                      supplier: str = "") -> Material:
@@ -42,12 +30,8 @@ def resolve_material(spec: str, database_dir: str | Path, material_id: str | Non
     A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``.
     """
     path = Path(spec)
-    if path.suffix.lower() == ".csv":
-        mid = material_id or sanitise_id(path.stem)
-        return import_csv(path, mid, name=f"{path.stem} (imported from {path.name})",
-                          supplier=supplier, test_conditions="supplier CSV, imported by signoff")
-    if path.suffix.lower() == ".toml" or path.exists():
-        return load_material(path)
+    if path.suffix.lower() in MATERIAL_SUFFIXES or path.exists():
+        return load_material_file(path, material_id, supplier, imported_by="signoff")
     database = load_database(database_dir)
     if spec not in database:
         raise InputError(database_dir, "MATERIAL", f"{spec!r} is not a material id in the "
