@@ -1,23 +1,26 @@
-"""Bad-input cases of issue 5, shared by tests/integration/test_bad_input.py and
+"""Bad-input cases of issues 5 and 10, shared by tests/integration/test_bad_input.py and
 tools/bad_input_table.py.
 
 Each case is one malformed file of one kind (material file, supplier CSV, campaign file,
-vehicle file, policy file) and the fragments its error line must contain. ``run_case`` puts
-the file in a scratch directory, invokes the real command through typer's CliRunner and
-reports the exit code, the stderr lines and whether anything was written.
+vehicle file, policy file, regression baseline, campaign archive) and the fragments its
+error line must contain. Each kind has ``ROUTES``: every command that reads a file of that
+kind, with the command line that makes it read the case's file. ``run_case`` puts the file
+in a scratch directory, invokes the real command through typer's CliRunner and reports the
+exit code, the stderr lines and whether anything was written.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
-import importlib.util
+import io
 import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 import tomli_w
 
 REPO = Path(__file__).resolve().parents[2]
@@ -25,13 +28,9 @@ MATERIALS = REPO / "materials"
 GOOD_MATERIAL_ID = "paper-mu043-n004"
 VEHICLE_FILE = REPO / "src" / "clutch_judder" / "data" / "vehicles" / "reference.toml"
 SIGNOFF_CAMPAIGN = REPO / "campaigns" / "signoff.toml"
+REGRESSION_CAMPAIGN = REPO / "campaigns" / "regression.toml"
+BASELINE = REPO / "tests" / "baseline" / "regression.parquet"
 HUGE_BYTES = (1 << 20) + 4096  # just over every loader's 1 MiB limit
-
-# The command each kind of file goes through, and the module that provides it.
-COMMAND_MODULE = {"material": "clutch_judder.cli.materials", "csv": "clutch_judder.cli.materials",
-                  "campaign": "clutch_judder.cli.run", "vehicle": "clutch_judder.cli.run",
-                  "policy": "clutch_judder.cli.signoff"}
-
 
 @dataclass(frozen=True)
 class Case:
@@ -309,15 +308,146 @@ POLICY_CASES = [
     Case("policy", "missing-everything", _raw(b"schema = 1\n"), ("policy",)),
 ]
 
+# --------------------------------------------------------------------------- baselines, archives
+# Parquet files the tool wrote (or something else under their name).
+
+def _parquet(table: pa.Table, metadata: dict | None = None) -> Callable[[], bytes]:
+    def content() -> bytes:
+        buffer = io.BytesIO()
+        pq.write_table(table.replace_schema_metadata(metadata), buffer)
+        return buffer.getvalue()
+    return content
+
+
+def _baseline_without_tolerances() -> bytes:
+    table = pq.read_table(BASELINE)
+    meta = dict(table.schema.metadata)
+    provenance = {k: v for k, v in __import__("json").loads(meta[b"clutch_judder"]).items()
+                  if k != "regression_tolerances"}
+    meta[b"clutch_judder"] = __import__("json").dumps(provenance).encode()
+    return _parquet(table, meta)()
+
+
+NOT_RESULTS = pa.table({"run_id": ["a"], "x": [1.0]})
+
+BASELINE_CASES = [
+    Case("baseline", "empty-file", _raw(b""), ("not a baseline",)),
+    Case("baseline", "binary-junk", _raw(BINARY), ("not a baseline",)),
+    Case("baseline", "text-file", _raw(b"run_id,status\na,ok\n"), ("not a baseline",)),
+    Case("baseline", "no-provenance", _parquet(NOT_RESULTS), ("not a baseline", "provenance")),
+    Case("baseline", "lacks-columns", _parquet(NOT_RESULTS, {"clutch_judder": "{}"}),
+         ("lacks columns",)),
+    Case("baseline", "no-tolerances", _baseline_without_tolerances, ("tolerances",)),
+]
+
+ARCHIVE_CASES = [
+    Case("archive", "empty-results", _raw(b""), ("results.parquet", "not a readable Parquet")),
+    Case("archive", "binary-junk", _raw(BINARY), ("not a readable Parquet",)),
+    Case("archive", "results-lack-columns", _parquet(NOT_RESULTS), ("missing columns",)),
+]
+
 MISSING_FILE_CASES = [
     Case("material", "file-missing", None, ("not found",)),
     Case("csv", "file-missing", None, ("not found",)),
     Case("campaign", "file-missing", None, ("not found",)),
+    Case("vehicle", "file-missing", None, ("not found",)),
     Case("policy", "file-missing", None, ("not found",)),
+    Case("baseline", "file-missing", None, ("baseline not found",)),
+    Case("archive", "directory-missing", None, ("archive directory not found",)),
 ]
 
-CASES = (MISSING_FILE_CASES + MATERIAL_CASES + CSV_CASES + CAMPAIGN_CASES + OVERRIDE_CASES + VEHICLE_CASES
-         + POLICY_CASES)
+CASES = (MISSING_FILE_CASES + MATERIAL_CASES + CSV_CASES + CAMPAIGN_CASES + OVERRIDE_CASES
+         + VEHICLE_CASES + POLICY_CASES + BASELINE_CASES + ARCHIVE_CASES)
+
+
+# --------------------------------------------------------------------------- routes
+# Where each kind's file goes in the scratch directory, and every command that reads it.
+
+def case_file(kind: str, scratch: Path) -> Path:
+    """The path a case's file is written to (the one the error line must name)."""
+    return {"material": scratch / "db" / f"{GOOD_MATERIAL_ID}.toml",
+            "csv": scratch / "curve.csv", "campaign": scratch / "campaign.toml",
+            "vehicle": scratch / "vehicle.toml", "policy": scratch / "policy.toml",
+            "baseline": scratch / "baseline.parquet",
+            "archive": scratch / "archive" / "results.parquet"}[kind]
+
+
+def _campaign_naming_the_vehicle(scratch: Path) -> Path:
+    """A good campaign whose [vehicle] file is the case's vehicle.toml."""
+    doc = _campaign_doc()
+    doc["vehicle"]["file"] = "vehicle.toml"
+    campaign = scratch / "campaign.toml"
+    campaign.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    return campaign
+
+
+def _signoff(material: str, scratch: Path, *extra: str) -> list[str]:
+    return ["signoff", material, "--campaign", str(SIGNOFF_CAMPAIGN), "--out",
+            str(scratch / "out"), *extra]
+
+
+def _regress(scratch: Path, campaign: Path = REGRESSION_CAMPAIGN, baseline: Path = BASELINE,
+             *extra: str) -> list[str]:
+    return ["regress", "--campaign", str(campaign), "--baseline", str(baseline), "--out",
+            str(scratch / "out"), *extra]
+
+
+def _simulate(material: str, scratch: Path, *extra: str) -> list[str]:
+    return ["simulate", material, "--database", str(MATERIALS), "--out", str(scratch / "out"),
+            *extra]
+
+
+@dataclass(frozen=True)
+class Route:
+    """One command reading one kind of file: ``argv(scratch, file)`` is its command line."""
+
+    kind: str
+    command: str
+    argv: Callable[[Path, Path], list[str]]
+    names_folder: bool = False  # the error may name the folder holding the file
+
+    @property
+    def id(self) -> str:
+        return self.command.replace(" ", "_")
+
+
+ROUTES = [
+    Route("material", "materials validate", lambda d, f: ["materials", "validate", str(f)]),
+    Route("material", "materials list", lambda d, f: ["materials", "list", "--database",
+                                                      str(f.parent)], names_folder=True),
+    Route("material", "materials show", lambda d, f: ["materials", "show", str(f)]),
+    Route("material", "simulate", lambda d, f: _simulate(str(f), d)),
+    Route("material", "signoff", lambda d, f: _signoff(str(f), d)),
+    Route("csv", "materials import", lambda d, f: [
+        "materials", "import", str(f), "--id", "x", "--name", "y", "--out", str(d / "x.toml")]),
+    Route("csv", "materials validate", lambda d, f: ["materials", "validate", str(f)]),
+    Route("csv", "materials show", lambda d, f: ["materials", "show", str(f)]),
+    Route("csv", "simulate", lambda d, f: _simulate(str(f), d)),
+    Route("csv", "signoff", lambda d, f: _signoff(str(f), d)),
+    Route("campaign", "run", lambda d, f: ["run", str(f), "--out", str(d / "out")]),
+    Route("campaign", "run --dry-run", lambda d, f: ["run", str(f), "--dry-run"]),
+    Route("campaign", "signoff", lambda d, f: _signoff("paper-mu043-flat", d)[:2]
+          + ["--campaign", str(f), "--out", str(d / "out")]),
+    Route("campaign", "regress", lambda d, f: _regress(d, f)),
+    Route("vehicle", "run", lambda d, f: ["run", str(_campaign_naming_the_vehicle(d)),
+                                          "--out", str(d / "out")]),
+    Route("vehicle", "simulate", lambda d, f: _simulate("paper-mu043-flat", d, "--vehicle",
+                                                        str(f))),
+    Route("vehicle", "signoff", lambda d, f: ["signoff", "paper-mu043-flat", "--campaign",
+                                              str(_campaign_naming_the_vehicle(d)), "--out",
+                                              str(d / "out")]),
+    Route("vehicle", "regress", lambda d, f: _regress(d, _campaign_naming_the_vehicle(d))),
+    Route("policy", "signoff", lambda d, f: _signoff("paper-mu043-flat", d, "--policy", str(f))),
+    Route("policy", "regress", lambda d, f: _regress(d, REGRESSION_CAMPAIGN, BASELINE,
+                                                     "--policy", str(f))),
+    Route("baseline", "regress", lambda d, f: _regress(d, REGRESSION_CAMPAIGN, f)),
+    Route("archive", "report", lambda d, f: ["report", str(f.parent)], names_folder=True),
+]
+COMMANDS = sorted({route.command.split(" --")[0] for route in ROUTES})
+
+
+def routes_of(kind: str) -> list[Route]:
+    return [route for route in ROUTES if route.kind == kind]
 
 
 # --------------------------------------------------------------------------- running
@@ -335,56 +465,32 @@ class Outcome:
     exception: str = ""  # an exception the command let escape (a traceback for a user)
 
 
-def missing_command(case: Case) -> str | None:
-    """Why the case cannot run yet (its command's module is not built), or None."""
-    module = COMMAND_MODULE[case.kind]
-    if importlib.util.find_spec(module) is None:
-        return f"{module} is not built yet"
-    return None
-
-
-def _argv(case: Case, scratch: Path) -> tuple[list[str], Path, Path | None]:
-    """(command line, the file the error must name, the output that must not appear)."""
-    out = scratch / "out"
-    if case.kind == "material":
-        path = scratch / f"{GOOD_MATERIAL_ID}.toml"
-        return ["materials", "validate", str(path)], path, None
-    if case.kind == "csv":
-        path, target = scratch / "curve.csv", scratch / "x.toml"
-        return (["materials", "import", str(path), "--id", "x", "--name", "y", "--out",
-                 str(target)], path, target)
-    if case.kind == "policy":
-        path = scratch / "policy.toml"
-        return (["signoff", "paper-mu043-flat", "--policy", str(path), "--campaign",
-                 str(SIGNOFF_CAMPAIGN), "--out", str(out)], path, out)
-    campaign = scratch / "campaign.toml"
-    if case.kind == "vehicle":
-        doc = _campaign_doc()
-        doc["vehicle"]["file"] = "vehicle.toml"
-        campaign.write_text(tomli_w.dumps(doc), encoding="utf-8")
-        return ["run", str(campaign), "--out", str(out)], scratch / "vehicle.toml", out
-    return ["run", str(campaign), "--out", str(out)], campaign, out
-
-
 def _listing(directory: Path) -> set[str]:
     return {str(p.relative_to(directory)) for p in directory.rglob("*")}
 
 
-def run_case(case: Case, scratch: Path) -> Outcome:
-    """Write the case's file into the empty directory ``scratch`` and run its command."""
+def run_case(case: Case, scratch: Path, route: Route | None = None) -> Outcome:
+    """Write the case's file into the empty directory ``scratch`` and run ``route``'s
+    command on it (default: the first route of the case's kind)."""
     from typer.testing import CliRunner
 
     from clutch_judder.cli.main import app
 
+    route = route or routes_of(case.kind)[0]
+    assert route.kind == case.kind, (route, case)
     scratch.mkdir(parents=True, exist_ok=True)
-    argv, named, target = _argv(case, scratch)
+    path = case_file(case.kind, scratch)
     if case.content is not None:
-        named.write_bytes(case.content())
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(case.content())
+    argv = route.argv(scratch, path)
+    named = path.parent if route.names_folder else path
     before = _listing(scratch)
     result = CliRunner().invoke(app, argv)
     written = _listing(scratch) - before
-    if target is not None and target.is_dir() and not any(target.iterdir()):
-        written.discard(target.name)  # an empty --out directory holds nothing
+    out = scratch / "out"
+    if out.is_dir() and not any(out.iterdir()):
+        written.discard(out.name)  # an empty --out directory holds nothing
     escaped = result.exception
     if isinstance(escaped, SystemExit):
         escaped = None

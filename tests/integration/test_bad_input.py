@@ -1,37 +1,36 @@
-"""Issue 5 end to end: every malformed input gets one clear error line and exit code 2.
+"""Issues 5 and 10 end to end: every malformed input gets one clear error line and exit 2,
+from EVERY command that reads a file of its kind.
 
-Through the real commands (``materials validate``, ``materials import``, ``run``, and
-``signoff --policy``): exit code 2, exactly one non-empty stderr line starting ``error: ``
-that names the file and holds the case's field and reason, no traceback, nothing written.
-The cases live in ``bad_input_cases.py`` (``tools/bad_input_table.py`` prints them).
+Each case goes through each route of its kind (``bad_input_cases.ROUTES``: run, simulate,
+materials list/show/validate/import, signoff, regress, report): exit code 2, exactly one
+non-empty stderr line starting ``error: `` that names the file and holds the case's field
+and reason, no traceback, nothing written. The cases live in ``bad_input_cases.py``
+(``tools/bad_input_table.py`` prints the matrix).
 """
 
 from __future__ import annotations
 
+import shutil
+
 import pytest
 import tomli_w
 
-from tests.integration.bad_input_cases import (CASES, GOOD_CSV, GOOD_MATERIAL_ID,
-                                               MATERIALS, VEHICLE_FILE, Case, _campaign_doc,
-                                               _raw, error_lines, missing_command, run_case)
-
-
-def _skip_if_unbuilt(case: Case) -> None:
-    reason = missing_command(case)
-    if reason is not None:
-        pytest.skip(f"{case.kind} files go through a command not built yet: {reason}")
+from tests.integration.bad_input_cases import (BASELINE, CASES, COMMANDS, GOOD_CSV,
+                                               GOOD_MATERIAL_ID, MATERIALS, ROUTES,
+                                               VEHICLE_FILE, Case, _campaign_doc, _raw,
+                                               error_lines, routes_of, run_case)
 
 
 def _params():
     for case in CASES:
         marks = [pytest.mark.xfail(strict=True, reason=case.known_gap)] if case.known_gap else []
-        yield pytest.param(case, id=case.id, marks=marks)
+        for route in routes_of(case.kind):
+            yield pytest.param(case, route, id=f"{route.id}-{case.id}", marks=marks)
 
 
-@pytest.mark.parametrize("case", list(_params()))
-def test_bad_input_gives_one_error_line_and_exit_2(case, tmp_path):
-    _skip_if_unbuilt(case)
-    outcome = run_case(case, tmp_path)
+@pytest.mark.parametrize("case, route", list(_params()))
+def test_bad_input_gives_one_error_line_and_exit_2(case, route, tmp_path):
+    outcome = run_case(case, tmp_path, route)
     lines = error_lines(outcome)
     assert outcome.exception == "", outcome.exception
     assert outcome.exit_code == 2, (outcome.exit_code, outcome.stderr, outcome.stdout)
@@ -48,7 +47,21 @@ def test_bad_input_gives_one_error_line_and_exit_2(case, tmp_path):
 def test_case_ids_are_unique_and_every_kind_is_covered():
     ids = [case.id for case in CASES]
     assert len(ids) == len(set(ids))
-    assert {case.kind for case in CASES} == {"material", "csv", "campaign", "vehicle", "policy"}
+    kinds = {"material", "csv", "campaign", "vehicle", "policy", "baseline", "archive"}
+    assert {case.kind for case in CASES} == kinds
+    assert {route.kind for route in ROUTES} == kinds
+
+
+def test_every_command_that_reads_a_file_is_driven():
+    """run, simulate, materials list/show/validate/import, signoff, regress, report."""
+    from clutch_judder.cli.main import app
+
+    import typer.main
+
+    group = typer.main.get_command(app)
+    top = {name for name in group.commands if name != "materials"}
+    sub = {f"materials {name}" for name in group.commands["materials"].commands}
+    assert set(COMMANDS) == top | sub, sorted(top | sub)
 
 
 def test_the_issue_list_is_covered_for_each_loader():
@@ -77,9 +90,38 @@ def test_the_unmodified_material_and_csv_pass_the_same_harness(tmp_path):
     assert imported.exit_code == 0 and imported.written == ("x.toml",), imported.stderr
 
 
+@pytest.mark.parametrize("kind", ["baseline", "policy", "archive"])
+def test_the_unmodified_baseline_policy_and_archive_get_past_reading(kind, tmp_path,
+                                                                     reference_archive):
+    """The harness is not vacuous: a good baseline or policy copied to the case's place is
+    read, and regress stops only at the (deliberately bad) campaign after it; a good
+    archive copied there renders its report."""
+    from typer.testing import CliRunner
+
+    from clutch_judder.cli.main import app
+    from clutch_judder.signoff.policy import default_policy_path
+
+    if kind == "archive":
+        copy = tmp_path / "archive"
+        shutil.copytree(reference_archive, copy)
+        (copy / "report.html").unlink(missing_ok=True)
+        result = CliRunner().invoke(app, ["report", str(copy)])
+        assert result.exit_code == 0 and (copy / "report.html").is_file(), result.output
+        return
+    good = tmp_path / f"good.{'parquet' if kind == 'baseline' else 'toml'}"
+    good.write_bytes((BASELINE if kind == "baseline" else default_policy_path()).read_bytes())
+    campaign = tmp_path / "campaign.toml"
+    campaign.write_text("[campaign]\n", encoding="utf-8")
+    argv = ["regress", "--campaign", str(campaign), "--out", str(tmp_path / "out"),
+            "--baseline", str(good if kind == "baseline" else BASELINE)]
+    argv += ["--policy", str(good)] if kind == "policy" else []
+    result = CliRunner().invoke(app, argv)
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith(f"error: {campaign}"), result.stderr
+
+
 @pytest.mark.parametrize("kind", ["campaign", "vehicle"])
 def test_the_unmodified_campaign_and_vehicle_pass_a_dry_run(kind, tmp_path):
-    pytest.importorskip("clutch_judder.cli.run", reason="the run command is not built yet")
     from typer.testing import CliRunner
 
     from clutch_judder.cli.main import app
