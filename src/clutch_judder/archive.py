@@ -402,7 +402,8 @@ def read_archive(directory: str | Path) -> Archive:
     """Open an archive directory, checking ``results.parquet`` against the expected schema."""
     root = Path(directory)
     if not root.is_dir():
-        raise ArchiveError(f"{root}: archive directory not found")
+        raise ArchiveError(f"{root}: " + ("not a directory; give the archive directory"
+                                          if root.exists() else "archive directory not found"))
     path = root / RESULTS_NAME
     table = _read_checked(path, RESULT_SCHEMA)
     return Archive(results=table.to_pandas(), provenance=read_provenance(path), path=root)

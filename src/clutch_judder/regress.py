@@ -26,6 +26,7 @@ import pyarrow.parquet as pq
 from clutch_judder import archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
+from clutch_judder.inputs.files import require_file
 from clutch_judder.signoff.policy import Policy
 from clutch_judder.tolerances import RegressionTolerances
 
@@ -94,9 +95,7 @@ def tolerances_from_dict(doc: object, source: Path) -> RegressionTolerances:
 
 def read_baseline(path: str | Path) -> Baseline:
     """Read a baseline, checking it has every results column; faults are InputErrors."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, None, "baseline not found; create it with regress --update")
+    path = require_file(Path(path), missing="baseline not found; create it with regress --update")
     try:
         provenance = archive.read_provenance(path)
         table = pq.read_table(path)

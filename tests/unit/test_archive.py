@@ -367,3 +367,14 @@ def test_campaign_killed_with_sigkill_resumes_to_the_same_archive(tmp_path):
     pd.testing.assert_frame_equal(got.results.drop(columns="wall_time_s"),
                                   reference.results.drop(columns="wall_time_s"))
     pd.testing.assert_frame_equal(got.timeseries(), reference.timeseries())
+
+
+def test_reading_a_file_as_an_archive_says_it_is_not_a_directory(tmp_path):
+    from clutch_judder.errors import ArchiveError
+
+    path = tmp_path / "results.parquet"
+    path.write_bytes(b"x")
+    with pytest.raises(ArchiveError, match="not a directory"):
+        arc.read_archive(path)
+    with pytest.raises(ArchiveError, match="archive directory not found"):
+        arc.read_archive(tmp_path / "absent")

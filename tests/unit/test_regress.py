@@ -135,3 +135,8 @@ def test_committed_baseline_was_made_by_the_tool_from_the_regression_campaign():
         assert hashlib.sha256(data).hexdigest() == digest
     assert len(baseline.results) <= 8 and (baseline.results["status"] == "ok").all()
     assert baseline.tolerances == TOL
+
+
+def test_a_directory_given_as_the_baseline_is_refused(tmp_path):
+    with pytest.raises(InputError, match="not a regular file"):
+        read_baseline(tmp_path)
