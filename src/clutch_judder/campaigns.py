@@ -17,6 +17,7 @@ normal-speed ones).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import re
 import typing
@@ -25,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 
+from clutch_judder import engagement
 from clutch_judder.engagement import SimulationSettings
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, type_name, unknown_key_reason
@@ -57,6 +59,8 @@ NON_NEGATIVE_FIELDS = frozenset({"start_s", "throttle_start_s", "dwell_s"})
 UNIT_INTERVAL_FIELDS = frozenset({"throttle", "dwell_travel"})
 DWELL_ONLY_FIELDS = ("dwell_s", "dwell_travel")
 TABLE_ONLY_FIELDS = ("table_time_s", "table_travel")
+# Text settings naming one of a fixed set: field -> the engagement constant holding the set.
+CHOICE_FIELDS = {"solver": "SOLVERS"}
 
 Field = tuple  # dotted field as parts: str keys, int array indices
 
@@ -195,7 +199,32 @@ def _dataclass_kwargs(ctx: Document, cls: type, table: Any, where: Field,
     for key, value in table.items():
         kwargs[key] = _coerce(ctx, value, hints[key], where + (key,))
         _check_range(ctx, key, kwargs[key], where + (key,))
+        _check_choice(ctx, key, kwargs[key], where + (key,))
     return kwargs
+
+
+def _choices(name: str) -> tuple[str, ...]:
+    """The allowed values of a text setting, declared beside the code that uses it
+    (empty while that code declares none: the dataclass then checks the value itself)."""
+    return tuple(getattr(engagement, CHOICE_FIELDS[name], ()))
+
+
+def _check_choice(ctx: Document, name: str, value: Any, where: Field) -> None:
+    """A setting that names one of a fixed set (``solver = "fast"``) must name one of it."""
+    if name not in CHOICE_FIELDS:
+        return
+    choices = _choices(name)
+    if choices and value not in choices:
+        raise ctx.error(where, unknown_key_reason(value, choices, name, "choose one of"))
+
+
+def _build(ctx: Document, make: typing.Callable[..., Any], kwargs: dict, where: Field) -> Any:
+    """``make(**kwargs)``; a value the dataclass itself rejects names its field."""
+    try:
+        return make(**kwargs)
+    except (ValueError, TypeError) as exc:
+        culprit = next((k for k in sorted(kwargs, key=len, reverse=True) if k in str(exc)), None)
+        raise ctx.error(where + ((culprit,) if culprit else ()), str(exc)) from None
 
 
 # --------------------------------------------------------------------------- reading
@@ -299,11 +328,7 @@ def _parse_driver(ctx: Document, name: str, table: Any) -> DriverProfile:
     _name(ctx, name, where, "driver name")
     kwargs = _dataclass_kwargs(ctx, DriverProfile, table, where, exclude=("name",))
     _check_driver_rules(ctx, kwargs, where)
-    try:
-        return DriverProfile(name=name, **kwargs)
-    except (ValueError, TypeError) as exc:
-        culprit = next((k for k in sorted(kwargs, key=len, reverse=True) if k in str(exc)), None)
-        raise ctx.error(where + ((culprit,) if culprit else ()), str(exc)) from None
+    return _build(ctx, functools.partial(DriverProfile, name=name), kwargs, where)
 
 
 def _parse_drivers(ctx: Document, doc: dict) -> dict[str, DriverProfile]:
@@ -319,8 +344,8 @@ def _parse_drivers(ctx: Document, doc: dict) -> dict[str, DriverProfile]:
 
 def _parse_simulation(ctx: Document, table: Any, where: Field,
                       base: SimulationSettings) -> SimulationSettings:
-    settings = dataclasses.replace(base, **_dataclass_kwargs(ctx, SimulationSettings, table,
-                                                              where))
+    kwargs = _dataclass_kwargs(ctx, SimulationSettings, table, where)
+    settings = _build(ctx, functools.partial(dataclasses.replace, base), kwargs, where)
     if settings.rtol >= 1.0:
         raise ctx.error(where + ("rtol",), f"must be below 1, got {settings.rtol:g}")
     return settings
@@ -331,7 +356,7 @@ def _parse_scoring(ctx: Document, doc: dict) -> ScoringSettings:
     for key, value in kwargs.items():
         if isinstance(value, str) and not value:
             raise ctx.error(("scoring", key), "must not be empty")
-    return ScoringSettings(**kwargs)
+    return _build(ctx, ScoringSettings, kwargs, ("scoring",))
 
 
 def _check_band(ctx: Document, scoring: ScoringSettings, simulation: SimulationSettings,
@@ -351,7 +376,7 @@ def _check_band(ctx: Document, scoring: ScoringSettings, simulation: SimulationS
 
 def _parse_thresholds(ctx: Document, doc: dict) -> Thresholds:
     kwargs = _dataclass_kwargs(ctx, Thresholds, doc.get("thresholds", {}), ("thresholds",))
-    thresholds = Thresholds(**kwargs)
+    thresholds = _build(ctx, Thresholds, kwargs, ("thresholds",))
     ratio = getattr(thresholds, "min_damping_ratio", None)
     if ratio is not None and not -1.0 < ratio < 1.0:
         raise ctx.error(("thresholds", "min_damping_ratio"),

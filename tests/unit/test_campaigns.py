@@ -670,3 +670,35 @@ def test_shipped_campaign_with_real_materials_and_vehicle(name, monkeypatch):
     monkeypatch.setattr(campaigns, "load_vehicle", real_load_vehicle)
     campaign = load_campaign(REPO / "campaigns" / f"{name}.toml")
     assert campaign.runs and all(r.material.path is not None for r in campaign.runs)
+
+
+def test_a_choice_setting_is_checked_against_its_declared_set(tree, monkeypatch):
+    """``[simulation] solver`` names one of ``engagement.SOLVERS``; anything else is one
+    error naming the field, with a did-you-mean (the fast-solver branch adds the field)."""
+    from clutch_judder import engagement
+
+    @dataclasses.dataclass(frozen=True)
+    class WithSolver(campaigns.SimulationSettings):
+        solver: str = "reference"
+
+    monkeypatch.setattr(campaigns, "SimulationSettings", WithSolver)
+    monkeypatch.setattr(engagement, "SOLVERS", ("reference", "fast"), raising=False)
+    doc = mutated(_set("simulation", "solver", "fast"))
+    assert load_campaign(write(tree, doc)).simulation.solver == "fast"
+    exc = expect_error(write(tree, mutated(_set("simulation", "solver", "fats"))),
+                       "simulation.solver", "unknown solver 'fats'", "did you mean 'fast'?")
+    assert exc.line is not None
+    expect_error(write(tree, mutated(_set("simulation", "solver", 3))), "simulation.solver",
+                 "must be a string")
+
+
+def test_a_value_the_settings_dataclass_rejects_names_its_field(tree, monkeypatch):
+    @dataclasses.dataclass(frozen=True)
+    class Strict(campaigns.SimulationSettings):
+        def __post_init__(self):
+            if self.atol > 1e-3:
+                raise ValueError("atol is too loose for this test")
+
+    monkeypatch.setattr(campaigns, "SimulationSettings", Strict)
+    expect_error(write(tree, mutated(_set("simulation", "atol", 0.1))), "simulation.atol",
+                 "too loose")
