@@ -26,15 +26,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 
-from clutch_judder import engagement
-from clutch_judder.engagement import SimulationSettings
+from clutch_judder import settings as settings_module
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, type_name, unknown_key_reason
 from clutch_judder.inputs.files import read_toml
 from clutch_judder.inputs.locate import locate_line, render_field
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scoring import ScoringSettings, Thresholds
+from clutch_judder.settings import ScoringSettings, SimulationSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
     from clutch_judder.materials import Material
@@ -59,7 +58,7 @@ NON_NEGATIVE_FIELDS = frozenset({"start_s", "throttle_start_s", "dwell_s"})
 UNIT_INTERVAL_FIELDS = frozenset({"throttle", "dwell_travel"})
 DWELL_ONLY_FIELDS = ("dwell_s", "dwell_travel")
 TABLE_ONLY_FIELDS = ("table_time_s", "table_travel")
-# Text settings naming one of a fixed set: field -> the engagement constant holding the set.
+# Text settings naming one of a fixed set: field -> the constant of settings.py holding it.
 CHOICE_FIELDS = {"solver": "SOLVERS"}
 
 Field = tuple  # dotted field as parts: str keys, int array indices
@@ -206,7 +205,7 @@ def _dataclass_kwargs(ctx: Document, cls: type, table: Any, where: Field,
 def _choices(name: str) -> tuple[str, ...]:
     """The allowed values of a text setting, declared beside the code that uses it
     (empty while that code declares none: the dataclass then checks the value itself)."""
-    return tuple(getattr(engagement, CHOICE_FIELDS[name], ()))
+    return tuple(getattr(settings_module, CHOICE_FIELDS[name], ()))
 
 
 def _check_choice(ctx: Document, name: str, value: Any, where: Field) -> None:

@@ -673,16 +673,16 @@ def test_shipped_campaign_with_real_materials_and_vehicle(name, monkeypatch):
 
 
 def test_a_choice_setting_is_checked_against_its_declared_set(tree, monkeypatch):
-    """``[simulation] solver`` names one of ``engagement.SOLVERS``; anything else is one
+    """``[simulation] solver`` names one of ``settings.SOLVERS``; anything else is one
     error naming the field, with a did-you-mean (the fast-solver branch adds the field)."""
-    from clutch_judder import engagement
+    from clutch_judder import settings
 
     @dataclasses.dataclass(frozen=True)
     class WithSolver(campaigns.SimulationSettings):
         solver: str = "reference"
 
     monkeypatch.setattr(campaigns, "SimulationSettings", WithSolver)
-    monkeypatch.setattr(engagement, "SOLVERS", ("reference", "fast"), raising=False)
+    monkeypatch.setattr(settings, "SOLVERS", ("reference", "fast"), raising=False)
     doc = mutated(_set("simulation", "solver", "fast"))
     assert load_campaign(write(tree, doc)).simulation.solver == "fast"
     exc = expect_error(write(tree, mutated(_set("simulation", "solver", "fats"))),
