@@ -17,7 +17,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / PACKAGE
 # The stages, upstream first (docs/architecture.md). A module may import modules of its own
 # stage or of an earlier one, never of a later one. Matched by the longest prefix.
 STAGES: tuple[tuple[str, ...], ...] = (
-    ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile",
+    ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile", "clutch_judder.inputs",
      "clutch_judder.atomicfile", "clutch_judder.settings"),
     ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials"),
     ("clutch_judder.campaigns",),
