@@ -296,9 +296,38 @@ OVERRIDE_CASES = [
 ]
 
 # --------------------------------------------------------------------------- policies
-# Placeholder: the sign-off engineer owns the policy format; only byte-level faults here.
+
+POLICY_FILE = REPO / "src" / "clutch_judder" / "data" / "policies" / "signoff.toml"
+
+
+def _policy_doc() -> dict:
+    return tomllib.loads(POLICY_FILE.read_text(encoding="utf-8"))
+
+
+def _policy(name: str, change, *expect: str) -> Case:
+    return Case("policy", name, _edit(_policy_doc, change), expect)
+
+
+def _contradict(doc: dict) -> None:
+    doc["criteria"].append({**doc["criteria"][2], "id": "damping-max", "bound": "max",
+                            "threshold": -0.1})
+
 
 POLICY_CASES = [
+    _policy("misspelt-key", lambda d: _rename(d["criteria"][1], "threshold", "thresold"),
+            "criteria[1].thresold", "did you mean 'threshold'"),
+    _policy("wrong-type", lambda d: d["criteria"][4].__setitem__("threshold", "0.3"),
+            "criteria[4].threshold", "must be a number"),
+    _policy("unknown-column", lambda d: d["criteria"][0].__setitem__("column", "dmu_dv"),
+            "criteria[0].column", "not a numeric results column"),
+    _policy("contradicting-limits", _contradict, "criteria[6].threshold", "contradicts"),
+    _policy("negative-extrapolation", lambda d: _set(d, "extrapolation.max_beyond_table_m_s",
+                                                     -1.0),
+            "extrapolation.max_beyond_table_m_s", "must not be negative"),
+    _policy("schema-2", lambda d: _set(d, "schema", 2), "schema", "must be the integer 1"),
+    _policy("regression-unknown-column", lambda d: d["regression"]["exact"].append("nope"),
+            "regression.exact[", "not a results column"),
+
     Case("policy", "empty-file", _raw(b""), ("empty",)),
     Case("policy", "binary-junk", _raw(BINARY), ("binary",)),
     Case("policy", "not-utf8", _raw(LATIN1), ("UTF-8",)),
