@@ -22,11 +22,6 @@ PEDAL_FRACTIONS = np.linspace(0.0, 1.0, 81)
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
 def chain(vehicle):
     return build_axial_chain(vehicle)
 
@@ -137,7 +132,9 @@ def test_pressed_pedal_lifts_the_plate_off_the_disc(chain):
     assert x_p > 0.0
 
 
-def test_full_release_moves_the_plate_4_5_mm(chain):
+@pytest.mark.calibration
+def test_calibration_full_release_moves_the_plate_4_5_mm(chain):
+    """Calibration check: ``pedal_travel`` was fitted to this 4.5 mm (Section 4)."""
     travel = _static(chain, 1.0)[1] - _static(chain, 0.0)[1]
     assert travel == pytest.approx(PLATE_TRAVEL_M, abs=0.01e-3)
 

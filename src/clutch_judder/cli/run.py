@@ -14,28 +14,28 @@ from pathlib import Path
 import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
-from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
+from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, choices, handle_errors,
+                                      output_dir, run_line, stderr_is_tty, table_text)
 from clutch_judder.errors import InputError
 from clutch_judder.executor import BACKENDS
 from clutch_judder.report.render import format_number
+from clutch_judder.scores import result_column
 
 DEFAULT_OUT = Path("reports")
-EXIT_INTERRUPTED = 130
+Backend = choices("Backend", BACKENDS)
 
-# Summary table: (header, results column, number format).
+# Summary table: (header, results column, number format); units from the registry.
 SUMMARY_COLUMNS = (
-    ("frequency [Hz]", "dominant_frequency_hz", "{:.2f}"),
-    ("amplitude [m/s^2]", "amplitude_m_s2", "{:.3f}"),
+    ("frequency", "dominant_frequency_hz", "{:.2f}"),
+    ("amplitude", "amplitude_m_s2", "{:.3f}"),
     ("damping ratio", "damping_ratio", "{:+.4f}"),
 )
 
 
-def format_table(rows: list[list[str]]) -> str:
-    """Left-aligned plain-text columns, one row per line (no wrapping, pipe-friendly)."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
-
+def _header(label: str, column: str) -> str:
+    """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
+    unit = result_column(column).unit
+    return label if unit in ("", "1") else f"{label} [{unit}]"
 
 
 def dry_run_text(campaign: Campaign) -> str:
@@ -44,13 +44,13 @@ def dry_run_text(campaign: Campaign) -> str:
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
     body = [[str(row[key]) if not isinstance(row[key], float) else f"{row[key]:g}"
              for key in header] for row in rows]
-    return (format_table([header] + body)
+    return (table_text(header, body)
             + f"\n{len(rows)} runs in campaign {campaign.name!r}; nothing was run")
 
 
 def summary_text(results) -> str:
     """One line per run: id, frequency, amplitude, damping ratio, verdict or failure reason."""
-    header = ["run_id"] + [h for h, _, _ in SUMMARY_COLUMNS] + ["verdict"]
+    header = ["run_id"] + [_header(h, col) for h, col, _ in SUMMARY_COLUMNS] + ["verdict"]
     body = []
     for _, row in results.iterrows():
         if row["status"] == "ok":
@@ -59,13 +59,7 @@ def summary_text(results) -> str:
         else:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
                          f"FAILED ({row['error']})"])
-    return format_table([header] + body)
-
-
-def run_line(done: int, total: int, record: dict) -> str:
-    """``[k/n] run_id ok`` or ``[k/n] run_id FAILED (reason)``."""
-    status = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
-    return f"[{done}/{total}] {record['run_id']} {status}"
+    return table_text(header, body)
 
 
 def resume_hint(campaign_path: Path, archive_dir: Path) -> str:
@@ -125,9 +119,6 @@ class BarProgress:
 
 
 def _check_options(backend: str, dask_address: str | None) -> None:
-    if backend not in BACKENDS:
-        raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
-                         f"{', '.join(BACKENDS)}")
     if dask_address is not None and backend != "dask":
         raise InputError(None, "--dask-address", "only applies with --backend dask")
 
@@ -146,12 +137,13 @@ def run(
             None, "--resume", metavar="ARCHIVE_DIR",
             help="Complete the missing runs of an interrupted archive "
                  "(give the same campaign file)."),
-        backend: str = typer.Option("process", "--backend",
-                                    help="Executor: process, serial or dask."),
+        backend: Backend = typer.Option("process", "--backend",
+                                        help="Executor: process, serial or dask."),
         dask_address: str | None = typer.Option(
             None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
+    backend = backend.value
     _check_options(backend, dask_address)
     loaded = load_campaign(campaign)
     if dry_run:
@@ -161,6 +153,7 @@ def run(
     from clutch_judder.archive import read_archive
     from clutch_judder.report.render import render_campaign_report
 
+    output_dir(out)
     started: dict[str, Path] = {}
     display = BarProgress() if stderr_is_tty() else LineProgress()
 
