@@ -23,13 +23,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-REPO = Path(__file__).resolve().parents[2]
-MATERIALS = REPO / "materials"
+from tests.paths import BASELINE, CAMPAIGNS, MATERIALS, REPO
+
 GOOD_MATERIAL_ID = "paper-mu043-n004"
 VEHICLE_FILE = REPO / "src" / "clutch_judder" / "data" / "vehicles" / "reference.toml"
-SIGNOFF_CAMPAIGN = REPO / "campaigns" / "signoff.toml"
-REGRESSION_CAMPAIGN = REPO / "campaigns" / "regression.toml"
-BASELINE = REPO / "tests" / "baseline" / "regression.parquet"
+SIGNOFF_CAMPAIGN = CAMPAIGNS / "signoff.toml"
+REGRESSION_CAMPAIGN = CAMPAIGNS / "regression.toml"
 HUGE_BYTES = (1 << 20) + 4096  # just over every loader's 1 MiB limit
 
 @dataclass(frozen=True)
