@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import base64
 import math
-import os
 from pathlib import Path
 
 import pyarrow as pa
