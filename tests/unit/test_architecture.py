@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / PACKAGE
 # stage or of an earlier one, never of a later one. Matched by the longest prefix (the root
 # package only by its own name, so that a new top-level module must be given a stage).
 STAGES: tuple[tuple[str, ...], ...] = (
-    ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile",
+    ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile", "clutch_judder.inputs",
      "clutch_judder.atomicfile", "clutch_judder.settings"),
     ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials",
      "clutch_judder.rigcsv"),

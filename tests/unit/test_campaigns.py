@@ -261,17 +261,17 @@ CASES = [
     ("unknown-matrix-key", _set("matrix", 1, "driver", ["normal"]), "matrix[1].driver",
      ("did you mean 'drivers'",)),
     ("missing-campaign", _delete("campaign"), None, ("[campaign]",)),
-    ("missing-name", _delete("campaign", "name"), "campaign", ("missing", "'name'")),
+    ("missing-name", _delete("campaign", "name"), "campaign.name", ("missing required key",)),
     ("missing-drivers", _delete("drivers"), None, ("[drivers]",)),
     ("no-drivers", _set("drivers", {}), "drivers", ("no drivers",)),
     ("missing-matrix", _delete("matrix"), None, ("zero runs",)),
     ("empty-matrix", _set("matrix", []), "matrix", ("zero runs",)),
-    ("matrix-no-materials", _delete("matrix", 0, "materials"), "matrix[0]",
-     ("missing", "'materials'")),
+    ("matrix-no-materials", _delete("matrix", 0, "materials"), "matrix[0].materials",
+     ("missing required key",)),
     ("bool-not-number", _set("drivers", "hasty", "pedal_release_s", True),
-     "drivers.hasty.pedal_release_s", ("expected a number", "boolean")),
+     "drivers.hasty.pedal_release_s", ("must be a number", "boolean")),
     ("string-not-number", _set("simulation", "duration_s", "6"), "simulation.duration_s",
-     ("expected a number", "string")),
+     ("must be a number", "string")),
     ("nan", _set("simulation", "duration_s", float("nan")), "simulation.duration_s",
      ("finite",)),
     ("inf", _set("drivers", "normal", "throttle_ramp_s", float("inf")),
@@ -297,9 +297,9 @@ CASES = [
     ("band-three", _set("scoring", "band_hz", [1.0, 2.0, 3.0]), "scoring.band_hz",
      ("2 values",)),
     ("band-not-array", _set("scoring", "band_hz", 5.0), "scoring.band_hz",
-     ("expected an array",)),
+     ("must be an array",)),
     ("band-item-string", _set("scoring", "band_hz", [5.0, "x"]), "scoring.band_hz[1]",
-     ("expected a number",)),
+     ("must be a number",)),
     ("signal-is-not-a-setting", _set("scoring", "primary_signal", "x"),
      "scoring.primary_signal", ("unknown key",)),
     ("throttle-high", _set("drivers", "normal", "throttle", 1.5), "drivers.normal.throttle",
@@ -335,7 +335,7 @@ CASES = [
                                                    "table_travel": [1.0, 0.0]}),
      "drivers.normal.table_time_s[1]", ("boolean",)),
     ("driver-not-table", _set("drivers", "normal", 5), "drivers.normal",
-     ("expected a table",)),
+     ("must be a table",)),
     ("undefined-driver", _set("matrix", 0, "drivers", ["normal", "hastey"]),
      "matrix[0].drivers", ("'hastey'", "did you mean 'hasty'")),
     ("undefined-variant", _set("matrix", 1, "variants", ["zzz"]), "matrix[1].variants",
@@ -351,7 +351,7 @@ CASES = [
     ("unknown-material", _set("matrix", 0, "materials", ["paper-flt"]),
      "matrix[0].materials[0]", ("unknown material id", "did you mean 'paper-flat'")),
     ("material-not-string", _set("matrix", 0, "materials", [3]), "matrix[0].materials[0]",
-     ("expected a string",)),
+     ("must be a string",)),
     ("negative-amplitude", _set("thresholds", "max_amplitude_m_s2", -0.1),
      "thresholds.max_amplitude_m_s2", ("positive",)),
     ("zero-amplitude", _set("thresholds", "max_amplitude_m_s2", 0.0),
@@ -365,7 +365,7 @@ CASES = [
     ("campaign-name-long", _set("campaign", "name", "a" * 65), "campaign.name",
      ("must match",)),
     ("campaign-name-int", _set("campaign", "name", 7), "campaign.name",
-     ("expected a string",)),
+     ("must be a string",)),
     ("driver-name-bad", _set("drivers", "Hasty!", {"pedal_release_s": 1.0}),
      'drivers."Hasty!"', ("driver name", "must match")),
     ("driver-name-separator", _set("drivers", "a__b", {}), "drivers.a__b",
@@ -374,7 +374,7 @@ CASES = [
      ("variant name",)),
     ("variants-empty", _set("variants", {}), "variants", ("no variants",)),
     ("override-not-value", _set("variants", "low", "actuation.x", {"a": [{"b": 1}]}),
-     'variants.low."actuation.x".a[0]', ("expected a number",)),
+     'variants.low."actuation.x".a[0]', ("must be a number",)),
     ("override-nan", _set("vehicle", "overrides", "driveline.gear_ratio", float("nan")),
      'vehicle.overrides."driveline.gear_ratio"', ("finite",)),
     ("override-unknown-to-vehicle", _set("variants", "low", "actuation.clamp_lod_n", 1.0),
@@ -402,7 +402,7 @@ CASES = [
      ("array of tables",)),
     ("datetime-value", _set("simulation", "duration_s",
                             __import__("datetime").date(2024, 1, 1)),
-     "simulation.duration_s", ("expected a number", "date")),
+     "simulation.duration_s", ("must be a number", "date")),
 ]
 
 
@@ -670,3 +670,35 @@ def test_shipped_campaign_with_real_materials_and_vehicle(name, monkeypatch):
     monkeypatch.setattr(campaigns, "load_vehicle", real_load_vehicle)
     campaign = load_campaign(REPO / "campaigns" / f"{name}.toml")
     assert campaign.runs and all(r.material.path is not None for r in campaign.runs)
+
+
+def test_a_choice_setting_is_checked_against_its_declared_set(tree, monkeypatch):
+    """``[simulation] solver`` names one of ``settings.SOLVERS``; anything else is one
+    error naming the field, with a did-you-mean (the fast-solver branch adds the field)."""
+    from clutch_judder import settings
+
+    @dataclasses.dataclass(frozen=True)
+    class WithSolver(campaigns.SimulationSettings):
+        solver: str = "reference"
+
+    monkeypatch.setattr(campaigns, "SimulationSettings", WithSolver)
+    monkeypatch.setattr(settings, "SOLVERS", ("reference", "fast"), raising=False)
+    doc = mutated(_set("simulation", "solver", "fast"))
+    assert load_campaign(write(tree, doc)).simulation.solver == "fast"
+    exc = expect_error(write(tree, mutated(_set("simulation", "solver", "fats"))),
+                       "simulation.solver", "unknown solver 'fats'", "did you mean 'fast'?")
+    assert exc.line is not None
+    expect_error(write(tree, mutated(_set("simulation", "solver", 3))), "simulation.solver",
+                 "must be a string")
+
+
+def test_a_value_the_settings_dataclass_rejects_names_its_field(tree, monkeypatch):
+    @dataclasses.dataclass(frozen=True)
+    class Strict(campaigns.SimulationSettings):
+        def __post_init__(self):
+            if self.atol > 1e-3:
+                raise ValueError("atol is too loose for this test")
+
+    monkeypatch.setattr(campaigns, "SimulationSettings", Strict)
+    expect_error(write(tree, mutated(_set("simulation", "atol", 0.1))), "simulation.atol",
+                 "too loose")

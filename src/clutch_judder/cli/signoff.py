@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import datetime as dt
-import tomllib
 from pathlib import Path
 
 import typer
@@ -18,9 +17,10 @@ DEFAULT_OUT_ROOT = Path("reports/signoff")
 
 
 def _campaign_database(campaign_path: Path) -> Path:
-    """The ``[materials] database`` of a campaign file ``load_campaign`` accepted, resolved."""
-    doc = tomllib.loads(campaign_path.read_text(encoding="utf-8"))
-    return campaign_path.parent / doc.get("materials", {}).get("database", "../materials")
+    """The ``[materials] database`` of a campaign file, resolved (read by the input layer)."""
+    from clutch_judder.campaigns import campaign_database_dir
+
+    return campaign_database_dir(campaign_path)
 
 
 def _archive_dir(out: Path | None, material_id: str) -> Path:
