@@ -48,7 +48,7 @@ from clutch_judder.engagement import SimulationSettings, simulate
 from clutch_judder.materials import load_material
 from clutch_judder.physics.driveline import N_STATES
 from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.pipeline import execute_run, run_campaign, score_engagement
 from clutch_judder.scoring import ScoringSettings, Thresholds
 
@@ -144,24 +144,25 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
         best_cpu = min(best_cpu, time.process_time() - start_cpu)
     spec = RunSpec(run_id=f"bench__{case.material_id}", campaign="bench", material=material,
                    driver=case.driver, variant="base", vehicle_source="reference",
-                   vehicle_overrides=(), simulation=case.settings, scoring=ScoringSettings(),
+                   vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(),
+                   simulation=case.settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
     scores = score_engagement(eng, vehicle, curve, spec)
     scores["relative_residual"] = eng.energy_j["relative_residual"]
-    scores["lockup_event_s"] = eng.lockup_time_s
+    scores["lockup_event_s"] = eng.final_lock_s
     scores = {k: float(scores[k]) for k in COMPARED}
     return Result(case.label, best, eng.solver_stats.as_dict(), best_cpu, scores,
                   case.settings.rtol, case.tolerance_row, times)
 
 
 def run_campaign_case(jobs: int, repeats: int) -> Result:
-    """Best wall time of the centea-1999 campaign (render=False) into a temporary archive."""
+    """Best wall time of the centea-1999 campaign (no report) into a temporary archive."""
     campaign = load_campaign(CAMPAIGN_FILE)
     best = math.inf
     for _ in range(repeats):
         with tempfile.TemporaryDirectory(prefix="bench-campaign-") as tmp:
             start = time.perf_counter()
-            result = run_campaign(campaign, out_root=Path(tmp), jobs=jobs, render=False)
+            result = run_campaign(campaign, out_root=Path(tmp), jobs=jobs)
             best = min(best, time.perf_counter() - start)
         if result.n_failed:
             raise SystemExit(f"campaign: {result.n_failed} runs failed")
@@ -245,7 +246,7 @@ start = time.perf_counter()
 from clutch_judder.engagement import SimulationSettings, simulate
 from clutch_judder.materials import load_material
 from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
 vehicle = load_vehicle("reference")
 curve = load_material({path!r}).curve()
 driver = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)

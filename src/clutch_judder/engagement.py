@@ -20,11 +20,11 @@ from clutch_judder.errors import SimulationError
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.settings import SimulationSettings
 from clutch_judder.solve import reference
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
 
 RPM_PER_RAD_S = 30.0 / math.pi
-SOLVERS = ("reference", "fast")
 
 # The columns of an engagement's time histories, in order (units in the names).
 COLUMNS = (
@@ -35,30 +35,6 @@ COLUMNS = (
 )
 
 
-@dataclass(frozen=True)
-class SimulationSettings:
-    """Integration settings of one engagement.
-
-    Attributes:
-        duration_s: simulated time [s] (the paper: 6 s).
-        output_rate_hz: sample rate of the stored time histories [Hz].
-        rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
-            for a state of unit magnitude and is scaled per state (solve/reference.py).
-        solver: the integrator, one of ``SOLVERS``; the fast solver sets its own
-            tolerances (solve/fast.py) and ignores rtol and atol.
-    """
-
-    duration_s: float = 6.0
-    output_rate_hz: float = 1000.0
-    rtol: float = 1e-7
-    atol: float = 1e-8
-    solver: str = "fast"
-
-    def __post_init__(self) -> None:
-        if self.solver not in SOLVERS:
-            raise ValueError(f"unknown solver {self.solver!r}; expected one of {SOLVERS}")
-
-
 @dataclass
 class Engagement:
     """The result of one take-up simulation.
@@ -66,7 +42,9 @@ class Engagement:
     Attributes:
         timeseries: the ``COLUMNS`` at the output rate.
         takeup_start_s: first instant of transmitted torque (NaN if never).
-        lockup_time_s: instant of the final lock-up (NaN if the run ends slipping).
+        final_lock_s: instant of the last lock switch that no break followed, as located
+            by the solver (NaN if the run ends slipping). Not the score's lock-up time
+            (``scores``: first stuck stretch held >= 50 ms on the output grid).
         switches: (time [s], "lock" | "break" | "reverse") of every stick-slip switch.
         solver_stats: counts of the integration.
         energy_j: engine work and where it went [J] (see ``energy_balance``).
@@ -75,7 +53,7 @@ class Engagement:
 
     timeseries: pd.DataFrame
     takeup_start_s: float
-    lockup_time_s: float
+    final_lock_s: float
     switches: list
     solver_stats: SolverStats
     energy_j: dict
@@ -113,7 +91,7 @@ def simulate(vehicle, curve: FrictionCurve, driver: DriverProfile,
     ts = _timeseries(traj, model, driver)
     return Engagement(
         timeseries=ts, takeup_start_s=_first(ts, ts["clamp_load_n"] > 0.0),
-        lockup_time_s=_final_lockup(traj.switches), switches=traj.switches,
+        final_lock_s=_final_lockup(traj.switches), switches=traj.switches,
         solver_stats=traj.stats, energy_j=energy_balance(traj, model, y0), wall_time_s=wall)
 
 

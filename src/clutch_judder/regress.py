@@ -18,17 +18,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from clutch_judder import archive
+from clutch_judder import archive, scores
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
-from clutch_judder.signoff import Policy, RegressionTolerances
+from clutch_judder.inputs.files import require_file
+from clutch_judder.pipeline import run_campaign
+from clutch_judder.signoff.policy import Policy
+from clutch_judder.tolerances import RegressionTolerances
 
 TOLERANCES_KEY = "regression_tolerances"
+RESULT_NAMES = tuple(c.name for c in scores.RESULT_COLUMNS)  # the registry, in order
 NON_DETERMINISTIC = ("wall_time_s",)  # blanked in the baseline so it holds only results
 
 
@@ -93,15 +98,13 @@ def tolerances_from_dict(doc: object, source: Path) -> RegressionTolerances:
 
 def read_baseline(path: str | Path) -> Baseline:
     """Read a baseline, checking it has every results column; faults are InputErrors."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(path, None, "baseline not found; create it with regress --update")
+    path = require_file(Path(path), missing="baseline not found; create it with regress --update")
     try:
         provenance = archive.read_provenance(path)
         table = pq.read_table(path)
     except (ArchiveError, OSError, pa.ArrowException) as exc:
         raise InputError(path, None, f"not a baseline: {' '.join(str(exc).split())}") from None
-    missing = [c for c in archive.RESULT_COLUMNS if c not in table.column_names]
+    missing = [c for c in RESULT_NAMES if c not in table.column_names]
     if missing:
         raise InputError(path, None, f"baseline lacks columns {missing}; rewrite it with "
                                      "regress --update")
@@ -112,7 +115,7 @@ def read_baseline(path: str | Path) -> Baseline:
 def write_baseline(results: pd.DataFrame, path: str | Path, provenance: dict,
                    tolerances: RegressionTolerances) -> Path:
     """Write ``results`` as the baseline (atomically), with provenance and tolerances."""
-    frame = results[list(archive.RESULT_COLUMNS)].copy()
+    frame = results[list(RESULT_NAMES)].copy()
     for column in NON_DETERMINISTIC:
         frame[column] = math.nan
     table = pa.Table.from_pandas(frame, schema=archive.RESULT_SCHEMA, preserve_index=False)
@@ -143,7 +146,7 @@ def _compare_value(column: str, old: object, new: object, tol: RegressionToleran
 
 
 def _compared_columns(tol: RegressionTolerances) -> list[str]:
-    return [c for c in archive.RESULT_COLUMNS if c not in tol.not_compared and c != "run_id"]
+    return [c for c in RESULT_NAMES if c not in tol.not_compared and c != "run_id"]
 
 
 def compare_results(current: pd.DataFrame, baseline: pd.DataFrame,
@@ -165,23 +168,6 @@ def compare_results(current: pd.DataFrame, baseline: pd.DataFrame,
                 kind = "moved" if text != "exact" else "changed"
                 changes.append(Change(run_id, column, kind, a, b, delta, text, regressed))
     return changes
-
-
-def _cell(value: object) -> str:
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.9g}"
-    return str(value)
-
-
-def changes_table(changes: list[Change]) -> str:
-    """A plain-text table: run, column, baseline, current, |delta|, tolerance, verdict."""
-    rows = [["run", "column", "baseline", "current", "|delta|", "tolerance", ""]]
-    rows += [[c.run_id, c.column, _cell(c.baseline), _cell(c.current),
-              "" if math.isnan(c.delta) else f"{c.delta:.3g}", c.tolerance,
-              "REGRESSED" if c.regressed else "within"] for c in changes]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
 
 
 def summary_by_material(changes: list[Change], results: pd.DataFrame) -> dict[str, int]:
@@ -210,18 +196,21 @@ def _notes(baseline: Baseline | None, provenance: dict) -> list[str]:
 
 def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Policy,
                 database_dir: str | Path | None = None, out_root: str | Path = "reports",
-                jobs: int | None = None, update: bool = False) -> RegressOutcome:
+                jobs: int | None = None, update: bool = False, backend: str = "process",
+                address: str | None = None,
+                notify: Callable[[str], None] | None = None) -> RegressOutcome:
     """Run the regression campaign; compare with, or (``update``) rewrite, the baseline.
+
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
 
     Comparison uses the tolerances stored in the baseline; ``update`` stores those of
     ``policy`` and reports what changed against the previous baseline, if there was one.
     """
-    from clutch_judder.pipeline import run_campaign
-
     baseline_path = Path(baseline_path)
     baseline = None if update and not baseline_path.exists() else read_baseline(baseline_path)
     campaign = load_campaign(campaign_path, database_dir)
-    done = run_campaign(campaign, Path(out_root), jobs=jobs, render=False)
+    done = run_campaign(campaign, Path(out_root), jobs=jobs, backend=backend, address=address,
+                        notify=notify)
     current = archive.read_archive(done.archive_dir)
     tolerances = policy.regression if update else baseline.tolerances
     changes = compare_results(current.results, baseline.results, tolerances) if baseline \

@@ -19,12 +19,14 @@ import pytest
 from clutch_judder.archive import read_archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.errors import ArchiveError
+from clutch_judder.locking import ARCHIVE_LOCK_NAME
 from clutch_judder.pipeline import run_campaign
+from clutch_judder.report.render import render_campaign_report
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)
 from tests.integration.killer import VICTIM_RUN_ID, execute_or_die
+from tests.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 START_TIMEOUT_S = 60.0
 POLL_S = 0.01
 
@@ -43,7 +45,7 @@ def test_a_worker_that_dies_is_a_failed_row_and_the_others_are_untouched(referen
     pd.testing.assert_frame_equal(survivors, expected, check_exact=True)
     series = pd.read_parquet(result.archive_dir / "timeseries.parquet")
     assert VICTIM_RUN_ID not in set(series["run_id"])
-    html = result.report_path.read_text(encoding="utf-8")
+    html = render_campaign_report(result.archive_dir).read_text(encoding="utf-8")
     assert VICTIM_RUN_ID in html and "worker process died" in html
 
 
@@ -116,11 +118,23 @@ def test_interrupted_campaign_keeps_finished_runs_and_resumes_to_the_same_archiv
     # every row is committed; a commit may be newer than the last results rewrite
     assert set(kept["run_id"]) <= committed < set(QUICK_RUN_IDS)
 
+    # Ctrl-C releases the archive lock; SIGKILL cannot
+    assert (archive_dir / ARCHIVE_LOCK_NAME).exists() == (signum == signal.SIGKILL)
+
     resumed = invoke("run", QUICK, "--resume", archive_dir, "--jobs", "1", *SLOW_SOLVER)
     assert resumed.exit_code == 0, resumed.output
     assert archive_dir_of(resumed.stdout) == archive_dir
+    # a killed run leaves its archive lock behind: the resume takes it over and says so
+    notes = [line for line in resumed.stderr.splitlines() if line.startswith("note: ")]
+    if signum == signal.SIGKILL:
+        assert len(notes) == 1 and "took over the stale lock" in notes[0]
+        assert f"pid {child.pid} " in notes[0]
+    else:
+        assert notes == []
+    assert not (archive_dir / ARCHIVE_LOCK_NAME).exists()  # released at the end
     # only the missing runs were simulated: "resuming ..." and one line per run
-    assert len(resumed.stderr.splitlines()) == 1 + len(QUICK_RUN_IDS) - len(committed)
+    assert len(resumed.stderr.splitlines()) - len(notes) == (
+        1 + len(QUICK_RUN_IDS) - len(committed))
     assert_same_archive(archive_dir, reference_solver_archive)
     kept_rows = kept.set_index("run_id").drop(columns=["wall_time_s"])
     final = read_archive(archive_dir).results.set_index("run_id").drop(columns=["wall_time_s"])

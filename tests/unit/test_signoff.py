@@ -13,13 +13,14 @@ import tomli_w
 from clutch_judder import archive
 from clutch_judder.errors import InputError
 from clutch_judder.materials import Material
-from clutch_judder.signoff import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED, SignoffOutcome,
-                                   check_policy_against_campaign, default_policy_path,
-                                   evaluate_policy, extrapolation_rows, load_policy,
-                                   overall_verdict, resolve_material, sanitise_id)
+from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED,
+                                            evaluate_policy, extrapolation_rows, overall_verdict)
+from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, sanitise_id
+from clutch_judder.signoff.policy import (check_policy_against_campaign, default_policy_path,
+                                          load_policy)
 from tests.fixtures_archive import write_synthetic_archive
+from tests.paths import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 POLICY = load_policy()
 
 
@@ -299,8 +300,8 @@ def test_report_escapes_supplier_text_and_shows_verdict_and_policy(tmp_path):
     criteria = evaluate_policy(results, POLICY, "syn-m00", (0.0, 10.0))
     outcome = SignoffOutcome(overall_verdict(criteria), material, POLICY, tuple(criteria),
                              tuple(extrapolation_rows(results, "syn-m00", (0.0, 10.0))),
-                             directory, None)
-    html = render_signoff_report(directory, outcome, (5.0, 20.0)).read_text(encoding="utf-8")
+                             directory)
+    html = render_signoff_report(directory, outcome).read_text(encoding="utf-8")
     assert "<script>alert" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
     assert "<i>x</i>" not in html and "<b>bold" not in html
     assert 'id="verdict" class="banner FAIL"' in html

@@ -21,9 +21,9 @@ from clutch_judder.engagement import SimulationSettings, simulate
 from clutch_judder.materials import load_material
 from clutch_judder.physics.driver import DriverProfile
 from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.pipeline import score_engagement
-from clutch_judder.scoring import ScoringSettings, Thresholds
+from clutch_judder.settings import ScoringSettings, Thresholds
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
@@ -43,7 +43,7 @@ def _run(vehicle, material_id: str, driver: DriverProfile, solver: str):
     eng = simulate(vehicle, material.curve(), driver, settings)
     spec = RunSpec(run_id=f"fast__{material_id}", campaign="fast", material=material,
                    driver=driver, variant="base", vehicle_source="reference",
-                   vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
+                   vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
     return eng, score_engagement(eng, vehicle, material.curve(), spec)
 
@@ -58,7 +58,7 @@ def test_fast_solver_scores_agree_with_the_reference(vehicle, material_id, drive
     assert fast["dominant_frequency_hz"] == pytest.approx(ref["dominant_frequency_hz"],
                                                           abs=FREQUENCY_HZ)
     assert fast["lockup_time_s"] == pytest.approx(ref["lockup_time_s"], abs=LOCKUP_S)
-    assert fast_eng.lockup_time_s == pytest.approx(ref_eng.lockup_time_s, abs=LOCKUP_S)
+    assert fast_eng.final_lock_s == pytest.approx(ref_eng.final_lock_s, abs=LOCKUP_S)
     assert fast["growth_rate_1_s"] == pytest.approx(ref["growth_rate_1_s"], rel=GROWTH_REL)
     assert fast["verdict"] == ref["verdict"]
     assert [kind for _, kind in fast_eng.switches] == [kind for _, kind in ref_eng.switches]
@@ -75,7 +75,7 @@ def test_fast_lockup_is_exact_and_located_inside_a_step(vehicle):
     eng = simulate(vehicle, FrictionCurve.linear(0.43, -0.008), NORMAL,
                    SimulationSettings(solver="fast"))
     ts = eng.timeseries
-    t_lock = eng.lockup_time_s
+    t_lock = eng.final_lock_s
     assert eng.switches[-1][1] == "lock" and 1.0 < t_lock < 5.0
     after = ts["time_s"] > t_lock
     assert (ts.loc[after, "slip_speed_m_s"] == 0.0).all()

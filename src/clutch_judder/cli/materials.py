@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors
+from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors, table_text
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (Material, import_csv, load_database, load_material,
-                                     resolve_materials, write_material)
+from clutch_judder.materials import (Material, import_csv, is_material_file, load_database,
+                                     load_material_file, resolve_materials, write_material)
 
 app = typer.Typer(help="The friction-material database: list, show, validate, import.",
                   no_args_is_help=True)
@@ -20,13 +20,6 @@ PLOT_POINTS = 400
 
 DatabaseOption = typer.Option(DEFAULT_DATABASE, "--database",
                               help="Directory of <id>.toml material files.")
-
-
-def _table(rows: list[list[str]]) -> str:
-    """Left-aligned plain-text columns (no wrapping: one row per line)."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
 
 
 def _summary_row(material: Material) -> list[str]:
@@ -47,7 +40,7 @@ def list_materials(database: Path = DatabaseOption) -> None:
         typer.echo(f"no material files in {database}")
         return
     header = ["id", "name", "supplier", "mean dmu/dv [s/m]", "min dmu/dv [s/m]", "range [m/s]"]
-    typer.echo(_table([header] + [_summary_row(m) for m in materials.values()]))
+    typer.echo(table_text(header, [_summary_row(m) for m in materials.values()]))
 
 
 def _describe(material: Material) -> str:
@@ -60,10 +53,10 @@ def _describe(material: Material) -> str:
                                            " (mu at v = 0)")),
             ("file", str(material.path)), ("sha256", material.sha256)]
     lines = [f"{key + ':':17}{value}" for key, value in meta]
-    points = [["slip speed [m/s]", "mu [-]", "dmu/dv [s/m]"]]
-    points += [[f"{v:g}", f"{mu:.4f}", f"{curve.dmu_dv_at(v):+.5f}"]
-               for v, mu in zip(material.speed_m_s, material.mu)]
-    return "\n".join(lines) + "\n\n" + _table(points)
+    points = [[f"{v:g}", f"{mu:.4f}", f"{curve.dmu_dv_at(v):+.5f}"]
+              for v, mu in zip(material.speed_m_s, material.mu)]
+    return "\n".join(lines) + "\n\n" + table_text(
+        ["slip speed [m/s]", "mu [-]", "dmu/dv [s/m]"], points)
 
 
 def _plot(materials: list[Material], plot_path: Path) -> None:
@@ -94,12 +87,14 @@ def _plot(materials: list[Material], plot_path: Path) -> None:
 @app.command("show")
 @handle_errors
 def show(material_id: str = typer.Argument(..., metavar="ID",
-                                           help="Material id (or a glob such as 'paper-*')."),
+                                           help="Material id, a glob such as 'paper-*', or a material .toml / supplier CSV."),
          plot: Path | None = typer.Option(None, "--plot", help="Write a PNG of the curve here."),
          database: Path = DatabaseOption) -> None:
     """Show a material's metadata and its curve table; optionally plot it."""
     try:
-        materials = resolve_materials([material_id], load_database(database), database, "ID")
+        materials = ([load_material_file(material_id, imported_by="materials show")]
+                     if is_material_file(material_id) else
+                     resolve_materials([material_id], load_database(database), database, "ID"))
     except InputError as exc:
         raise InputError(exc.source, "ID" if exc.field == "ID[0]" else exc.field, exc.reason,
                          line=exc.line) from None
@@ -120,7 +115,8 @@ def _validation_targets(paths: list[Path]) -> list[Path]:
 @app.command("validate")
 @handle_errors
 def validate(paths: list[Path] | None = typer.Argument(
-        None, help="Material files or directories (default: the whole database)."),
+        None, help="Material .toml or supplier .csv files, or directories of .toml files "
+                   "(default: the whole database)."),
         database: Path = DatabaseOption) -> None:
     """Check material files: 'ok <path>' per good file, one error line per bad one."""
     if not paths and not database.is_dir():
@@ -131,7 +127,7 @@ def validate(paths: list[Path] | None = typer.Argument(
     bad = 0
     for target in targets:
         try:
-            load_material(target)
+            load_material_file(target, imported_by="materials validate")
         except InputError as exc:
             bad += 1
             typer.echo(f"error: {exc}", err=True)

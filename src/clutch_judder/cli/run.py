@@ -14,28 +14,26 @@ from pathlib import Path
 import typer
 
 from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
-from clutch_judder.cli.common import EXIT_FAIL, handle_errors, stderr_is_tty
-from clutch_judder.errors import InputError
-from clutch_judder.executor import BACKENDS
+from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, handle_errors, output_dir,
+                                      run_line, stderr_is_tty, table_text)
+from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.report.render import format_number
+from clutch_judder.scores import result_column
 
 DEFAULT_OUT = Path("reports")
-EXIT_INTERRUPTED = 130
 
-# Summary table: (header, results column, number format).
+# Summary table: (header, results column, number format); units from the registry.
 SUMMARY_COLUMNS = (
-    ("frequency [Hz]", "dominant_frequency_hz", "{:.2f}"),
-    ("amplitude [m/s^2]", "amplitude_m_s2", "{:.3f}"),
+    ("frequency", "dominant_frequency_hz", "{:.2f}"),
+    ("amplitude", "amplitude_m_s2", "{:.3f}"),
     ("damping ratio", "damping_ratio", "{:+.4f}"),
 )
 
 
-def format_table(rows: list[list[str]]) -> str:
-    """Left-aligned plain-text columns, one row per line (no wrapping, pipe-friendly)."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip()
-                     for row in rows)
-
+def _header(label: str, column: str) -> str:
+    """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
+    unit = result_column(column).unit
+    return label if unit in ("", "1") else f"{label} [{unit}]"
 
 
 def dry_run_text(campaign: Campaign) -> str:
@@ -44,13 +42,13 @@ def dry_run_text(campaign: Campaign) -> str:
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
     body = [[str(row[key]) if not isinstance(row[key], float) else f"{row[key]:g}"
              for key in header] for row in rows]
-    return (format_table([header] + body)
+    return (table_text(header, body)
             + f"\n{len(rows)} runs in campaign {campaign.name!r}; nothing was run")
 
 
 def summary_text(results) -> str:
     """One line per run: id, frequency, amplitude, damping ratio, verdict or failure reason."""
-    header = ["run_id"] + [h for h, _, _ in SUMMARY_COLUMNS] + ["verdict"]
+    header = ["run_id"] + [_header(h, col) for h, col, _ in SUMMARY_COLUMNS] + ["verdict"]
     body = []
     for _, row in results.iterrows():
         if row["status"] == "ok":
@@ -59,13 +57,7 @@ def summary_text(results) -> str:
         else:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
                          f"FAILED ({row['error']})"])
-    return format_table([header] + body)
-
-
-def run_line(done: int, total: int, record: dict) -> str:
-    """``[k/n] run_id ok`` or ``[k/n] run_id FAILED (reason)``."""
-    status = "ok" if record["status"] == "ok" else f"FAILED ({record['error']})"
-    return f"[{done}/{total}] {record['run_id']} {status}"
+    return table_text(header, body)
 
 
 def resume_hint(campaign_path: Path, archive_dir: Path) -> str:
@@ -128,7 +120,7 @@ def with_solver(campaign: Campaign, solver: str | None) -> Campaign:
     """The campaign with every run's (and the campaign-wide) solver set to ``solver``."""
     from dataclasses import replace
 
-    from clutch_judder.engagement import SOLVERS
+    from clutch_judder.settings import SOLVERS
 
     if solver is None:
         return campaign
@@ -139,14 +131,6 @@ def with_solver(campaign: Campaign, solver: str | None) -> Campaign:
                  for r in campaign.runs)
     return replace(campaign, runs=runs,
                    simulation=replace(campaign.simulation, solver=solver))
-
-
-def _check_options(backend: str, dask_address: str | None) -> None:
-    if backend not in BACKENDS:
-        raise InputError(None, "--backend", f"unknown backend {backend!r}; choose one of "
-                         f"{', '.join(BACKENDS)}")
-    if dask_address is not None and backend != "dask":
-        raise InputError(None, "--dask-address", "only applies with --backend dask")
 
 
 @handle_errors
@@ -163,22 +147,22 @@ def run(
             None, "--resume", metavar="ARCHIVE_DIR",
             help="Complete the missing runs of an interrupted archive "
                  "(give the same campaign file)."),
-        backend: str = typer.Option("process", "--backend",
-                                    help="Executor: process, serial or dask."),
-        dask_address: str | None = typer.Option(
-            None, "--dask-address", help="Dask scheduler address (default: a local cluster)."),
+        backend: Backend = "process",
+        dask_address: DaskAddress = None,
         solver: str | None = typer.Option(
             None, "--solver", help="reference or fast (default: the campaign's setting)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
-    _check_options(backend, dask_address)
+    backend = check_backend_options(backend, dask_address)
     loaded = with_solver(load_campaign(campaign), solver)
     if dry_run:
         typer.echo(dry_run_text(loaded))
         return
     from clutch_judder import pipeline
     from clutch_judder.archive import read_archive
+    from clutch_judder.report.render import render_campaign_report
 
+    output_dir(out)
     started: dict[str, Path] = {}
     display = BarProgress() if stderr_is_tty() else LineProgress()
 
@@ -189,17 +173,18 @@ def run(
     try:
         with display:
             result = pipeline.run_campaign(loaded, out, jobs, resume, backend, display.update,
-                                           on_start=on_start, address=dask_address)
+                                           on_start=on_start, address=dask_address,
+                                           notify=print_note)
     except KeyboardInterrupt:
         if "archive" not in started:
             raise
         typer.echo(f"interrupted: finished runs are kept in {started['archive']}; resume with\n"
                    f"  {resume_hint(campaign, started['archive'])}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    report_path = render_campaign_report(result.archive_dir)
     typer.echo(summary_text(read_archive(result.archive_dir).results))
     typer.echo(f"archive: {result.archive_dir}")
-    if result.report_path is not None:
-        typer.echo(f"report: {result.report_path}")
+    typer.echo(f"report: {report_path}")
     if result.n_failed:
         typer.echo(f"{result.n_failed} of {result.n_ok + result.n_failed} runs failed", err=True)
         raise typer.Exit(EXIT_FAIL)

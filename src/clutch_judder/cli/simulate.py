@@ -10,18 +10,16 @@ counts and the energy balance on one screen. Nothing is written when an input is
 from __future__ import annotations
 
 import base64
-import contextlib
 import math
-import os
-import secrets
 from pathlib import Path
 
 import pyarrow as pa
 import typer
 
-from clutch_judder.cli.common import handle_errors
+from clutch_judder.atomicfile import atomic_file
+from clutch_judder.cli.common import choices, handle_errors, output_dir
 from clutch_judder.errors import InputError
-from clutch_judder.physics.driver import SHAPES
+from clutch_judder.report.render import format_number
 
 DEFAULT_MATERIAL = "paper-mu043-flat"
 DEFAULT_DATABASE = Path("materials")
@@ -29,21 +27,27 @@ DEFAULT_OUT_ROOT = Path("reports") / "simulate"
 TIMESERIES_NAME = "timeseries.parquet"
 FIGURE_NAME = "engagement.png"
 DRIVER_NAME = "cli"
+# Release shapes given by name alone (dwell and table profiles need a campaign file).
+CLI_SHAPES = ("linear", "hasty", "slow")
+Shape = choices("Shape", CLI_SHAPES)
 
 
 # --------------------------------------------------------------------------- inputs
 
 def is_material_path(material: str) -> bool:
-    """A material argument names a file (rather than a database id) if it looks like one."""
-    return material.endswith(".toml") or os.sep in material or Path(material).is_file()
+    """A material argument names a file (.toml or .csv) rather than a database id."""
+    from clutch_judder.materials import is_material_file
+
+    return is_material_file(material)
 
 
 def resolve_material(material: str, database: Path):
-    """The material with id ``material`` in ``database``, or the material file ``material``."""
-    from clutch_judder.materials import load_database, load_material, resolve_materials
+    """The material with id ``material`` in ``database``, or the material file (TOML or a
+    supplier CSV) ``material``."""
+    from clutch_judder.materials import load_database, load_material_file, resolve_materials
 
     if is_material_path(material):
-        return load_material(Path(material))
+        return load_material_file(Path(material), imported_by="simulate")
     found = resolve_materials([material], load_database(database), database, "MATERIAL")
     if len(found) != 1:
         raise InputError(database, "MATERIAL", f"{material!r} matches {len(found)} materials "
@@ -52,12 +56,12 @@ def resolve_material(material: str, database: Path):
 
 
 def make_driver(shape: str, pedal_release_s: float, throttle: float, throttle_ramp_s: float):
-    """A ``DriverProfile`` from the options; a bad value is an InputError naming its option."""
+    """A ``DriverProfile`` from the options; a bad value is an InputError naming its option.
+
+    (Typer's ``min=`` would let NaN and infinity through, so the numbers are checked here.)
+    """
     from clutch_judder.physics.driver import DriverProfile
 
-    if shape not in SHAPES or shape in ("dwell", "table"):
-        raise InputError(None, "--shape", f"unknown shape {shape!r}; choose linear, hasty "
-                         "or slow (dwell and table profiles need a campaign file)")
     for option, value in (("--pedal-release-s", pedal_release_s),
                           ("--throttle-ramp-s", throttle_ramp_s)):
         if not (math.isfinite(value) and value > 0.0):
@@ -71,7 +75,7 @@ def make_driver(shape: str, pedal_release_s: float, throttle: float, throttle_ra
 def make_settings(duration_s: float, rate_hz: float, release_end_s: float,
                   solver: str = "fast"):
     """``SimulationSettings`` from the options; the run must outlast the pedal release."""
-    from clutch_judder.engagement import SOLVERS, SimulationSettings
+    from clutch_judder.settings import SOLVERS, SimulationSettings
 
     if solver not in SOLVERS:
         raise InputError(None, "--solver", f"unknown solver {solver!r}; choose one of "
@@ -111,18 +115,9 @@ def simulate_provenance(material, vehicle, driver, settings) -> dict:
 
 
 def write_bytes_atomically(data: bytes, path: Path) -> Path:
-    """Write ``data`` to a temporary file beside ``path`` and move it into place."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    try:
-        with open(tmp, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+    """Write ``data`` to ``path`` with the tool's one atomic writer (``atomicfile``)."""
+    with atomic_file(path) as handle:
+        handle.write(data)
     return path
 
 
@@ -136,9 +131,8 @@ def engagement_png(timeseries, takeup_start_s: float, lockup_time_s: float, titl
 # --------------------------------------------------------------------------- summary
 
 def _value(value: float, fmt: str, unit: str = "") -> str:
-    if value is None or not math.isfinite(float(value)):
-        return "-"
-    return fmt.format(float(value)) + (f" {unit}" if unit else "")
+    text = format_number(value, fmt, missing="-")
+    return text + (f" {unit}" if unit and text != "-" else "")
 
 
 def summary_lines(material, eng, scores: dict) -> list[str]:
@@ -179,12 +173,12 @@ def summary_lines(material, eng, scores: dict) -> list[str]:
 @handle_errors
 def simulate(
         material: str = typer.Argument(DEFAULT_MATERIAL, metavar="MATERIAL",
-                                       help="Material id in --database, or a material .toml."),
+                                       help="Material id in --database, a material .toml, or a supplier CSV."),
         database: Path = typer.Option(DEFAULT_DATABASE, "--database",
                                       help="Directory of <id>.toml material files."),
         pedal_release_s: float = typer.Option(5.0, "--pedal-release-s",
                                               help="Pedal release duration [s]."),
-        shape: str = typer.Option("linear", "--shape", help="linear, hasty or slow."),
+        shape: Shape = typer.Option("linear", "--shape", help="linear, hasty or slow."),
         throttle: float = typer.Option(0.18, "--throttle", help="Throttle held [0-1]."),
         throttle_ramp_s: float = typer.Option(1.0, "--throttle-ramp-s",
                                               help="Throttle ramp-in time [s]."),
@@ -200,18 +194,17 @@ def simulate(
     from clutch_judder.archive import atomic_write_parquet
     from clutch_judder.engagement import simulate as simulate_engagement
     from clutch_judder.physics.vehicle import load_vehicle
-    from clutch_judder.pipeline import score_take_up
+    from clutch_judder.scores import score_take_up
 
     chosen = resolve_material(material, database)
+    shape = shape.value
     driver = make_driver(shape, pedal_release_s, throttle, throttle_ramp_s)
     settings = make_settings(duration_s, rate_hz, driver.release_end_s, solver)
     car = load_vehicle(vehicle)
+    directory = output_dir(out if out is not None else DEFAULT_OUT_ROOT / chosen.id)
     curve = chosen.curve()
     eng = simulate_engagement(car, curve, driver, settings)
     scores = score_take_up(eng, car, curve)
-    directory = out if out is not None else DEFAULT_OUT_ROOT / chosen.id
-    if directory.exists() and not directory.is_dir():
-        raise InputError(directory, "--out", "exists and is not a directory")
     directory.mkdir(parents=True, exist_ok=True)
     ts_path = atomic_write_parquet(timeseries_table(eng.timeseries), directory / TIMESERIES_NAME,
                                    simulate_provenance(chosen, car, driver, settings))

@@ -1,0 +1,123 @@
+"""Sign-off orchestration: resolve the material under test, run the campaign, evaluate.
+
+``run_signoff`` runs the sign-off campaign with the material under test added
+(``campaigns.with_material``) and evaluates the policy on its archive.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+from clutch_judder import archive
+from clutch_judder.campaigns import Campaign, with_material
+from clutch_judder.errors import InputError
+from clutch_judder.executor import make_executor
+from clutch_judder.materials import (MATERIAL_SUFFIXES, Material, load_database,
+                                     load_material_file, sanitise_id)  # noqa: F401
+from clutch_judder.pipeline import campaign_provenance, run_campaign
+from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
+                                            overall_verdict)
+from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
+
+# --------------------------------------------------------------------------- the material
+
+def resolve_material(spec: str, database_dir: str | Path, material_id: str | None = None,
+                     supplier: str = "") -> Material:
+    """The material under test: a ``.csv`` (imported), a material ``.toml``, or a database id.
+
+    A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``.
+    """
+    path = Path(spec)
+    if path.suffix.lower() in MATERIAL_SUFFIXES or path.exists():
+        return load_material_file(path, material_id, supplier, imported_by="signoff")
+    database = load_database(database_dir)
+    if spec not in database:
+        raise InputError(database_dir, "MATERIAL", f"{spec!r} is not a material id in the "
+                                                   "database, nor a .toml or .csv file")
+    return database[spec]
+
+
+def _check_not_shadowing(material: Material, campaign: Campaign) -> None:
+    """A material under test must not reuse the id of different data in the campaign."""
+    for other in campaign.materials:
+        if other.id == material.id and other.sha256 != material.sha256:
+            raise InputError(material.path or material.id, "id",
+                             f"{material.id!r} is already a material of campaign "
+                             f"{campaign.name!r} with different data; choose another --id")
+
+
+# --------------------------------------------------------------------------- orchestration
+
+@dataclass(frozen=True)
+class SignoffOutcome:
+    """What a sign-off found: its verdict, criteria, extrapolations and its archive."""
+
+    verdict: str
+    material: Material
+    policy: Policy
+    criteria: tuple[CriterionResult, ...]
+    extrapolated: tuple[dict, ...]
+    archive_dir: Path
+
+
+def signoff_provenance(campaign: Campaign, material: Material, policy: Policy) -> dict:
+    """The campaign's provenance plus the policy and the material under test."""
+    return {**campaign_provenance(campaign), "signoff_material": material.id,
+            "policy_name": policy.name, "policy_version": policy.version,
+            "policy_sha256": policy.sha256, "policy_toml": policy.text}
+
+
+def prepare_signoff(material: Material, campaign: Campaign, policy: Policy) -> Campaign:
+    """The sign-off campaign with the material added, checked against the policy."""
+    check_policy_against_campaign(policy, campaign)
+    _check_not_shadowing(material, campaign)
+    return with_material(campaign, material)
+
+
+def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
+                jobs: int | None = None, progress: Callable | None = None,
+                backend: str = "process", address: str | None = None,
+                notify: Callable[[str], None] | None = None) -> SignoffOutcome:
+    """Run the prepared campaign into ``archive_dir``, evaluate the policy, write signoff.json.
+
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
+
+    The archive is created here with the sign-off provenance and then completed by
+    ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
+    The report is the caller's (``report.signoff.render_signoff_report``).
+    """
+    archive_dir = Path(archive_dir)
+    # bad jobs / backend / unreachable scheduler: fail before the archive is created
+    make_executor(jobs, backend, address, campaign.execution.run_timeout_s)
+    archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
+                          signoff_provenance(campaign, material, policy))
+    run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
+                 backend=backend, progress=progress, address=address, notify=notify)
+    results = archive.read_archive(archive_dir).results
+    curve = material.curve()
+    table_range = (curve.v_min_m_s, curve.v_max_m_s)
+    criteria = evaluate_policy(results, policy, material.id, table_range)
+    outcome = SignoffOutcome(overall_verdict(criteria), material, policy, tuple(criteria),
+                             tuple(extrapolation_rows(results, material.id, table_range)),
+                             archive_dir)
+    archive.atomic_write_text(archive_dir / "signoff.json", outcome_json(outcome))
+    return outcome
+
+
+def outcome_json(outcome: SignoffOutcome) -> str:
+    """The verdict and criteria as JSON (for CI pipelines reading the archive)."""
+    m = outcome.material
+    doc = {"verdict": outcome.verdict, "material": {
+        "id": m.id, "name": m.name, "revision": m.revision, "sha256": m.sha256,
+        "supplier": m.supplier, "path": str(m.path) if m.path else None},
+        "policy": {"name": outcome.policy.name, "version": outcome.policy.version,
+                   "sha256": outcome.policy.sha256},
+        "criteria": [{**asdict(c), "verdict": c.verdict,
+                      "measured": c.measured if math.isfinite(c.measured) else None}
+                     for c in outcome.criteria],
+        "extrapolated": list(outcome.extrapolated)}
+    return json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n"
