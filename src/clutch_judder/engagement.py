@@ -105,6 +105,15 @@ def _integrate(settings: SimulationSettings, model: dv.Model, driver: DriverProf
                                settings.atol)
 
 
+def prepare_solver(solver: str) -> float:
+    """Make ``solver`` ready to run at full speed in this process and in the workers it
+    starts; return the time it took [s] (the fast solver's compile or cache load, else 0)."""
+    if solver == "fast":
+        from clutch_judder.solve import fast
+        return fast.compile_ahead()
+    return 0.0
+
+
 def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:
     """Engine work and its destinations over the run [J], with the relative residual."""
     yf = traj.final_y

@@ -21,7 +21,7 @@ from threadpoolctl import threadpool_limits
 
 from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, RunSpec
-from clutch_judder.engagement import Engagement, simulate
+from clutch_judder.engagement import Engagement, prepare_solver, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.executor import make_executor
 from clutch_judder.locking import archive_lock
@@ -173,6 +173,8 @@ def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int
         pending = [spec for spec in campaign.runs if spec.run_id not in done]
         if on_start:
             on_start(Path(writer.directory), len(done), len(campaign.runs))
+        for solver in sorted({spec.simulation.solver for spec in pending}):
+            prepare_solver(solver)  # a compile is not a run: outside every run's time limit
         _run_pending(executor, execute, pending, writer, progress, len(campaign.runs))
         writer.finalize()
     n_failed = writer.n_failed()

@@ -23,3 +23,37 @@ def test_provenance_stores_the_band_the_runs_are_scored_in(tmp_path):
 
 def test_run_campaign_does_not_render():
     assert "render" not in inspect.signature(run_campaign).parameters
+
+
+def _record_execute(spec):
+    """A stand-in run that notes when it ran (serial backend: same process)."""
+    _EVENTS.append(("run", spec.run_id))
+    return archive.failed_record(spec.run_id, {"run_id": spec.run_id}, "stand-in"), None
+
+
+_EVENTS: list = []
+
+
+def test_the_solver_is_prepared_once_in_the_parent_before_any_run(tmp_path, monkeypatch):
+    # The fast solver's compile (25-45 s on an empty cache) must not count against the
+    # first run's wall-time limit: the campaign prepares each solver it uses, once, first.
+    from clutch_judder import pipeline
+
+    _EVENTS.clear()
+    monkeypatch.setattr(pipeline, "prepare_solver",
+                        lambda solver: _EVENTS.append(("prepare", solver)))
+    text = QUICK.read_text(encoding="utf-8").replace("../../materials", str(MATERIALS))
+    (tmp_path / "quick.toml").write_text(text)
+    campaign = load_campaign(tmp_path / "quick.toml")
+    run_campaign(campaign, out_root=tmp_path / "out", backend="serial",
+                 execute=_record_execute)
+    solvers = sorted({spec.simulation.solver for spec in campaign.runs})
+    assert _EVENTS[:len(solvers)] == [("prepare", s) for s in solvers]
+    assert [kind for kind, _ in _EVENTS[len(solvers):]] == ["run"] * len(campaign.runs)
+
+
+def test_prepare_solver_readies_the_fast_solver_and_is_free_for_the_reference():
+    from clutch_judder.engagement import prepare_solver
+
+    assert prepare_solver("reference") == 0.0
+    assert prepare_solver("fast") > 0.0
