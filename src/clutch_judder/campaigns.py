@@ -25,7 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import pandas as pd
 
+from clutch_judder import robustness as robustness_module
 from clutch_judder import settings as settings_module
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, type_name, unknown_key_reason
@@ -33,6 +35,7 @@ from clutch_judder.inputs.files import read_toml
 from clutch_judder.inputs.locate import locate_line, render_field
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
+from clutch_judder.robustness import Distribution, Parameter, RobustnessSettings
 from clutch_judder.settings import (ExecutionSettings, ScoringSettings, SimulationSettings,
                                     Thresholds)
 
@@ -46,11 +49,15 @@ DEFAULT_DATABASE = "../materials"
 DEFAULT_VARIANT = "base"
 
 TOP_LEVEL_KEYS = ("campaign", "vehicle", "materials", "drivers", "variants", "matrix",
-                  "simulation", "scoring", "thresholds", "execution")
+                  "simulation", "scoring", "thresholds", "execution", "robustness")
 CAMPAIGN_KEYS = ("name", "description")
 VEHICLE_KEYS = ("file", "overrides")
 MATERIALS_KEYS = ("database",)
 MATRIX_KEYS = ("materials", "drivers", "variants", "simulation")
+ROBUSTNESS_KEYS = ("samples", "seed", "method", "confidence", "metric", "threshold",
+                   "parameters")
+DISTRIBUTION_KEYS = ("dist", "mean", "sd", "low", "high")
+DEFAULT_METRIC = "amplitude_m_s2"
 
 # Value rules of known settings fields; any other number only has to be finite.
 POSITIVE_FIELDS = frozenset({"pedal_release_s", "throttle_ramp_s", "duration_s",
@@ -88,6 +95,7 @@ class RunSpec:
     simulation: SimulationSettings
     scoring: ScoringSettings
     thresholds: Thresholds
+    sample: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -99,6 +107,8 @@ class Campaign:
     ``variants`` holds each variant's own overrides (without the campaign-wide ones).
     ``materials`` are the distinct materials the runs use, sorted by id.
     ``execution`` holds how runs are executed (the run wall-time limit), not what they compute.
+    ``robustness`` is the ``[robustness]`` table or None; when given, every matrix cell is
+    run once per sample (``RunSpec.sample`` holds the drawn values).
     """
 
     name: str
@@ -117,6 +127,7 @@ class Campaign:
     runs: tuple[RunSpec, ...]
     materials: tuple[Material, ...]
     execution: ExecutionSettings = ExecutionSettings()
+    robustness: RobustnessSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -547,6 +558,188 @@ def _resolve_block_materials(ctx: Document, block: _Block, database: dict) -> li
     return sorted({m.id: m for m in found}.values(), key=lambda m: m.id)
 
 
+# --------------------------------------------------------------------------- robustness
+
+def _parse_robustness(ctx: Document, doc: dict, thresholds: Thresholds
+                      ) -> RobustnessSettings | None:
+    """``[robustness]``: sample count, seed, method, confidence, metric and its threshold
+    (default ``[thresholds] max_<metric>``), and the parameter distributions."""
+    if "robustness" not in doc:
+        return None
+    where = ("robustness",)
+    table = _check_keys(ctx, doc["robustness"], where, ROBUSTNESS_KEYS,
+                        ("samples", "seed", "parameters"))
+    samples = ctx.integer(table["samples"], where + ("samples",))
+    if samples < 1:
+        raise ctx.error(where + ("samples",), f"must be at least 1, got {samples}")
+    seed = ctx.integer(table["seed"], where + ("seed",))
+    if seed < 0:
+        raise ctx.error(where + ("seed",), f"must not be negative, got {seed}")
+    method = ctx.text_value(table.get("method", "sobol"), where + ("method",))
+    if method not in robustness_module.METHODS:
+        raise ctx.error(where + ("method",), unknown_key_reason(
+            method, robustness_module.METHODS, "sampling method", "choose one of"))
+    confidence = ctx.number(table.get("confidence", 0.9), where + ("confidence",))
+    if not 0.0 < confidence < 1.0:
+        raise ctx.error(where + ("confidence",), f"must lie in (0, 1), got {confidence:g}")
+    metric = ctx.text_value(table.get("metric", DEFAULT_METRIC), where + ("metric",))
+    threshold = _robustness_threshold(ctx, table, metric, thresholds)
+    parameters = _parse_parameters(ctx, table["parameters"], where + ("parameters",))
+    return RobustnessSettings(samples, seed, method, confidence, metric, threshold,
+                              tuple(parameters))
+
+
+def _robustness_threshold(ctx: Document, table: dict, metric: str,
+                          thresholds: Thresholds) -> float:
+    """The explicit ``threshold``, else the campaign's ``max_<metric>`` limit."""
+    if "threshold" in table:
+        return ctx.number(table["threshold"], ("robustness", "threshold"))
+    limit = getattr(thresholds, "max_" + metric, None)
+    if not isinstance(limit, float):
+        raise ctx.error(("robustness", "metric"), f"[thresholds] has no max_{metric}; "
+                                                  "give robustness.threshold")
+    return limit
+
+
+def _parameter_tables(ctx: Document, table: Any, where: Field, prefix: str = ""
+                      ) -> list[tuple[str, dict]]:
+    """(dotted path, distribution table); unquoted dotted keys (nested tables) are joined."""
+    if not isinstance(table, dict):
+        raise ctx.error(where, f"must be a table of distributions, got {type_name(table)}")
+    found: list[tuple[str, dict]] = []
+    for key, value in table.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict) and "dist" not in value and value:
+            found += _parameter_tables(ctx, value, where, path + ".")
+        else:
+            found.append((path, value))
+    return found
+
+
+def _parse_parameters(ctx: Document, table: Any, where: Field) -> list[Parameter]:
+    """Each parameter's path checked by kind and its distribution by ``distribution_problem``."""
+    found = _parameter_tables(ctx, table, where)
+    if not found:
+        raise ctx.error(where, "no parameters to sample")
+    parameters = []
+    for path, value in found:
+        at = where + (path,)
+        _check_parameter_path(ctx, path, at)
+        spec = _check_keys(ctx, value, at, DISTRIBUTION_KEYS, ("dist",))
+        numbers = {k: ctx.number(v, at + (k,)) for k, v in spec.items() if k != "dist"}
+        dist = Distribution(ctx.text_value(spec["dist"], at + ("dist",)), **numbers)
+        problem = robustness_module.distribution_problem(dist)
+        if problem:
+            raise ctx.error(at + (problem[0],), problem[1])
+        parameters.append(Parameter(path, dist))
+    return parameters
+
+
+def _check_parameter_path(ctx: Document, path: str, where: Field) -> None:
+    """``driver.<number field>``, ``vehicle.<override key>`` or ``material.mu_scale``."""
+    kind, _, rest = path.partition(".")
+    hints = typing.get_type_hints(DriverProfile)
+    drivers = sorted(k for k, hint in hints.items() if hint is float)
+    if kind == "driver" and rest not in drivers:
+        raise ctx.error(where, unknown_key_reason(rest, drivers, "driver parameter",
+                                                  "sampled driver parameters"))
+    if kind == "material" and path not in robustness_module.MATERIAL_PARAMETERS:
+        raise ctx.error(where, f"unknown material parameter {rest!r}; known: "
+                               + ", ".join(robustness_module.MATERIAL_PARAMETERS))
+    if kind not in ("driver", "material", "vehicle") or not rest:
+        raise ctx.error(where, "a parameter path starts with one of "
+                               + ", ".join(robustness_module.PARAMETER_PREFIXES)
+                               + f" and names a field, got {path!r}")
+
+
+def _check_drawn(ctx: Document, settings: RobustnessSettings, values, vehicle_source: str,
+                 base_overrides: tuple) -> None:
+    """Every drawn value must be one its field accepts (checked at each column's extremes)."""
+    centre = {p.path: p.distribution.centre() for p in settings.parameters}
+    for j, param in enumerate(settings.parameters):
+        where = ("robustness", "parameters", param.path)
+        for drawn in (float(values[:, j].min()), float(values[:, j].max())):
+            reason = _drawn_reason(param.path, drawn, vehicle_source,
+                                   base_overrides, {**centre, param.path: drawn})
+            if reason:
+                raise ctx.error(where, f"draws {drawn:g}, which {reason}; bound the "
+                                       "distribution with low/high")
+
+
+def _drawn_reason(path: str, value: float, vehicle_source: str, base_overrides: tuple,
+                  point: dict[str, float]) -> str | None:
+    """Why one drawn value is not acceptable, or None."""
+    kind, _, name = path.partition(".")
+    if kind == "material":
+        return None if value > 0.0 else "is not a positive scale"
+    if kind == "driver":
+        probe = Document(None, None)
+        try:
+            _check_range(probe, name, value, ())
+        except InputError as exc:
+            return exc.reason
+        return None
+    overrides = dict(base_overrides)
+    overrides.update({p[len("vehicle."):]: v for p, v in point.items() if p.startswith("vehicle.")})
+    try:
+        load_vehicle(vehicle_source, overrides)
+    except InputError as exc:
+        return f"the vehicle rejects ({exc.field}: {exc.reason})" if exc.field else exc.reason
+    except (ValueError, TypeError, KeyError) as exc:
+        return f"the vehicle rejects ({exc})"
+    return None
+
+
+def _sampled_runs(ctx: Document, runs: tuple[RunSpec, ...], settings: RobustnessSettings,
+                  vehicle_source: str) -> tuple[RunSpec, ...]:
+    """Every matrix run once per sample (the same draws in every cell), ids ``<id>__s0001``."""
+    values = robustness_module.draw(settings)
+    base = runs[0].vehicle_overrides if runs else ()
+    _check_drawn(ctx, settings, values, vehicle_source, base)
+    sampled = []
+    for run in runs:
+        for i, row in enumerate(values):
+            point = tuple((p.path, float(v)) for p, v in zip(settings.parameters, row))
+            label = robustness_module.sample_label(i, settings.samples)
+            sampled.append(_apply_sample(ctx, run, point, label))
+    return tuple(sampled)
+
+
+def _apply_sample(ctx: Document, run: RunSpec, point: tuple[tuple[str, float], ...],
+                  label: str) -> RunSpec:
+    """``run`` with one sample's values applied to its driver, vehicle and material."""
+    values = dict(point)
+    driver_values = {p[len("driver."):]: v for p, v in values.items() if p.startswith("driver.")}
+    vehicle = tuple((p[len("vehicle."):], v) for p, v in point if p.startswith("vehicle."))
+    try:
+        driver = dataclasses.replace(run.driver, **driver_values)
+    except (ValueError, TypeError) as exc:
+        raise ctx.error(("robustness", "parameters"), f"sample {label}: {exc}") from None
+    if driver.release_end_s > run.simulation.duration_s:
+        raise ctx.error(("robustness", "parameters"),
+                        f"sample {label}: driver {driver.name!r} releases the pedal at "
+                        f"{driver.release_end_s:g} s, after the simulated "
+                        f"{run.simulation.duration_s:g} s; bound the distribution")
+    material = run.material
+    scale = values.get("material.mu_scale")
+    if scale is not None:
+        material = dataclasses.replace(
+            material, mu=tuple(m * scale for m in material.mu),
+            mu_static=None if material.mu_static is None else material.mu_static * scale)
+    overrides = tuple(dict(run.vehicle_overrides + vehicle).items())
+    return dataclasses.replace(run, run_id=f"{run.run_id}{RUN_ID_SEPARATOR}{label}",
+                               driver=driver, material=material, vehicle_overrides=overrides,
+                               sample=point)
+
+
+def samples_frame(campaign: Campaign) -> pd.DataFrame:
+    """One row per sampled run: run_id, sample label, then each parameter's drawn value."""
+    names = [p.path for p in campaign.robustness.parameters] if campaign.robustness else []
+    rows = [{"run_id": r.run_id, "sample": r.run_id.rsplit(RUN_ID_SEPARATOR, 1)[-1],
+             **dict(r.sample)} for r in campaign.runs if r.sample]
+    return pd.DataFrame(rows, columns=["run_id", "sample", *names])
+
+
 # --------------------------------------------------------------------------- expansion
 
 def run_id(material_id: str, driver_name: str, variant: str) -> str:
@@ -608,10 +801,13 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
     materials = {b.index: _resolve_block_materials(ctx, b, database) for b in blocks}
     runs = _expand(name, blocks, materials, drivers, variants, (vehicle_source, vehicle_text),
                    base_overrides, scoring, thresholds)
+    robustness = _parse_robustness(ctx, doc, thresholds)
+    if robustness is not None:
+        runs = _sampled_runs(ctx, runs, robustness, vehicle_source)
     used = sorted({r.material.id: r.material for r in runs}.values(), key=lambda m: m.id)
     return Campaign(name, description, path, hashlib.sha256(data).hexdigest(), text,
                     vehicle_source, vehicle_text, base_overrides, drivers, variants,
-                    simulation, scoring, thresholds, runs, tuple(used), execution)
+                    simulation, scoring, thresholds, runs, tuple(used), execution, robustness)
 
 
 def _load_database(ctx: Document, directory: Path) -> dict:

@@ -19,15 +19,16 @@ from typing import Callable
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
-from clutch_judder import archive
-from clutch_judder.campaigns import Campaign, RunSpec
+from clutch_judder import archive, robustness
+from clutch_judder.campaigns import Campaign, RunSpec, samples_frame
 from clutch_judder.engagement import Engagement, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.executor import make_executor
+from clutch_judder.inputs.fields import Document
 from clutch_judder.locking import archive_lock
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.vehicle import load_vehicle_text
-from clutch_judder.scores import score_take_up
+from clutch_judder.scores import result_column, score_take_up
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,7 @@ def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int
     """
     executor = make_executor(jobs, backend, address,  # bad jobs/backend: fail before writing
                              campaign.execution.run_timeout_s)
+    check_robustness_metric(campaign)
     with locked_archive_dir(campaign, out_root, resume_dir, notify) as directory:
         writer = open_writer(campaign, directory, resume_dir is not None)
         writer.add_materials(materials_frame(campaign))
@@ -175,8 +177,34 @@ def run_campaign(campaign: Campaign, out_root: Path = Path("reports"), jobs: int
             on_start(Path(writer.directory), len(done), len(campaign.runs))
         _run_pending(executor, execute, pending, writer, progress, len(campaign.runs))
         writer.finalize()
+        write_robustness(campaign, Path(writer.directory))
     n_failed = writer.n_failed()
     return CampaignResult(Path(writer.directory), len(campaign.runs) - n_failed, n_failed)
+
+
+def check_robustness_metric(campaign: Campaign) -> None:
+    """A ``[robustness]`` metric must be a number column of the results registry (which the
+    campaign loader sits upstream of); else a one-line ``InputError`` on the file."""
+    settings = campaign.robustness
+    if settings is None:
+        return
+    try:
+        numeric = result_column(settings.metric).dtype in ("float64", "int64")
+    except KeyError:
+        numeric = False
+    if not numeric:
+        raise Document(campaign.path, campaign.toml_text).error(
+            ("robustness", "metric"), f"{settings.metric!r} is not a number column of "
+                                      "results.parquet (README, 'Results columns')")
+
+
+def write_robustness(campaign: Campaign, directory: Path) -> None:
+    """``robustness.json`` and ``samples.parquet`` of a finished campaign with
+    ``[robustness]`` (robustness.write_outputs), from its archived results."""
+    if campaign.robustness is None:
+        return
+    results = archive.read_archive(directory).results
+    robustness.write_outputs(directory, campaign.robustness, samples_frame(campaign), results)
 
 
 def _run_pending(executor, execute: ExecuteFn, pending: list[RunSpec], writer,
