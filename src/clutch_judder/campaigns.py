@@ -654,8 +654,15 @@ def _check_parameter_path(ctx: Document, path: str, where: Field) -> None:
 
 def _check_drawn(ctx: Document, settings: RobustnessSettings, values, vehicle_source: str,
                  base_overrides: tuple) -> None:
-    """Every drawn value must be one its field accepts (checked at each column's extremes)."""
+    """Every drawn value must be one its field accepts (checked at each column's extremes,
+    the other parameters at their centres); a vehicle key first on its own, at its centre."""
     centre = {p.path: p.distribution.centre() for p in settings.parameters}
+    for param in settings.parameters:
+        if param.path.startswith("vehicle."):
+            reason = _vehicle_reason(vehicle_source, base_overrides,
+                                     {param.path: centre[param.path]})
+            if reason:
+                raise ctx.error(("robustness", "parameters", param.path), reason)
     for j, param in enumerate(settings.parameters):
         where = ("robustness", "parameters", param.path)
         for drawn in (float(values[:, j].min()), float(values[:, j].max())):
@@ -673,20 +680,26 @@ def _drawn_reason(path: str, value: float, vehicle_source: str, base_overrides: 
     if kind == "material":
         return None if value > 0.0 else "is not a positive scale"
     if kind == "driver":
-        probe = Document(None, None)
         try:
-            _check_range(probe, name, value, ())
+            _check_range(Document(None, None), name, value, ())
         except InputError as exc:
             return exc.reason
         return None
+    return _vehicle_reason(vehicle_source, base_overrides, point)
+
+
+def _vehicle_reason(vehicle_source: str, base_overrides: tuple,
+                    point: dict[str, float]) -> str | None:
+    """Why the vehicle refuses the ``vehicle.*`` values of ``point`` on top of the
+    campaign's overrides, or None."""
     overrides = dict(base_overrides)
     overrides.update({p[len("vehicle."):]: v for p, v in point.items() if p.startswith("vehicle.")})
     try:
         load_vehicle(vehicle_source, overrides)
     except InputError as exc:
-        return f"the vehicle rejects ({exc.field}: {exc.reason})" if exc.field else exc.reason
+        return f"the vehicle rejects it ({exc.field}: {exc.reason})" if exc.field else exc.reason
     except (ValueError, TypeError, KeyError) as exc:
-        return f"the vehicle rejects ({exc})"
+        return f"the vehicle rejects it ({exc})"
     return None
 
 

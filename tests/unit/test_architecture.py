@@ -22,7 +22,7 @@ STAGES: tuple[tuple[str, ...], ...] = (
     ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile", "clutch_judder.inputs",
      "clutch_judder.atomicfile", "clutch_judder.settings"),
     ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials",
-     "clutch_judder.rigcsv"),
+     "clutch_judder.rigcsv", "clutch_judder.robustness"),
     ("clutch_judder.campaigns",),
     ("clutch_judder.engagement", "clutch_judder.scoring"),
     ("clutch_judder.scores",),
