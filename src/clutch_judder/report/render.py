@@ -19,6 +19,7 @@ import pandas as pd
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
+from clutch_judder.report.robustness import robustness_context
 from clutch_judder.scores import result_column
 from clutch_judder.scoring import band_spectrum
 
@@ -165,6 +166,7 @@ def build_context(archive) -> dict:
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row) for _, row in results.iterrows()],
         "overview": _overview_figures(results, archive.materials()),
+        "robustness": robustness_context(archive.path, results),
         "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz)
                  for row in ok_rows],
         "failed": [{"run_id": _text(r["run_id"]), "material_name": _text(r["material_name"]),

@@ -1,0 +1,91 @@
+"""The robustness section of the campaign report (issue 12): P(metric > threshold) with its
+Clopper-Pearson interval and n, a bar chart of the drivers' Spearman rank correlations, and
+the metric against the top driver with the threshold line.
+
+``robustness_context(archive_dir, results)`` is None for an archive without
+``robustness.json``; the template shows the section only when it is not None. Numbers
+become strings here; every text goes through jinja2's autoescape in the template.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from clutch_judder import robustness
+from clutch_judder.report.figures import _WIDE_IN, _default_style, _new_figure, to_png_base64
+
+TOP_DRIVERS = 8
+
+
+@_default_style
+def driver_bars(drivers: list[dict]) -> str:
+    """Horizontal bars: Spearman rho [-] of the top drivers, largest |rho| on top."""
+    shown = [d for d in drivers if d["spearman_rho"] is not None][:TOP_DRIVERS]
+    fig, (ax,) = _new_figure((_WIDE_IN[0], 0.9 + 0.35 * max(len(shown), 1)))
+    fig.subplots_adjust(left=0.35)
+    rhos = np.array([d["spearman_rho"] for d in shown], dtype=float)
+    positions = np.arange(len(shown))[::-1]
+    ax.barh(positions, rhos, color=np.where(rhos >= 0, "tab:red", "tab:blue"))
+    ax.set_yticks(positions, [d["parameter"] for d in shown], fontsize="small")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlim(-1.0, 1.0)
+    ax.set_xlabel("Spearman rank correlation with the metric [-]")
+    return to_png_base64(fig)
+
+
+@_default_style
+def metric_against_driver(x: np.ndarray, metric: np.ndarray, threshold: float,
+                          parameter: str, metric_name: str) -> str:
+    """Scatter of the metric against one sampled parameter, with the threshold line."""
+    fig, (ax,) = _new_figure(_WIDE_IN)
+    above = metric > threshold
+    ax.plot(x[~above], metric[~above], ls="none", marker="o", ms=4, label="below threshold")
+    ax.plot(x[above], metric[above], ls="none", marker="o", ms=4, color="tab:red",
+            label="above threshold")
+    ax.axhline(threshold, color="tab:red", ls="--", lw=1.0, label=f"threshold {threshold:g}")
+    ax.set_xlabel(parameter)
+    ax.set_ylabel(metric_name)
+    ax.legend(loc="best", fontsize="small")
+    return to_png_base64(fig)
+
+
+def _percent(value) -> str:
+    return "–" if value is None else f"{100.0 * value:.2f} %"
+
+
+def _rows(drivers: list[dict]) -> list[dict]:
+    fmt = lambda v, f: "–" if v is None else format(v, f)  # noqa: E731
+    return [{"parameter": d["parameter"], "rho": fmt(d["spearman_rho"], "+.3f"),
+             "p_value": fmt(d["p_value"], ".2g")} for d in drivers]
+
+
+def robustness_context(archive_dir: str | Path, results: pd.DataFrame) -> dict | None:
+    """The section's context, or None when the archive has no robustness outputs."""
+    outputs = robustness.read_outputs(archive_dir)
+    if outputs is None:
+        return None
+    content, samples = outputs
+    ok = results[results["status"] == "ok"].merge(samples, on="run_id")
+    metric = pd.to_numeric(ok[content["metric"]], errors="coerce").to_numpy(float)
+    top = next((d["parameter"] for d in content["drivers"] if d["spearman_rho"] is not None), None)
+    scatter = None
+    if top is not None:
+        scatter = metric_against_driver(ok[top].to_numpy(float), metric, content["threshold"],
+                                        top, content["metric"])
+    n_sampled = int(results["run_id"].isin(samples["run_id"]).sum())
+    return {
+        "metric": content["metric"], "threshold": f"{content['threshold']:g}",
+        "p_exceed": _percent(content["p_exceed"]), "ci_low": _percent(content["ci_low"]),
+        "ci_high": _percent(content["ci_high"]),
+        "confidence": f"{100.0 * content['confidence']:g} %", "n": content["n"],
+        "n_failed": n_sampled - content["n"], "drivers": _rows(content["drivers"]),
+        "bars": {"png": driver_bars(content["drivers"]), "alt": "Spearman rank correlation "
+                 "of each sampled parameter with the metric", "caption": "Rank correlation "
+                 "of the top drivers with the metric (red: raises it, blue: lowers it)."},
+        "scatter": None if scatter is None else {
+            "png": scatter, "alt": f"{content['metric']} against {top}",
+            "caption": f"{content['metric']} against the top driver {top}; dashed: threshold."},
+    }
