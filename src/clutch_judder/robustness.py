@@ -199,10 +199,25 @@ def probability_requirement(x: int, n: int, p_max: float, confidence: float) -> 
             "x": x, "n": n, "passed": bool(n > 0 and upper < p_max)}
 
 
+def requirement_from_results(results: pd.DataFrame, metric: str, threshold: float,
+                             p_max: float, confidence: float) -> dict:
+    """"P(metric > threshold) < p_max at ``confidence``" over every run of ``results``.
+
+    A sign-off passes on evidence: a failed run, or one whose metric is not finite, counts
+    as an exceedance. Returns ``probability_requirement``'s dict.
+    """
+    values = pd.to_numeric(results[metric], errors="coerce").to_numpy(float)
+    ok = (results["status"] == "ok").to_numpy() & np.isfinite(values)
+    x = int((~ok).sum() + (values[ok] > threshold).sum())
+    return probability_requirement(x, len(results), p_max, confidence)
+
+
 def summary(settings: RobustnessSettings, samples: pd.DataFrame, results: pd.DataFrame) -> dict:
     """The ``robustness.json`` content: p_exceed over the ok runs, its two-sided interval,
-    and the drivers. ``samples`` is indexed by run id with one column per parameter."""
-    ok = results[results["status"] == "ok"].set_index("run_id")
+    and the drivers. ``samples`` is indexed by run id with one column per parameter; runs
+    without a sample (added unsampled, e.g. by sign-off) are not counted."""
+    ok = results[(results["status"] == "ok") & results["run_id"].isin(samples.index)]
+    ok = ok.set_index("run_id")
     ok = ok[np.isfinite(pd.to_numeric(ok[settings.metric], errors="coerce").to_numpy(float))]
     metric = pd.to_numeric(ok[settings.metric]).to_numpy(float)
     x, n = exceedances(metric, settings.threshold)

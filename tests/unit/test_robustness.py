@@ -155,11 +155,23 @@ def test_probability_requirement_uses_the_one_sided_upper_bound():
     assert not rb.probability_requirement(0, 0, 0.01, 0.9)["passed"]
 
 
+def test_requirement_from_results_counts_failed_and_nan_runs_against_it():
+    ok = pd.DataFrame({"run_id": [f"r{i}" for i in range(230)], "status": ["ok"] * 230,
+                       "amplitude_m_s2": np.linspace(0.0, 0.29, 230)})
+    assert rb.requirement_from_results(ok, "amplitude_m_s2", 0.3, 0.01, 0.9)["passed"]
+    for change in ({"status": "failed"}, {"amplitude_m_s2": np.nan}, {"amplitude_m_s2": 0.5}):
+        worse = ok.copy()
+        for column, value in change.items():
+            worse.loc[7, column] = value
+        check = rb.requirement_from_results(worse, "amplitude_m_s2", 0.3, 0.01, 0.9)
+        assert check["x"] == 1 and not check["passed"]
+
+
 def test_summary_counts_ok_runs_only_and_has_exactly_the_keys():
     settings = _settings([rb.Distribution("uniform", low=0, high=1)])
     samples = pd.DataFrame({"driver.p0": [0.1, 0.2, 0.3, 0.4]}, index=list("abcd"))
-    results = pd.DataFrame({"run_id": list("abcd"), "status": ["ok", "ok", "failed", "ok"],
-                            "amplitude_m_s2": [0.1, 0.5, np.nan, 0.6]})
+    results = pd.DataFrame({"run_id": list("abcde"), "status": ["ok", "ok", "failed", "ok", "ok"],
+                            "amplitude_m_s2": [0.1, 0.5, np.nan, 0.6, 9.0]})  # e: unsampled
     out = rb.summary(settings, samples, results)
     assert set(out) == {"p_exceed", "ci_low", "ci_high", "confidence", "n", "threshold",
                         "metric", "drivers"}
