@@ -10,6 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The integrators ``engagement.simulate`` can run (``SimulationSettings.solver``).
+SOLVERS = ("fast", "reference")
+
 
 @dataclass(frozen=True)
 class SimulationSettings:
@@ -20,12 +23,19 @@ class SimulationSettings:
         output_rate_hz: sample rate of the stored time histories [Hz].
         rtol, atol: relative and absolute tolerances of the reference solver [-]; atol is
             for a state of unit magnitude and is scaled per state (solve/reference.py).
+        solver: the integrator, one of ``SOLVERS``: "fast" (compiled, solve/fast.py, which
+            sets its own tolerances and ignores rtol and atol) or "reference" (the oracle).
     """
 
     duration_s: float = 6.0
     output_rate_hz: float = 1000.0
     rtol: float = 1e-7
     atol: float = 1e-8
+    solver: str = "fast"
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r}; expected one of {SOLVERS}")
 
 
 @dataclass(frozen=True)

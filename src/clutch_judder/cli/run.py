@@ -116,6 +116,23 @@ class BarProgress:
                                          highlight=False)
 
 
+def with_solver(campaign: Campaign, solver: str | None) -> Campaign:
+    """The campaign with every run's (and the campaign-wide) solver set to ``solver``."""
+    from dataclasses import replace
+
+    from clutch_judder.settings import SOLVERS
+
+    if solver is None:
+        return campaign
+    if solver not in SOLVERS:
+        raise InputError(None, "--solver", f"unknown solver {solver!r}; choose one of "
+                         f"{', '.join(SOLVERS)}")
+    runs = tuple(replace(r, simulation=replace(r.simulation, solver=solver))
+                 for r in campaign.runs)
+    return replace(campaign, runs=runs,
+                   simulation=replace(campaign.simulation, solver=solver))
+
+
 @handle_errors
 def run(
         # existence is checked by the loaders: one error line, not Click's usage box
@@ -132,10 +149,12 @@ def run(
                  "(give the same campaign file)."),
         backend: Backend = "process",
         dask_address: DaskAddress = None,
+        solver: str | None = typer.Option(
+            None, "--solver", help="reference or fast (default: the campaign's setting)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
     backend = check_backend_options(backend, dask_address)
-    loaded = load_campaign(campaign)
+    loaded = with_solver(load_campaign(campaign), solver)
     if dry_run:
         typer.echo(dry_run_text(loaded))
         return

@@ -1,0 +1,78 @@
+"""The model and the driver as one flat float vector, for the compiled right-hand side.
+
+``pack_model`` copies every parameter that ``driveline.evaluate`` reads into the slots named
+by ``PARAMETER_NAMES`` (the index of a name is ``P.name``), the driver's settings into the
+slots ``DRIVER_NAMES`` after them (``D.name`` relative to ``P.driver_at``), and appends every
+PCHIP table (``physics.tables.Table``) as ``[n, x_1..x_n, c (n-1 rows of 4, highest power
+first), y_1, y_n]`` and the driver's pedal table as ``[n, t_1..t_n, travel_1..travel_n]``,
+their offsets in the ``*_at`` slots. One vector, not a tuple of arrays: the compiled code then
+passes a single array between its functions. Nothing here computes physics: it only moves
+numbers.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+from clutch_judder.physics import driveline as dv
+from clutch_judder.physics.driver import SHAPES, DriverProfile
+from clutch_judder.physics.tables import Table
+
+# Slots by where their value comes from (each name is the source object's attribute name,
+# except the per-element inertia/shaft/damper slots, filled from the tuples they name).
+TORSIONAL_SLOTS = ("j_e", "j_d", "j_h", "j_g", "j_f", "j_w", "j_v",     # Driveline.inertia
+                   "k1", "k2", "k3", "k4",                              # Driveline.shaft_k
+                   "c1", "c2", "c3", "c4")                              # Driveline.shaft_c
+DAMPER_FIELDS = ("k1_pos", "k2_pos", "knee_pos", "k1_neg", "k2_neg", "knee_neg")
+DRIVELINE_FIELDS = ("hysteresis_nm", "hysteresis_w", "radius_m", "faces", "wheel_over_ratio_m",
+                    "rolling_n", "rolling_v_m_s", "grade_n", "aero_n_s2_m2")
+CHAIN_FIELDS = ("stroke_m", "k_cable", "c_cable", "m_b", "c_b", "preload_n", "i_f", "k_f", "h",
+                "t", "s_inst", "p_scale", "m_p", "k_s", "x_strap_free", "strap_gain", "m_c",
+                "k_c", "c_c", "c_cush", "k_cush_nom", "k_solid", "c_max", "f_max", "x_p_inst",
+                "x_c_inst")
+ENGINE_FIELDS = ("w_idle", "w_max", "gain", "tau_s", "fric_idle_nm", "fric_slope_nms",
+                 "fric_speed", "ripple_nm", "ripple_order")
+OFFSET_SLOTS = ("mu_at", "cushion_at", "full_load_at", "driver_at", "pedal_table_at")
+PARAMETER_NAMES = (TORSIONAL_SLOTS + tuple(f"dmp_{n}" for n in DAMPER_FIELDS) + DRIVELINE_FIELDS
+                   + CHAIN_FIELDS + ENGINE_FIELDS + ("mu_static",) + OFFSET_SLOTS)
+P = namedtuple("ParameterSlots", PARAMETER_NAMES)(*range(len(PARAMETER_NAMES)))
+DRIVER_NAMES = ("shape", "start_s", "pedal_release_s", "throttle", "throttle_start_s",
+                "throttle_ramp_s", "dwell_travel", "dwell_s")
+D = namedtuple("DriverSlots", DRIVER_NAMES)(*range(len(DRIVER_NAMES)))
+
+
+def pack_table(table: Table) -> list[float]:
+    """``[n, x..., c..., y_1, y_n]`` of a ``Table`` (the numbers its ``value`` uses)."""
+    return [float(len(table.x)), *table.x, *(v for row in table.c for v in row),
+            table.y0, table.yn]
+
+
+def _parameters(model: dv.Model) -> dict:
+    """Every named parameter slot's value (the offsets are added by ``pack_model``)."""
+    dl, ch, en = model.driveline, model.chain, model.engine
+    values = dict(zip(TORSIONAL_SLOTS, dl.inertia + dl.shaft_k + dl.shaft_c, strict=True))
+    values.update({f"dmp_{n}": getattr(dl.damper, n) for n in DAMPER_FIELDS})
+    for source, names in ((dl, DRIVELINE_FIELDS), (ch, CHAIN_FIELDS), (en, ENGINE_FIELDS)):
+        values.update({n: getattr(source, n) for n in names})
+    values["mu_static"] = model.mu_static
+    return values
+
+
+def pack_model(model: dv.Model, driver: DriverProfile) -> np.ndarray:
+    """The model and the driver as one vector for ``solve.compiled_model``."""
+    values = _parameters(model)
+    blocks = {
+        "mu_at": pack_table(model.mu), "cushion_at": pack_table(model.chain.cushion),
+        "full_load_at": pack_table(model.engine.full_load),
+        "driver_at": [float(SHAPES.index(driver.shape))]
+        + [float(getattr(driver, name)) for name in DRIVER_NAMES[1:]],
+        "pedal_table_at": [float(len(driver.table_time_s)), *driver.table_time_s,
+                           *driver.table_travel],
+    }
+    tail: list[float] = []
+    for name, block in blocks.items():
+        values[name] = len(PARAMETER_NAMES) + len(tail)
+        tail += block
+    return np.array([float(values[name]) for name in PARAMETER_NAMES] + tail)
