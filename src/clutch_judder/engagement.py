@@ -106,12 +106,27 @@ def _integrate(settings: SimulationSettings, model: dv.Model, driver: DriverProf
 
 
 def prepare_solver(solver: str) -> float:
-    """Make ``solver`` ready to run at full speed in this process and in the workers it
-    starts; return the time it took [s] (the fast solver's compile or cache load, else 0)."""
-    if solver == "fast":
-        from clutch_judder.solve import fast
-        return fast.compile_ahead()
-    return 0.0
+    """Make ``solver`` ready to run at full speed here and in the workers this process
+    starts; return the time it took [s] (0 for the reference).
+
+    numba compiles the fast stepper on first use: 25-45 s on a machine with an empty cache,
+    ~0.5 s to load the cache after that. A campaign calls this in the parent process before
+    its runs start, so the compile is paid once and never counts against a run's wall-time
+    limit (the workers then load the cache the parent wrote). It integrates 10 ms of the
+    packaged reference vehicle on a flat friction curve, which type-checks every compiled
+    function a real run calls (numba compiles a function with its callees at once).
+    """
+    if solver != "fast":
+        return 0.0
+    from clutch_judder.physics.vehicle import load_vehicle
+    from clutch_judder.solve import fast
+
+    start = time.perf_counter()
+    model = dv.build_model(load_vehicle("reference"), FrictionCurve((0.0, 1.0), (0.4, 0.4)))
+    driver = DriverProfile()
+    fast.integrate(model, driver, initial_state(model, driver), 0.01,
+                   np.array([0.0, 0.005, 0.01]))
+    return time.perf_counter() - start
 
 
 def energy_balance(traj, model: dv.Model, y0: np.ndarray) -> dict:

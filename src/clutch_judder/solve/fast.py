@@ -105,26 +105,3 @@ def integrate(model: dv.Model, driver, y0, t_end_s: float, t_out: np.ndarray,
                       final_energy_j=dv.mechanical_energy(y, model.driveline, dv.SLIP, 0.0),
                       final_y=y, signals=dict(zip(SIGNAL_COLUMNS, out.sig.T)))
 
-
-def compile_ahead() -> float:
-    """Compile (or load from the disk cache) the compiled stepper; return the time it took [s].
-
-    numba compiles on first use: 25-45 s on a machine with an empty cache, ~0.5 s to load the
-    cache after that. A campaign calls this in the parent process before its runs start, so
-    the compile is paid once and never counts against a run's wall-time limit (the workers
-    then load the cache the parent wrote). It integrates 10 ms of the packaged reference
-    vehicle on a flat friction curve, which type-checks every compiled function the real
-    runs call (numba compiles a function with all its branches and callees at once).
-    """
-    import time
-
-    from clutch_judder.engagement import initial_state
-    from clutch_judder.physics.driver import DriverProfile
-    from clutch_judder.physics.friction import FrictionCurve
-    from clutch_judder.physics.vehicle import load_vehicle
-
-    start = time.perf_counter()
-    model = dv.build_model(load_vehicle("reference"), FrictionCurve((0.0, 1.0), (0.4, 0.4)))
-    driver = DriverProfile()
-    integrate(model, driver, initial_state(model, driver), 0.01, np.array([0.0, 0.005, 0.01]))
-    return time.perf_counter() - start
