@@ -222,25 +222,53 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
 
     ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
-    out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products.
+    out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products. On a
+    window symmetric about its middle (uniform sampling) each sum over the samples is folded
+    onto one half, cos being even and sin odd in u: half the products and the trig.
     """
+    fold = u.size - u.size // 2 if _symmetric(u) else None
+    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold])
     env = np.exp(sigmas_1_s[:, None] * u[None, :])
-    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
-    c, s = np.cos(phase), np.sin(phase)
-    env2 = env * env
-    g11, g12, g22 = env2 @ (c * c).T, env2 @ (c * s).T, env2 @ (s * s).T
-    qe = (q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size)
-    pc = (qe @ c.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
-    ps = (qe @ s.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    env2_even, env2_odd = _fold(env * env, fold)
+    g11 = env2_even @ (cos_t * cos_t).T
+    g12 = env2_odd @ (cos_t * sin_t).T
+    g22 = env2_even @ (sin_t * sin_t).T
+    qe_even, qe_odd = _fold((q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
+    pc = (qe_even @ cos_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    ps = (qe_odd @ sin_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
     g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
     g12 = g12 - np.einsum("kij,kij->ij", pc, ps)
     g22 = g22 - np.einsum("kij,kij->ij", ps, ps)
-    ey = env * y_perp[None, :]
-    b1, b2 = ey @ c.T, ey @ s.T
+    ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
+    b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
     det = g11 * g22 - g12 * g12
     with np.errstate(divide="ignore", invalid="ignore"):
         reduction = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
     return np.where(det > 0.0, reduction, -np.inf)
+
+
+def _symmetric(u: np.ndarray) -> bool:
+    """Whether the sample times [s] are symmetric about 0 to 1e-12 of the window's length."""
+    return bool(np.max(np.abs(u + u[::-1])) <= 1e-12 * (u[-1] - u[0]))
+
+
+def _trig(freqs_hz: np.ndarray, u: np.ndarray):
+    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]."""
+    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
+    return np.cos(phase), np.sin(phase)
+
+
+def _fold(rows: np.ndarray, half: int | None):
+    """Rows of sample weights folded about the window's middle: (even, odd) parts on the first
+    ``half`` samples, so that ``rows @ g`` is ``even @ g[:half]`` for an even g and
+    ``odd @ g[:half]`` for an odd one; ``half`` None leaves the rows whole (both parts)."""
+    if half is None:
+        return rows, rows
+    first, mirrored = rows[:, :half], rows[:, ::-1][:, :half]
+    even, odd = first + mirrored, first - mirrored
+    if 2 * half > rows.shape[1]:      # odd count: the middle sample was added to itself
+        even[:, -1] *= 0.5
+    return even, odd
 
 
 def _sinusoid_columns(u: np.ndarray, f_hz: float, sigma_1_s: float) -> np.ndarray:

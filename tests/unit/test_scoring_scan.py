@@ -1,0 +1,46 @@
+"""The grid scan of the oscillation fit against its definition, node by node.
+
+``scoring._scan`` folds each sum over the samples onto half the window when the sampling is
+symmetric about the middle (cos even, sin odd). Oracle: the residual reduction of each node
+computed directly, by projecting the two sinusoid columns off the trend and solving the 2x2
+normal equations (``_projected_rss``), which shares no code with the scan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clutch_judder.scoring import _projected_rss, _scan, _symmetric, _trend_basis
+
+
+def _window(n_samples: int, uniform: bool):
+    rng = np.random.default_rng(n_samples)
+    if uniform:
+        t = 2.0 + np.arange(n_samples) * 1e-3
+    else:
+        t = 2.0 + np.sort(rng.uniform(0.0, n_samples * 1e-3, n_samples))
+    lockup_s = t[int(0.9 * n_samples)]
+    keep, trend = _trend_basis(t, lockup_s, None, 5.0)
+    t = t[keep]
+    u = t - 0.5 * (t[0] + t[-1])
+    y = (0.3 * u**2 + np.where(t > lockup_s, t - lockup_s, 0.0)
+         + 0.1 * np.exp(1.5 * u) * np.sin(2 * np.pi * 7.3 * t + 0.4)
+         + 0.01 * rng.standard_normal(t.size))
+    q, _ = np.linalg.qr(trend)
+    return u, q, y - q @ (q.T @ y)
+
+
+@pytest.mark.parametrize("n_samples, uniform", [(800, True), (801, True), (700, False)])
+def test_scan_equals_the_direct_residual_reduction_at_every_node(n_samples, uniform):
+    u, q, y_perp = _window(n_samples, uniform)
+    assert _symmetric(u) == uniform           # both code paths are exercised
+    freqs_hz = np.linspace(5.0, 20.0, 23)
+    sigmas_1_s = np.linspace(-6.0, 6.0, 5)
+    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
+    yy = float(y_perp @ y_perp)
+    direct = np.array([[yy - _projected_rss(u, q, y_perp, f, s) for f in freqs_hz]
+                       for s in sigmas_1_s])
+    np.testing.assert_allclose(reduction, direct, rtol=1e-9, atol=1e-12 * yy)
+    i_sigma, i_f = np.unravel_index(np.argmax(reduction), reduction.shape)
+    assert (i_sigma, i_f) == np.unravel_index(np.argmax(direct), direct.shape)
