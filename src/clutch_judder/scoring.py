@@ -64,7 +64,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
@@ -277,18 +276,21 @@ def _sinusoid_columns(u: np.ndarray, f_hz: float, sigma_1_s: float) -> np.ndarra
     return np.column_stack([env * np.cos(phase), env * np.sin(phase)])
 
 
-def _projected_rss(u, q, y_perp, f_hz, sigma_1_s) -> float:
-    """Residual sum of squares with the trend and the sinusoid at (f, sigma) fitted."""
+def _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy=None) -> float:
+    """Residual sum of squares with the trend and the sinusoid at (f, sigma) fitted.
+
+    ``yy`` is ``y_perp @ y_perp`` if the caller has it (a refine evaluates many nodes)."""
+    yy = float(y_perp @ y_perp) if yy is None else yy
     cols = _sinusoid_columns(u, f_hz, sigma_1_s)
     cols = cols - q @ (q.T @ cols)
     gram = cols.T @ cols
     b = cols.T @ y_perp
     det = gram[0, 0] * gram[1, 1] - gram[0, 1] ** 2
     if not det > 0.0:
-        return float(y_perp @ y_perp)
+        return yy
     reduction = (gram[1, 1] * b[0] ** 2 - 2.0 * gram[0, 1] * b[0] * b[1]
                  + gram[0, 0] * b[1] ** 2) / det
-    return float(y_perp @ y_perp - reduction)
+    return float(yy - reduction)
 
 
 def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
@@ -296,7 +298,8 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
     scale = float(y_perp @ y_perp)
 
     def objective(x):
-        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
+        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s,
+                              scale) / scale
 
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
@@ -309,10 +312,61 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         simplex[1, 0] -= step_f
     if simplex[2, 1] == simplex[0, 1]:
         simplex[2, 1] -= step_s
-    result = minimize(objective, x0, method="Nelder-Mead", bounds=bounds,
-                      options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-11,
-                               "maxiter": 400})
-    return float(result.x[0] / duration_s), float(result.x[1] / duration_s)
+    best = _nelder_mead(objective, simplex, np.array(lower), np.array(upper),
+                        xatol=1e-5, fatol=1e-11, maxiter=400)
+    return float(best[0] / duration_s), float(best[1] / duration_s)
+
+
+def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
+    """scipy's bounded Nelder-Mead (``minimize(method="Nelder-Mead", bounds=...,
+    initial_simplex=...)``, non-adaptive, scipy 1.17) transcribed without its per-call
+    wrappers: the same operations in the same order, so the same path and the same optimum
+    bit for bit (bench/bench_scoring.py compares). Returns the best vertex."""
+    clip = lambda x: np.minimum(np.maximum(x, lower), upper)  # noqa: E731  (= np.clip)
+    sim = np.asarray(simplex, dtype=float).copy()
+    sim = clip(np.where(sim > upper, 2 * upper - sim, sim))
+    fsim = np.array([objective(x) for x in sim])
+    order = np.argsort(fsim)
+    sim, fsim = np.take(sim, order, 0), np.take(fsim, order, 0)
+    for _ in range(1, maxiter):
+        if (np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol
+                and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol):
+            break
+        _nelder_mead_step(objective, clip, sim, fsim)
+        order = np.argsort(fsim)
+        sim, fsim = np.take(sim, order, 0), np.take(fsim, order, 0)
+    return sim[0]
+
+
+def _nelder_mead_step(objective, clip, sim, fsim):
+    """One reflect / expand / contract / shrink step (rho 1, chi 2, psi 0.5, sigma 0.5) of
+    scipy's Nelder-Mead on the sorted simplex ``sim`` (in place, with its values ``fsim``)."""
+    xbar = np.add.reduce(sim[:-1], 0) / sim.shape[1]
+    xr = clip((1 + 1) * xbar - 1 * sim[-1])
+    fxr = objective(xr)
+    if fxr < fsim[0]:
+        xe = clip((1 + 1 * 2) * xbar - 1 * 2 * sim[-1])
+        fxe = objective(xe)
+        sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
+        return
+    if fxr < fsim[-2]:
+        sim[-1], fsim[-1] = xr, fxr
+        return
+    if fxr < fsim[-1]:
+        xc = clip((1 + 0.5 * 1) * xbar - 0.5 * 1 * sim[-1])
+        fxc = objective(xc)
+        if fxc <= fxr:
+            sim[-1], fsim[-1] = xc, fxc
+            return
+    else:
+        xcc = clip((1 - 0.5) * xbar + 0.5 * sim[-1])
+        fxcc = objective(xcc)
+        if fxcc < fsim[-1]:
+            sim[-1], fsim[-1] = xcc, fxcc
+            return
+    for j in range(1, sim.shape[0]):
+        sim[j] = clip(sim[0] + 0.5 * (sim[j] - sim[0]))
+        fsim[j] = objective(sim[j])
 
 
 def _linear_fit(u, trend, f_hz, sigma_1_s, y):
