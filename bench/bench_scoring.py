@@ -319,6 +319,7 @@ def per_run_ms(runs, repeats: int) -> float:
     for _ in range(repeats):
         start = time.process_time()
         for _, t, accel, gearbox, window, band in runs:
+            getattr(scoring, "_SCAN_CACHE", {}).clear()   # every run a new window, as in a campaign
             score_signals(t, accel, gearbox, window, band)
         best = min(best, (time.process_time() - start) / len(runs))
     return best * 1e3

@@ -223,8 +223,31 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
     out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products. On a
     window symmetric about its middle (uniform sampling) each sum over the samples is folded
-    onto one half, cos being even and sin odd in u: half the products and the trig.
+    onto one half, cos being even and sin odd in u: half the products and the trig. Everything
+    but the products with ``y_perp`` depends on the window alone and is kept for the next call
+    on the same window (the second signal of a take-up).
     """
+    key = (u, q, freqs_hz, sigmas_1_s)
+    cached = _SCAN_CACHE.get("window")
+    if cached is None or not all(np.array_equal(a, b) for a, b in zip(cached[0], key)):
+        cached = (tuple(np.array(a) for a in key), _scan_window(*key))
+        _SCAN_CACHE["window"] = cached
+    g11, g12, g22, env, cos_t, sin_t, fold = cached[1]
+    ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
+    b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
+    det = g11 * g22 - g12 * g12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reduction = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
+    return np.where(det > 0.0, reduction, -np.inf)
+
+
+# The last window's signal-independent part of ``_scan`` (one entry: a take-up's two signals).
+_SCAN_CACHE: dict = {}
+
+
+def _scan_window(u, q, freqs_hz, sigmas_1_s):
+    """The part of ``_scan`` that depends on the window only: the projected Gram entries
+    (g11, g12, g22) of every grid node, the envelopes, the (folded) trig and the fold."""
     fold = u.size - u.size // 2 if _symmetric(u) else None
     cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold])
     env = np.exp(sigmas_1_s[:, None] * u[None, :])
@@ -238,12 +261,7 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
     g12 = g12 - np.einsum("kij,kij->ij", pc, ps)
     g22 = g22 - np.einsum("kij,kij->ij", ps, ps)
-    ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
-    b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
-    det = g11 * g22 - g12 * g12
-    with np.errstate(divide="ignore", invalid="ignore"):
-        reduction = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
-    return np.where(det > 0.0, reduction, -np.inf)
+    return g11, g12, g22, env, cos_t, sin_t, fold
 
 
 def _symmetric(u: np.ndarray) -> bool:

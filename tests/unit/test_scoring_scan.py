@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from clutch_judder import scoring
 from clutch_judder.scoring import _projected_rss, _scan, _symmetric, _trend_basis
 
 
@@ -44,3 +45,19 @@ def test_scan_equals_the_direct_residual_reduction_at_every_node(n_samples, unif
     np.testing.assert_allclose(reduction, direct, rtol=1e-9, atol=1e-12 * yy)
     i_sigma, i_f = np.unravel_index(np.argmax(reduction), reduction.shape)
     assert (i_sigma, i_f) == np.unravel_index(np.argmax(direct), direct.shape)
+
+
+def test_scan_of_a_second_signal_on_the_same_window_equals_a_fresh_scan():
+    u, q, y_perp = _window(900, True)
+    other = np.cos(40.0 * u) * np.exp(-u)
+    other = other - q @ (q.T @ other)
+    freqs_hz, sigmas_1_s = np.linspace(5.0, 20.0, 17), np.linspace(-4.0, 4.0, 5)
+    scoring._SCAN_CACHE.clear()
+    fresh = _scan(u, q, other, freqs_hz, sigmas_1_s)
+    _scan(u, q, y_perp, freqs_hz, sigmas_1_s)                  # the window is now cached
+    assert np.array_equal(_scan(u, q, other, freqs_hz, sigmas_1_s), fresh)
+    u2, q2, y2 = _window(901, True)                             # another window is recomputed
+    scoring._SCAN_CACHE.clear()
+    fresh2 = _scan(u2, q2, y2, freqs_hz, sigmas_1_s)
+    _scan(u, q, other, freqs_hz, sigmas_1_s)
+    assert np.array_equal(_scan(u2, q2, y2, freqs_hz, sigmas_1_s), fresh2)
