@@ -64,7 +64,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
@@ -222,25 +221,71 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
 
     ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
-    out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products.
+    out, ``u`` time from the window middle [s]. All grid nodes by a few matrix products. On a
+    window symmetric about its middle (uniform sampling) each sum over the samples is folded
+    onto one half, cos being even and sin odd in u: half the products and the trig. Everything
+    but the products with ``y_perp`` depends on the window alone and is kept for the next call
+    on the same window (the second signal of a take-up).
     """
-    env = np.exp(sigmas_1_s[:, None] * u[None, :])
-    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
-    c, s = np.cos(phase), np.sin(phase)
-    env2 = env * env
-    g11, g12, g22 = env2 @ (c * c).T, env2 @ (c * s).T, env2 @ (s * s).T
-    qe = (q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size)
-    pc = (qe @ c.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
-    ps = (qe @ s.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
-    g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
-    g12 = g12 - np.einsum("kij,kij->ij", pc, ps)
-    g22 = g22 - np.einsum("kij,kij->ij", ps, ps)
-    ey = env * y_perp[None, :]
-    b1, b2 = ey @ c.T, ey @ s.T
+    key = (u, q, freqs_hz, sigmas_1_s)
+    cached = _SCAN_CACHE.get("window")
+    if cached is None or not all(np.array_equal(a, b) for a, b in zip(cached[0], key)):
+        cached = (tuple(np.array(a) for a in key), _scan_window(*key))
+        _SCAN_CACHE["window"] = cached
+    g11, g12, g22, env, cos_t, sin_t, fold = cached[1]
+    ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
+    b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
     det = g11 * g22 - g12 * g12
     with np.errstate(divide="ignore", invalid="ignore"):
         reduction = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
     return np.where(det > 0.0, reduction, -np.inf)
+
+
+# The last window's signal-independent part of ``_scan`` (one entry: a take-up's two signals).
+_SCAN_CACHE: dict = {}
+
+
+def _scan_window(u, q, freqs_hz, sigmas_1_s):
+    """The part of ``_scan`` that depends on the window only: the projected Gram entries
+    (g11, g12, g22) of every grid node, the envelopes, the (folded) trig and the fold."""
+    fold = u.size - u.size // 2 if _symmetric(u) else None
+    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold])
+    env = np.exp(sigmas_1_s[:, None] * u[None, :])
+    env2_even, env2_odd = _fold(env * env, fold)
+    g11 = env2_even @ (cos_t * cos_t).T
+    g12 = env2_odd @ (cos_t * sin_t).T
+    g22 = env2_even @ (sin_t * sin_t).T
+    qe_even, qe_odd = _fold((q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
+    pc = (qe_even @ cos_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    ps = (qe_odd @ sin_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
+    g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
+    g12 = g12 - np.einsum("kij,kij->ij", pc, ps)
+    g22 = g22 - np.einsum("kij,kij->ij", ps, ps)
+    return g11, g12, g22, env, cos_t, sin_t, fold
+
+
+def _symmetric(u: np.ndarray) -> bool:
+    """Whether the sample times [s] are symmetric about 0 to 1e-12 of the window's length."""
+    return bool(np.max(np.abs(u + u[::-1])) <= 1e-12 * (u[-1] - u[0]))
+
+
+def _trig(freqs_hz: np.ndarray, u: np.ndarray):
+    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]."""
+    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
+    return np.cos(phase), np.sin(phase)
+
+
+def _fold(rows: np.ndarray, half: int | None):
+    """Rows of sample weights folded about the window's middle: (even, odd) parts on the first
+    ``half`` samples, so that ``rows @ g`` is ``even @ g[:half]`` for an even g and
+    ``odd @ g[:half]`` for an odd one; ``half`` None leaves the rows whole (both parts)."""
+    if half is None:
+        return rows, rows
+    first, mirrored = rows[:, :half], rows[:, ::-1][:, :half]
+    even, odd = first + mirrored, first - mirrored
+    if 2 * half > rows.shape[1]:      # odd count: the middle sample was added to itself
+        even[:, -1] *= 0.5
+    return even, odd
 
 
 def _sinusoid_columns(u: np.ndarray, f_hz: float, sigma_1_s: float) -> np.ndarray:
@@ -249,18 +294,21 @@ def _sinusoid_columns(u: np.ndarray, f_hz: float, sigma_1_s: float) -> np.ndarra
     return np.column_stack([env * np.cos(phase), env * np.sin(phase)])
 
 
-def _projected_rss(u, q, y_perp, f_hz, sigma_1_s) -> float:
-    """Residual sum of squares with the trend and the sinusoid at (f, sigma) fitted."""
+def _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy=None) -> float:
+    """Residual sum of squares with the trend and the sinusoid at (f, sigma) fitted.
+
+    ``yy`` is ``y_perp @ y_perp`` if the caller has it (a refine evaluates many nodes)."""
+    yy = float(y_perp @ y_perp) if yy is None else yy
     cols = _sinusoid_columns(u, f_hz, sigma_1_s)
     cols = cols - q @ (q.T @ cols)
     gram = cols.T @ cols
     b = cols.T @ y_perp
     det = gram[0, 0] * gram[1, 1] - gram[0, 1] ** 2
     if not det > 0.0:
-        return float(y_perp @ y_perp)
+        return yy
     reduction = (gram[1, 1] * b[0] ** 2 - 2.0 * gram[0, 1] * b[0] * b[1]
                  + gram[0, 0] * b[1] ** 2) / det
-    return float(y_perp @ y_perp - reduction)
+    return float(yy - reduction)
 
 
 def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
@@ -268,7 +316,8 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
     scale = float(y_perp @ y_perp)
 
     def objective(x):
-        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
+        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s,
+                              scale) / scale
 
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
@@ -281,10 +330,61 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         simplex[1, 0] -= step_f
     if simplex[2, 1] == simplex[0, 1]:
         simplex[2, 1] -= step_s
-    result = minimize(objective, x0, method="Nelder-Mead", bounds=bounds,
-                      options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-11,
-                               "maxiter": 400})
-    return float(result.x[0] / duration_s), float(result.x[1] / duration_s)
+    best = _nelder_mead(objective, simplex, np.array(lower), np.array(upper),
+                        xatol=1e-5, fatol=1e-11, maxiter=400)
+    return float(best[0] / duration_s), float(best[1] / duration_s)
+
+
+def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
+    """scipy's bounded Nelder-Mead (``minimize(method="Nelder-Mead", bounds=...,
+    initial_simplex=...)``, non-adaptive, scipy 1.17) transcribed without its per-call
+    wrappers: the same operations in the same order, so the same path and the same optimum
+    bit for bit (bench/bench_scoring.py compares). Returns the best vertex."""
+    clip = lambda x: np.minimum(np.maximum(x, lower), upper)  # noqa: E731  (= np.clip)
+    sim = np.asarray(simplex, dtype=float).copy()
+    sim = clip(np.where(sim > upper, 2 * upper - sim, sim))
+    fsim = np.array([objective(x) for x in sim])
+    order = np.argsort(fsim)
+    sim, fsim = np.take(sim, order, 0), np.take(fsim, order, 0)
+    for _ in range(1, maxiter):
+        if (np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol
+                and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol):
+            break
+        _nelder_mead_step(objective, clip, sim, fsim)
+        order = np.argsort(fsim)
+        sim, fsim = np.take(sim, order, 0), np.take(fsim, order, 0)
+    return sim[0]
+
+
+def _nelder_mead_step(objective, clip, sim, fsim):
+    """One reflect / expand / contract / shrink step (rho 1, chi 2, psi 0.5, sigma 0.5) of
+    scipy's Nelder-Mead on the sorted simplex ``sim`` (in place, with its values ``fsim``)."""
+    xbar = np.add.reduce(sim[:-1], 0) / sim.shape[1]
+    xr = clip((1 + 1) * xbar - 1 * sim[-1])
+    fxr = objective(xr)
+    if fxr < fsim[0]:
+        xe = clip((1 + 1 * 2) * xbar - 1 * 2 * sim[-1])
+        fxe = objective(xe)
+        sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
+        return
+    if fxr < fsim[-2]:
+        sim[-1], fsim[-1] = xr, fxr
+        return
+    if fxr < fsim[-1]:
+        xc = clip((1 + 0.5 * 1) * xbar - 0.5 * 1 * sim[-1])
+        fxc = objective(xc)
+        if fxc <= fxr:
+            sim[-1], fsim[-1] = xc, fxc
+            return
+    else:
+        xcc = clip((1 - 0.5) * xbar + 0.5 * sim[-1])
+        fxcc = objective(xcc)
+        if fxcc < fsim[-1]:
+            sim[-1], fsim[-1] = xcc, fxcc
+            return
+    for j in range(1, sim.shape[0]):
+        sim[j] = clip(sim[0] + 0.5 * (sim[j] - sim[0]))
+        fsim[j] = objective(sim[j])
 
 
 def _linear_fit(u, trend, f_hz, sigma_1_s, y):
