@@ -2,12 +2,23 @@
 
 Layout of an archive directory (docs/architecture.md "Archive")::
 
-    plan.json                          planned run ids + provenance (written at creation)
-    results.parquet                    one row per completed run, in planned order
-    timeseries.parquet                 run_id + engagement columns (written by ``finalize``)
-    materials.parquet                  material, slip_speed_m_s, mu
-    runs/<run_id>.timeseries.parquet   written as each run completes ...
-    runs/<run_id>.result.parquet       ... and then its result row: the run's commit marker
+    plan.json                      planned run ids, what to keep, provenance (written first)
+    results.parquet                one row per completed run, in planned order
+    materials.parquet              material, slip_speed_m_s, mu
+    timeseries/<run_id>.parquet    a kept run's time histories (a Parquet dataset, one file
+                                   per run, each history stored once), written before ...
+    runs/<run_id>.result.parquet   ... the run's result row: the run's commit marker
+
+Which runs keep time histories is the campaign's ``[archive]`` (``settings.ArchiveSettings``):
+"worst" keeps the files of the current ``worst_n`` worst runs while the campaign runs, and
+removes a file as soon as its run drops out (a run that is not among the worst when it
+arrives can never become so later, so nothing is written twice); ``finalize`` prunes again,
+so an interrupted and resumed archive keeps exactly the same files. Signals are stored as
+float32 (24-bit mantissa: relative precision 6e-8, e.g. 0.0002 rpm at 3,000 rpm), time as
+float64 and ``stuck`` as int8; scores are computed from the float64 signals before storage.
+
+Schema version 1 (a consolidated ``timeseries.parquet`` plus ``runs/<id>.timeseries
+.parquet``, float64) is still read by ``read_archive``.
 
 Every file is written to a temporary file in the same directory, fsync'ed and moved into
 place with ``os.replace``, so a reader (or a resume after Ctrl-C / SIGKILL) only ever sees
@@ -20,6 +31,7 @@ with pyarrow only; nothing is pickled.
 from __future__ import annotations
 
 import hashlib
+import heapq
 import json
 import math
 import re
@@ -40,13 +52,14 @@ from clutch_judder import scores
 from clutch_judder.atomicfile import (atomic_file, atomic_write_text, fsync_dir,  # noqa: F401
                                       remove_stale_temp_files)
 from clutch_judder.errors import ArchiveError
-from clutch_judder.settings import ScoringSettings
+from clutch_judder.settings import ArchiveSettings, ScoringSettings
 
-ARCHIVE_SCHEMA_VERSION = 1
+ARCHIVE_SCHEMA_VERSION = 2
 PROVENANCE_KEY = "clutch_judder"
 PLAN_NAME = "plan.json"
 RESULTS_NAME = "results.parquet"
-TIMESERIES_NAME = "timeseries.parquet"
+TIMESERIES_NAME = "timeseries.parquet"  # schema 1 only (consolidated)
+TIMESERIES_DIR = "timeseries"
 MATERIALS_NAME = "materials.parquet"
 RUNS_DIR = "runs"
 RUN_ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
@@ -56,6 +69,7 @@ BAND_KEY = "scoring_band_hz"
 DEFAULT_BAND_HZ = tuple(ScoringSettings().band_hz)
 
 _STR, _F64, _I64, _I8 = pa.string(), pa.float64(), pa.int64(), pa.int8()
+_F32 = pa.float32()
 
 _ARROW_TYPES = {"string": _STR, "float64": _F64, "int64": _I64, "int8": _I8}
 
@@ -84,7 +98,11 @@ def _schema(columns: Mapping[str, tuple[pa.DataType, str, str]]) -> pa.Schema:
 
 
 RESULT_SCHEMA = _schema(RESULT_COLUMNS)
-TIMESERIES_SCHEMA = _schema(TIMESERIES_COLUMNS)
+TIMESERIES_SCHEMA = _schema(TIMESERIES_COLUMNS)  # as read back (and schema-1 files)
+# As stored from schema 2 on: float32 signals, float64 time, the rest as declared.
+STORED_TIMESERIES_SCHEMA = _schema({
+    name: (_F32 if typ == _F64 and name != "time_s" else typ, unit, text)
+    for name, (typ, unit, text) in TIMESERIES_COLUMNS.items()})
 MATERIAL_SCHEMA = _schema(MATERIAL_COLUMNS)
 
 
@@ -222,6 +240,12 @@ def run_file(directory: str | Path, run_id: str, kind: str) -> Path:
     return safe_child(runs, f"{validate_run_id(run_id)}.{kind}.parquet")
 
 
+def timeseries_file(directory: str | Path, run_id: str) -> Path:
+    """``<directory>/timeseries/<run_id>.parquet``: one run's stored time histories, checked."""
+    folder = safe_child(directory, TIMESERIES_DIR)
+    return safe_child(folder, f"{validate_run_id(run_id)}.parquet")
+
+
 def _coerce(column: str, value: Any) -> Any:
     typ = RESULT_COLUMNS[column][0]
     if typ == _STR:
@@ -280,6 +304,12 @@ def failed_record(run_id: str, base_fields: Mapping[str, Any], error: str) -> di
 
 def _results_table(rows: list[dict[str, Any]]) -> pa.Table:
     return pa.Table.from_pylist(rows, schema=RESULT_SCHEMA)
+
+
+def timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
+    """One run's time histories as stored (``STORED_TIMESERIES_SCHEMA``), columns checked."""
+    table = _timeseries_table(run_id, frame)
+    return table.cast(STORED_TIMESERIES_SCHEMA)
 
 
 def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
@@ -345,24 +375,40 @@ class Archive:
     provenance: dict[str, Any]
     path: Path
 
-    def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
-        """Time histories of one run (or all runs), read lazily.
+    @property
+    def schema_version(self) -> int:
+        """The archive layout's version (1: consolidated ``timeseries.parquet``)."""
+        try:
+            return int(self.provenance.get("schema_version", 1))
+        except (TypeError, ValueError):
+            return 1
 
-        Uses the consolidated ``timeseries.parquet`` (row-group filter on run_id) when the
-        campaign finished, else the per-run files of an interrupted campaign.
+    def _check_run(self, run_id: str) -> None:
+        validate_run_id(run_id)
+        if run_id not in set(self.results["run_id"]):
+            raise ArchiveError(f"{self.path}: no run {run_id!r} in the results")
+
+    def timeseries_run_ids(self) -> list[str]:
+        """The runs (planned order) whose time histories the archive holds."""
+        ids = list(self.results["run_id"])
+        if self.schema_version < 2:
+            return _legacy_timeseries_ids(self.path, ids)
+        return [run_id for run_id in ids if timeseries_file(self.path, run_id).exists()]
+
+    def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
+        """Time histories of one run (or of every run that kept them), as float64, read lazily.
+
+        Empty (with every column) for a run whose histories were not kept.
         """
         if run_id is not None:
-            validate_run_id(run_id)
-            if run_id not in set(self.results["run_id"]):
-                raise ArchiveError(f"{self.path}: no run {run_id!r} in the results")
-        consolidated = self.path / TIMESERIES_NAME
-        if consolidated.exists():
-            filters = None if run_id is None else [("run_id", "==", run_id)]
-            return _read_checked(consolidated, TIMESERIES_SCHEMA, filters=filters).to_pandas()
+            self._check_run(run_id)
         ids = list(self.results["run_id"]) if run_id is None else [run_id]
-        tables = [_read_checked(p, TIMESERIES_SCHEMA) for p in
-                  (run_file(self.path, i, "timeseries") for i in ids) if p.exists()]
-        return pa.concat_tables([TIMESERIES_SCHEMA.empty_table(), *tables]).to_pandas()
+        if self.schema_version < 2:
+            return _legacy_timeseries(self.path, ids, run_id)
+        tables = [_read_checked(p, STORED_TIMESERIES_SCHEMA) for p in
+                  (timeseries_file(self.path, i) for i in ids) if p.exists()]
+        stored = pa.concat_tables([STORED_TIMESERIES_SCHEMA.empty_table(), *tables])
+        return stored.cast(TIMESERIES_SCHEMA).to_pandas()
 
     def materials(self) -> pd.DataFrame:
         """The mu-v tables of the materials used (empty if none were stored)."""
@@ -370,6 +416,28 @@ class Archive:
         if not path.exists():
             return MATERIAL_SCHEMA.empty_table().to_pandas()
         return _read_checked(path, MATERIAL_SCHEMA).to_pandas()
+
+
+def _legacy_timeseries(root: Path, ids: list[str], run_id: str | None) -> pd.DataFrame:
+    """Schema 1: the consolidated ``timeseries.parquet`` (row-group filter on run_id) of a
+    finished campaign, else the ``runs/<id>.timeseries.parquet`` of an interrupted one."""
+    consolidated = root / TIMESERIES_NAME
+    if consolidated.exists():
+        filters = None if run_id is None else [("run_id", "==", run_id)]
+        return _read_checked(consolidated, TIMESERIES_SCHEMA, filters=filters).to_pandas()
+    tables = [_read_checked(p, TIMESERIES_SCHEMA) for p in
+              (run_file(root, i, "timeseries") for i in ids) if p.exists()]
+    return pa.concat_tables([TIMESERIES_SCHEMA.empty_table(), *tables]).to_pandas()
+
+
+def _legacy_timeseries_ids(root: Path, ids: list[str]) -> list[str]:
+    """Schema 1: the runs with rows in ``timeseries.parquet`` (or a per-run file)."""
+    consolidated = root / TIMESERIES_NAME
+    if consolidated.exists():
+        held = set(_read_checked(consolidated, pa.schema([TIMESERIES_SCHEMA.field("run_id")]))
+                   .column("run_id").to_pylist())
+        return [i for i in ids if i in held]
+    return [i for i in ids if run_file(root, i, "timeseries").exists()]
 
 
 def read_archive(directory: str | Path) -> Archive:
@@ -388,24 +456,28 @@ def read_archive(directory: str | Path) -> Archive:
 class ArchiveWriter:
     """Writes a campaign archive incrementally, one completed run at a time.
 
-    ``add`` makes the run durable (``runs/<id>.timeseries.parquet`` then ``runs/<id>.result
-    .parquet``, the latter being the commit marker) and then rewrites ``results.parquet``
-    with every completed run in planned order. ``resume`` reopens the archive from
-    ``plan.json`` and ``runs/``; the finished archive is then the same as that of an
-    uninterrupted campaign. One writer per directory at a time.
+    ``add`` makes the run durable (``timeseries/<id>.parquet`` if the run keeps its time
+    histories, then ``runs/<id>.result.parquet``, the commit marker), drops the histories of
+    a run that is no longer among those kept, and rewrites ``results.parquet`` with every
+    completed run in planned order. ``resume`` reopens the archive from ``plan.json`` and
+    ``runs/``; the finished archive is then the same as that of an uninterrupted campaign.
+    ``keep`` (``settings.ArchiveSettings``) says which runs keep time histories. One writer
+    per directory at a time.
     """
 
     def __init__(self, directory: str | Path, planned_run_ids: list[str],
-                 provenance: Mapping[str, Any]):
+                 provenance: Mapping[str, Any], keep: ArchiveSettings = ArchiveSettings()):
         directory = Path(directory)
         if (directory / PLAN_NAME).exists():
             raise ArchiveError(f"{directory}: already holds an archive; resume it instead")
         ids = [validate_run_id(r) for r in planned_run_ids]
         if len(set(ids)) != len(ids):
             raise ArchiveError(f"{directory}: planned run ids are not unique")
-        prov = {**dict(provenance), "schema_version": ARCHIVE_SCHEMA_VERSION}
+        prov = {**dict(provenance), "schema_version": ARCHIVE_SCHEMA_VERSION,
+                KEEP_KEY: _keep_dict(keep)}
         _metadata_bytes(prov)  # fail now, before anything is written, if not plain JSON
         (directory / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+        (directory / TIMESERIES_DIR).mkdir(exist_ok=True)
         plan = {"format": "clutch_judder.plan", "schema_version": ARCHIVE_SCHEMA_VERSION,
                 "planned_run_ids": ids, "provenance": prov}
         atomic_write_text(directory / PLAN_NAME, json.dumps(plan, indent=1, sort_keys=True))
@@ -416,8 +488,10 @@ class ArchiveWriter:
         self.directory = directory
         self.planned_run_ids = list(ids)
         self.provenance = prov
+        self.keep = keep_settings(prov)
         self._order = {run_id: i for i, run_id in enumerate(ids)}
         self._rows: dict[str, dict[str, Any]] = {}
+        self._stored: set[str] = set()  # runs with a time-series file on disk
         self._materials = MATERIAL_SCHEMA.empty_table()
         self.discarded: list[str] = []  # run files found unreadable on resume (redone)
 
@@ -428,11 +502,13 @@ class ArchiveWriter:
         ids, prov = _read_plan(directory / PLAN_NAME)
         writer = cls.__new__(cls)
         writer._attach(directory, ids, prov)
-        (directory / RUNS_DIR).mkdir(exist_ok=True)
-        for folder in (directory, directory / RUNS_DIR):
+        for folder in (directory / RUNS_DIR, directory / TIMESERIES_DIR):
+            folder.mkdir(exist_ok=True)
+        for folder in (directory, directory / RUNS_DIR, directory / TIMESERIES_DIR):
             remove_stale_temp_files(folder)
         for run_id in ids:
             writer._load_run(run_id)
+        writer._stored = {i for i in ids if timeseries_file(directory, i).exists()}
         if (directory / MATERIALS_NAME).exists():
             writer._materials = _read_checked(directory / MATERIALS_NAME, MATERIAL_SCHEMA)
         writer._write_results()
@@ -465,15 +541,23 @@ class ArchiveWriter:
         run_id = row["run_id"]
         if run_id not in self._order:
             raise ArchiveError(f"{self.directory}: run {run_id!r} is not in the plan")
-        ts_path = run_file(self.directory, run_id, "timeseries")
-        if timeseries is not None:
-            atomic_write_parquet(_timeseries_table(run_id, timeseries), ts_path, self.provenance)
-        elif ts_path.exists():
-            ts_path.unlink()  # a re-run without time series must not keep a stale one
+        kept = kept_run_ids({**self._rows, run_id: row}.values(), self.keep, self._order)
+        ts_path = timeseries_file(self.directory, run_id)
+        if timeseries is not None and run_id in kept:
+            table = timeseries_table(run_id, timeseries)
+            atomic_write_parquet(table, ts_path, self.provenance)
+            self._stored.add(run_id)
         atomic_write_parquet(_results_table([row]), run_file(self.directory, run_id, "result"),
                              self.provenance)
         self._rows[run_id] = row
+        self._prune(kept)  # a re-run without time series must not keep a stale one either
         self._write_results()
+
+    def _prune(self, kept: set[str]) -> None:
+        """Remove the time-series files of runs that are not (or no longer) kept."""
+        for run_id in sorted(self._stored - kept):
+            timeseries_file(self.directory, run_id).unlink(missing_ok=True)
+            self._stored.discard(run_id)
 
     def add_materials(self, frame: pd.DataFrame) -> None:
         """Store mu-v tables (columns material, slip_speed_m_s, mu); replaces same materials."""
@@ -498,19 +582,55 @@ class ArchiveWriter:
         atomic_write_parquet(_results_table(rows), self.directory / RESULTS_NAME, self.provenance)
 
     def finalize(self) -> Path:
-        """Write the consolidated ``timeseries.parquet`` (one row group per run, planned order),
-        ``materials.parquet`` and ``results.parquet``; returns the archive directory."""
-        schema = TIMESERIES_SCHEMA.with_metadata(_metadata_bytes(self.provenance))
-        with atomic_file(self.directory / TIMESERIES_NAME) as handle:
-            with pq.ParquetWriter(handle, schema, compression=PARQUET_COMPRESSION) as out:
-                for run_id in self.planned_run_ids:
-                    path = run_file(self.directory, run_id, "timeseries")
-                    if run_id in self._rows and path.exists():
-                        out.write_table(_read_checked(path, TIMESERIES_SCHEMA)
-                                        .replace_schema_metadata(schema.metadata))
+        """Prune the time histories to the kept runs, write ``materials.parquet`` and
+        ``results.parquet``; returns the archive directory."""
+        self._prune(kept_run_ids(self._rows.values(), self.keep, self._order))
+        fsync_dir(self.directory / TIMESERIES_DIR)
         atomic_write_parquet(self._materials, self.directory / MATERIALS_NAME, self.provenance)
         self._write_results()
         return self.directory
+
+
+# ------------------------------------------------------------------------- what is kept
+
+KEEP_KEY = "archive"
+
+
+def _keep_dict(keep: ArchiveSettings) -> dict[str, Any]:
+    return {"timeseries": keep.timeseries, "worst_n": keep.worst_n}
+
+
+def keep_settings(provenance: Mapping[str, Any]) -> ArchiveSettings:
+    """The ``[archive]`` settings an archive was written with (schema 1: every run kept)."""
+    stored = provenance.get(KEEP_KEY)
+    if not isinstance(stored, Mapping):
+        return ArchiveSettings(timeseries="all")
+    try:
+        return ArchiveSettings(**stored)
+    except (TypeError, ValueError) as exc:
+        raise ArchiveError(f"stored [archive] settings are not valid: {exc}") from None
+
+
+def severity_key(row: Mapping[str, Any], order: Mapping[str, int]) -> tuple:
+    """Sort key, worst run first: verdict 'fail' first, then by judder amplitude [m/s^2]
+    (largest first, NaN last), then planned order; a total order, so 'the worst N' is one
+    set whatever order the runs complete in."""
+    amplitude = float(row["amplitude_m_s2"])
+    return (row["verdict"] != "fail", -amplitude if math.isfinite(amplitude) else math.inf,
+            order[row["run_id"]])
+
+
+def kept_run_ids(rows, keep: ArchiveSettings, order: Mapping[str, int]) -> set[str]:
+    """The completed runs (status ok) among ``rows`` that keep their time histories."""
+    ok = [row for row in rows if row["status"] == "ok"]
+    if keep.timeseries == "all":
+        return {row["run_id"] for row in ok}
+    if keep.timeseries == "failing":
+        return {row["run_id"] for row in ok if row["verdict"] == "fail"}
+    if keep.timeseries == "none":
+        return set()
+    worst = heapq.nsmallest(keep.worst_n, ok, key=lambda row: severity_key(row, order))
+    return {row["run_id"] for row in worst}
 
 
 def _read_plan(path: Path) -> tuple[list[str], dict[str, Any]]:
@@ -525,4 +645,9 @@ def _read_plan(path: Path) -> tuple[list[str], dict[str, Any]]:
     prov = plan.get("provenance") if isinstance(plan, dict) else None
     if not isinstance(ids, list) or not isinstance(prov, dict):
         raise ArchiveError(f"{path}: plan lacks planned_run_ids / provenance")
+    if plan.get("schema_version") != ARCHIVE_SCHEMA_VERSION:
+        raise ArchiveError(f"{path.parent}: written with archive schema "
+                           f"{plan.get('schema_version')} (this version writes "
+                           f"{ARCHIVE_SCHEMA_VERSION}); it can be reported on but not "
+                           "resumed: run the campaign again")
     return [validate_run_id(r) for r in ids], prov

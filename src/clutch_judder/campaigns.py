@@ -33,8 +33,8 @@ from clutch_judder.inputs.files import read_toml
 from clutch_judder.inputs.locate import locate_line, render_field
 from clutch_judder.physics.driver import SHAPES, DriverProfile
 from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
-from clutch_judder.settings import (ExecutionSettings, ScoringSettings, SimulationSettings,
-                                    Thresholds)
+from clutch_judder.settings import (ArchiveSettings, ExecutionSettings, ScoringSettings,
+                                    SimulationSettings, Thresholds)
 
 if TYPE_CHECKING:  # pragma: no cover
     from clutch_judder.materials import Material
@@ -46,7 +46,7 @@ DEFAULT_DATABASE = "../materials"
 DEFAULT_VARIANT = "base"
 
 TOP_LEVEL_KEYS = ("campaign", "vehicle", "materials", "drivers", "variants", "matrix",
-                  "simulation", "scoring", "thresholds", "execution")
+                  "simulation", "scoring", "thresholds", "execution", "archive")
 CAMPAIGN_KEYS = ("name", "description")
 VEHICLE_KEYS = ("file", "overrides")
 MATERIALS_KEYS = ("database",)
@@ -61,7 +61,7 @@ UNIT_INTERVAL_FIELDS = frozenset({"throttle", "dwell_travel"})
 DWELL_ONLY_FIELDS = ("dwell_s", "dwell_travel")
 TABLE_ONLY_FIELDS = ("table_time_s", "table_travel")
 # Text settings naming one of a fixed set: field -> the constant of settings.py holding it.
-CHOICE_FIELDS = {"solver": "SOLVERS"}
+CHOICE_FIELDS = {"solver": "SOLVERS", "timeseries": "TIMESERIES_KEEP"}
 
 Field = tuple  # dotted field as parts: str keys, int array indices
 
@@ -117,6 +117,7 @@ class Campaign:
     runs: tuple[RunSpec, ...]
     materials: tuple[Material, ...]
     execution: ExecutionSettings = ExecutionSettings()
+    archive: ArchiveSettings = ArchiveSettings()
 
 
 @dataclass(frozen=True)
@@ -400,6 +401,12 @@ def _parse_execution(ctx: Document, doc: dict) -> ExecutionSettings:
     return ExecutionSettings(**_dataclass_kwargs(ctx, ExecutionSettings, table, ("execution",)))
 
 
+def _parse_archive(ctx: Document, doc: dict) -> ArchiveSettings:
+    """``[archive]``: which runs keep time histories (see ``settings.ArchiveSettings``)."""
+    kwargs = _dataclass_kwargs(ctx, ArchiveSettings, doc.get("archive", {}), ("archive",))
+    return _build(ctx, ArchiveSettings, kwargs, ("archive",))
+
+
 def _check_min_max_pairs(ctx: Document, thresholds: Thresholds) -> None:
     """Any ``min_X`` must not exceed its ``max_X`` (the limits would contradict)."""
     values = dataclasses.asdict(thresholds)
@@ -611,7 +618,8 @@ def load_campaign(path: str | Path, database_dir: str | Path | None = None) -> C
     used = sorted({r.material.id: r.material for r in runs}.values(), key=lambda m: m.id)
     return Campaign(name, description, path, hashlib.sha256(data).hexdigest(), text,
                     vehicle_source, vehicle_text, base_overrides, drivers, variants,
-                    simulation, scoring, thresholds, runs, tuple(used), execution)
+                    simulation, scoring, thresholds, runs, tuple(used), execution,
+                    _parse_archive(ctx, doc))
 
 
 def _load_database(ctx: Document, directory: Path) -> dict:

@@ -114,7 +114,8 @@ def open_writer(campaign: Campaign, directory: Path, resume: bool):
     archive of the same campaign there."""
     planned = [r.run_id for r in campaign.runs]
     if not resume:
-        return archive.ArchiveWriter(directory, planned, campaign_provenance(campaign))
+        return archive.ArchiveWriter(directory, planned, campaign_provenance(campaign),
+                                     campaign.archive)
     writer = archive.ArchiveWriter.resume(directory)
     if writer.provenance.get("campaign_sha256") != campaign.sha256 \
             or list(writer.planned_run_ids) != planned:

@@ -68,3 +68,32 @@ class ExecutionSettings:
     """
 
     run_timeout_s: float = DEFAULT_RUN_TIMEOUT_S
+
+
+# Which runs keep their time histories in the archive (campaign ``[archive] timeseries``).
+TIMESERIES_KEEP = ("all", "worst", "failing", "none")
+# Default: the worst 20 runs. A 1,000-run campaign then stores ~20 histories (a few MB)
+# instead of 1,000, and the report's detail sections (bounded to about as many) can all be
+# drawn; 20 covers every run of the shipped campaigns (12 and fewer runs).
+DEFAULT_WORST_N = 20
+
+
+@dataclass(frozen=True)
+class ArchiveSettings:
+    """What a campaign's archive keeps (campaign ``[archive]``); scores are always kept.
+
+    ``timeseries``: which runs keep their time histories: "all"; "worst" (the ``worst_n``
+    worst runs: verdict 'fail' first, then by judder amplitude); "failing" (every run scored
+    'fail'); "none" (scores only). ``worst_n`` [runs] is used by "worst".
+    """
+
+    timeseries: str = "worst"
+    worst_n: int = DEFAULT_WORST_N
+
+    def __post_init__(self):
+        if self.timeseries not in TIMESERIES_KEEP:
+            raise ValueError(f"timeseries must be one of {', '.join(TIMESERIES_KEEP)}; "
+                             f"got {self.timeseries!r}")
+        if isinstance(self.worst_n, bool) or not isinstance(self.worst_n, int) \
+                or self.worst_n < 1:
+            raise ValueError(f"worst_n must be a whole number of runs >= 1, got {self.worst_n!r}")

@@ -35,7 +35,7 @@ def comparable_results(archive_dir: Path) -> pd.DataFrame:
 
 
 def timeseries(archive_dir: Path) -> pd.DataFrame:
-    return pd.read_parquet(archive_dir / "timeseries.parquet")
+    return pd.read_parquet(archive_dir / "timeseries")  # plain pandas, the dataset directory
 
 
 def assert_same_archive(actual: Path, expected: Path) -> None:

@@ -28,8 +28,9 @@ def test_dry_run_prints_the_matrix_and_writes_nothing(tmp_path):
 
 def test_run_writes_a_complete_archive(reference_run):
     result, archive_dir = reference_run
-    for name in ("results.parquet", "timeseries.parquet", "materials.parquet", "report.html"):
+    for name in ("results.parquet", "materials.parquet", "report.html"):
         assert (archive_dir / name).is_file(), name
+    assert (archive_dir / "timeseries").is_dir()  # one file per run, each history once
     assert f"report: {archive_dir / 'report.html'}" in result.stdout
     results = pd.read_parquet(archive_dir / "results.parquet")
     assert list(results.columns) == list(RESULT_COLUMNS)
@@ -48,7 +49,7 @@ def test_run_writes_a_complete_archive(reference_run):
 
 
 def test_time_series_and_materials_read_back_with_pyarrow(reference_archive):
-    table = pq.read_table(reference_archive / "timeseries.parquet")
+    table = pq.read_table(reference_archive / "timeseries")  # the dataset directory
     assert table.column_names == ["run_id", *COLUMNS]
     frame = table.to_pandas()
     assert sorted(frame["run_id"].unique()) == sorted(QUICK_RUN_IDS)

@@ -35,7 +35,7 @@ def test_positive_gradient_lining_passes_with_exit_0(tmp_path):
     assert set(verdicts.values()) == {"PASS"} and "damping-ratio" in verdicts
     html = (out / "signoff.html").read_text(encoding="utf-8")
     assert 'class="banner PASS"' in html and "paper-mu043-p008" in html
-    assert (out / "results.parquet").exists() and (out / "timeseries.parquet").exists()
+    assert (out / "results.parquet").exists() and (out / "timeseries").is_dir()
     doc = json.loads((out / "signoff.json").read_text(encoding="utf-8"))
     assert doc["verdict"] == "PASS" and doc["material"]["sha256"]
 

@@ -43,7 +43,7 @@ def test_a_worker_that_dies_is_a_failed_row_and_the_others_are_untouched(referen
     survivors = comparable_results(result.archive_dir).set_index("run_id").drop(VICTIM_RUN_ID)
     expected = comparable_results(reference_archive).set_index("run_id").drop(VICTIM_RUN_ID)
     pd.testing.assert_frame_equal(survivors, expected, check_exact=True)
-    series = pd.read_parquet(result.archive_dir / "timeseries.parquet")
+    series = pd.read_parquet(result.archive_dir / "timeseries")
     assert VICTIM_RUN_ID not in set(series["run_id"])
     html = render_campaign_report(result.archive_dir).read_text(encoding="utf-8")
     assert VICTIM_RUN_ID in html and "worker process died" in html

@@ -156,15 +156,24 @@ def test_resume_completes_only_missing_runs_and_equals_uninterrupted(tmp_path):
     pd.testing.assert_frame_equal(again.timeseries(), reference.timeseries())
     pd.testing.assert_frame_equal(again.materials(), reference.materials())
     assert again.provenance == reference.provenance
-    for name in ("timeseries.parquet", "materials.parquet"):  # same bytes, not just values
-        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes()
+    names = ["materials.parquet", "results.parquet"] + sorted(  # same bytes, not just values
+        f"timeseries/{p.name}" for p in (tmp_path / "ref" / "timeseries").iterdir())
+    assert len(names) == 2 + len(RUN_IDS) - 1
+    assert sorted(p.name for p in (tmp_path / "cut" / "timeseries").iterdir()) == \
+        sorted(p.name for p in (tmp_path / "ref" / "timeseries").iterdir())
+    for name in names:
+        if name != "results.parquet":  # results differ in wall_time_s
+            assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "ref" / name).read_bytes()
 
 
 def test_every_file_carries_the_provenance(tmp_path):
     directory = _uninterrupted(tmp_path / "a")
-    expected = {**PROVENANCE, "schema_version": arc.ARCHIVE_SCHEMA_VERSION}
+    expected = {**PROVENANCE, "schema_version": arc.ARCHIVE_SCHEMA_VERSION,
+                "archive": {"timeseries": "worst", "worst_n": 20}}
     files = sorted(directory.rglob("*.parquet"))
-    assert len(files) == 3 + len(RUN_IDS) + len(RUN_IDS) - 1  # failed run: no time series
+    # results + materials, a result per run, a time series per ok run (each stored once)
+    assert len(files) == 2 + len(RUN_IDS) + len(RUN_IDS) - 1  # failed run: no time series
+    assert not (directory / "timeseries.parquet").exists()
     assert all(read_provenance(p) == expected for p in files)
 
 
@@ -182,13 +191,18 @@ def test_timeseries_reads_one_run_before_and_after_finalize(tmp_path):
     writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
     for run_id in RUN_IDS[:3]:
         _add(writer, run_id)
-    partial = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # from runs/
+    partial = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # while running
     writer.finalize()
-    final = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # filtered consolidated file
+    final = read_archive(tmp_path / "a").timeseries(RUN_IDS[1])  # its one file, finalized
     pd.testing.assert_frame_equal(partial, final)
     assert set(final["run_id"]) == {RUN_IDS[1]} and len(final) == 50
     assert final["stuck"].dtype == np.int8 and final["time_s"].dtype == np.float64
-    np.testing.assert_array_equal(final["clamp_load_n"], _timeseries(RUN_IDS[1])["clamp_load_n"])
+    assert final["clamp_load_n"].dtype == np.float64  # stored float32, read back as float64
+    written = _timeseries(RUN_IDS[1])
+    np.testing.assert_array_equal(final["time_s"], written["time_s"])  # time kept exactly
+    np.testing.assert_array_equal(final["clamp_load_n"],
+                                  written["clamp_load_n"].astype(np.float32).astype(np.float64))
+    np.testing.assert_allclose(final["clamp_load_n"], written["clamp_load_n"], rtol=2.0 ** -24)
     with pytest.raises(ArchiveError, match="no run"):
         read_archive(tmp_path / "a").timeseries(RUN_IDS[5])
 
