@@ -1,9 +1,11 @@
 """A small synthetic campaign archive for tests of readers and the report.
 
 The numbers are plausible, not simulated: a take-up ramp with a 7 Hz oscillation of the
-vehicle acceleration that grows during slip and decays after lock-up. The layout follows
-docs/architecture.md "Archive": results.parquet, timeseries.parquet, materials.parquet, each
-carrying the ``clutch_judder`` provenance JSON in its Parquet key-value metadata.
+vehicle acceleration that grows during slip and decays after lock-up. Two layouts
+(docs/architecture.md "Archive"): schema 2 (``layout=2``: results.parquet, materials.parquet,
+``timeseries/<run_id>.parquet`` per kept run, float32 signals, as ``ArchiveWriter`` writes
+them) and the old schema 1 (``layout=1``: one consolidated float64 timeseries.parquet), each
+file carrying the ``clutch_judder`` provenance JSON in its Parquet key-value metadata.
 """
 
 from __future__ import annotations
@@ -127,7 +129,7 @@ def _materials(material_ids: list[str]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def synthetic_provenance(material_ids: list[str]) -> dict:
+def synthetic_provenance(material_ids: list[str], layout: int = 1) -> dict:
     """The provenance JSON written into every Parquet file of the synthetic archive."""
     campaign_toml = (
         f'[campaign]\nname = "{CAMPAIGN_NAME}"\ndescription = "test <b>campaign</b> & co"\n\n'
@@ -139,7 +141,8 @@ def synthetic_provenance(material_ids: list[str]) -> dict:
         "campaign_sha256": hashlib.sha256(campaign_toml.encode()).hexdigest(),
         "campaign_toml": campaign_toml, "vehicle_sha256": "ab" * 32,
         "material_sha256": {m: hashlib.sha256(m.encode()).hexdigest() for m in material_ids},
-        "created_utc": "2024-01-01T00:00:00Z", "schema_version": 1,
+        "created_utc": "2024-01-01T00:00:00Z", "schema_version": layout,
+        **({"archive": {"timeseries": "all", "worst_n": 20}} if layout >= 2 else {}),
     }
 
 
@@ -167,12 +170,12 @@ def _write_parquet(frame: pd.DataFrame, path: Path, provenance: dict) -> None:
 
 def write_synthetic_archive(directory: str | Path, n_runs: int = 3, with_failure: bool = True,
                             material_name: str = "Synthetic lining",
-                            failure_reason: str = FAILURE_REASON) -> Path:
+                            failure_reason: str = FAILURE_REASON, layout: int = 2) -> Path:
     """Write an archive of ``n_runs`` runs into ``directory``; the last fails if ``with_failure``.
 
     ``material_name`` is the prefix of every material's display name and ``failure_reason``
-    the error of the failed run (use them to test escaping of user text). Returns the
-    directory.
+    the error of the failed run (use them to test escaping of user text). ``layout`` is the
+    archive schema version (2 current, 1 the old consolidated layout). Returns the directory.
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
@@ -185,8 +188,16 @@ def write_synthetic_archive(directory: str | Path, n_runs: int = 3, with_failure
                   else pd.DataFrame({c: pd.Series(dtype=object if c == "run_id" else float)
                                    for c in TIMESERIES_COLUMNS}))
     material_ids = sorted(set(results["material"]))
-    provenance = synthetic_provenance(material_ids)
+    provenance = synthetic_provenance(material_ids, layout)
     _write_parquet(results, directory / "results.parquet", provenance)
-    _write_parquet(timeseries, directory / "timeseries.parquet", provenance)
     _write_parquet(_materials(material_ids), directory / "materials.parquet", provenance)
+    if layout == 1:
+        _write_parquet(timeseries, directory / "timeseries.parquet", provenance)
+        return directory
+    (directory / archive.TIMESERIES_DIR).mkdir(exist_ok=True)
+    for frame in series:
+        run_id = frame["run_id"].iloc[0]
+        archive.atomic_write_parquet(
+            archive.timeseries_table(run_id, frame.drop(columns="run_id")),
+            archive.timeseries_file(directory, run_id), provenance)
     return directory

@@ -121,8 +121,11 @@ def test_exit_code_1_and_a_failed_row_when_a_run_fails_in_its_worker(tmp_path):
     assert math.isnan(failed["dominant_frequency_hz"]) and failed["verdict"] == ""
     summary = next(line for line in result.stdout.splitlines()
                    if line.startswith("paper-mu043-flat__quick__overtravel"))
-    assert "FAILED (SimulationError" in summary
-    assert "1 of 2 runs failed" in result.stderr
+    assert "ERROR (SimulationError" in summary
+    verdict = by_id.loc["paper-mu043-flat__quick__base", "verdict"]
+    assert f"2 runs: 1 completed ({int(verdict == 'pass')} pass, {int(verdict == 'fail')} " \
+           "fail), 1 error" in result.stdout
+    assert "1 of 2 runs ended in an error (no scores)" in result.stderr
 
 
 @pytest.mark.parametrize("args", [["run", "no-such-campaign.toml"],

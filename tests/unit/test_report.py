@@ -105,12 +105,12 @@ def test_report_can_be_written_elsewhere(archive_dir, tmp_path):
     assert not (archive_dir / "report.html").exists()
 
 
-def test_summary_table_has_one_row_per_run_and_marks_the_failure(report_html):
+def test_summary_table_has_one_row_per_run_and_marks_the_error(report_html):
     parsed = _parse(report_html)
     assert parsed.body_rows["summary-table"] == 3
-    assert len(re.findall(r'<tr class="failed" id="summary-', report_html)) == 1
+    assert len(re.findall(r'<tr class="error" id="summary-', report_html)) == 1
     assert "syn-m01__normal__base" in report_html
-    assert "failed" in parsed.table_text["summary-table"]
+    assert "error" in parsed.table_text["summary-table"]
 
 
 def test_summary_shows_the_scores(report_html):
@@ -139,10 +139,10 @@ def test_report_needs_no_external_resources(report_html):
     assert all(img["src"].startswith("data:image/png;base64,") for img in parsed.images)
 
 
-def test_failed_runs_are_listed_with_their_reason(report_html):
+def test_errors_are_listed_with_their_reason(report_html):
     parsed = _parse(report_html)
-    assert parsed.body_rows["failed-table"] == 1
-    text = parsed.table_text["failed-table"]
+    assert parsed.body_rows["errors-table"] == 1
+    text = parsed.table_text["errors-table"]
     assert "syn-m01__normal__base" in text
     assert f"solver died {EVIL} & stopped" in text   # the parser unescapes entities
 
@@ -174,16 +174,17 @@ def test_archive_without_failures_says_none(tmp_path):
     directory = write_synthetic_archive(tmp_path / "a", n_runs=2, with_failure=False)
     html = render_campaign_report(directory).read_text(encoding="utf-8")
     parsed = _parse(html)
-    assert "failed-table" not in parsed.body_rows
+    assert "errors-table" not in parsed.body_rows
     assert len(parsed.images) == OVERVIEW_FIGURES + FIGURES_PER_RUN * 2
-    assert re.search(r'<section id="failed">\s*<h2>Failed runs</h2>\s*<p>None.</p>', html)
+    assert re.search(r'<section id="errors">\s*<h2>Errors: runs that did not complete \(0\)'
+                     r'</h2>\s*<p>None.</p>', html)
 
 
 def test_archive_where_every_run_failed_still_renders(tmp_path):
     directory = write_synthetic_archive(tmp_path / "a", n_runs=1, with_failure=True)
     parsed = _parse(render_campaign_report(directory).read_text(encoding="utf-8"))
     assert parsed.body_rows["summary-table"] == 1
-    assert parsed.body_rows["failed-table"] == 1
+    assert parsed.body_rows["errors-table"] == 1
     assert len(parsed.images) == OVERVIEW_FIGURES
 
 
@@ -234,7 +235,7 @@ def test_band_stored_in_the_provenance_wins_over_the_campaign_toml(stored, expec
 
 def test_figures_are_deterministic_pngs_and_survive_missing_lockup(tmp_path):
     directory = write_synthetic_archive(tmp_path / "a", n_runs=2, with_failure=False)
-    series = pd.read_parquet(directory / "timeseries.parquet")
+    series = pd.read_parquet(directory / "timeseries")  # plain pandas: the dataset directory
     one = series[series["run_id"] == series["run_id"].iloc[0]]
     first = figures.time_history(one, 1.0, math.nan, "no lock-up")
     assert first == figures.time_history(one, 1.0, math.nan, "no lock-up")
@@ -245,7 +246,8 @@ def test_figures_are_deterministic_pngs_and_survive_missing_lockup(tmp_path):
 def test_overview_figures_accept_results_without_ok_runs():
     results = pd.DataFrame({"status": ["failed"], "driver": ["normal"], "material": ["m"],
                             "dmu_dv_s_m": [math.nan], "amplitude_m_s2": [math.nan]})
-    for png in (figures.amplitude_vs_gradient(results), figures.amplitude_by_driver(results)):
+    results["variant"] = "base"
+    for png in (figures.amplitude_vs_gradient(results), figures.amplitude_distribution(results)):
         assert base64.b64decode(png).startswith(PNG_SIGNATURE)
     empty = pd.DataFrame(columns=["material", "slip_speed_m_s", "mu"])
     assert base64.b64decode(figures.mu_v_curves(empty)).startswith(PNG_SIGNATURE)
@@ -257,7 +259,7 @@ def test_an_interrupted_archive_of_the_real_writer_renders(tmp_path):
 
     source = write_synthetic_archive(tmp_path / "source", n_runs=3, with_failure=True)
     results = read_archive(source).results
-    series = pd.read_parquet(source / "timeseries.parquet")
+    series = pd.read_parquet(source / "timeseries")
     writer = ArchiveWriter(tmp_path / "live", list(results["run_id"]) + ["not-run-yet"],
                            read_provenance(source / "results.parquet"))
     for record in results.to_dict("records"):

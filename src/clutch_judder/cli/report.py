@@ -12,12 +12,12 @@ from clutch_judder.errors import InputError
 REPORT_NAME = "report.html"
 
 
-def report_path(archive_dir: Path, out: Path | None) -> Path:
-    """Where the report goes: ``out`` (a file, or a directory to hold report.html), else
-    ``<archive_dir>/report.html``."""
+def report_path(archive_dir: Path, out: Path | None, name: str = REPORT_NAME) -> Path:
+    """Where the report goes: ``out`` (a file, or a directory to hold ``name``), else
+    ``<archive_dir>/<name>``."""
     if out is None:
-        return archive_dir / REPORT_NAME
-    target = out / REPORT_NAME if out.is_dir() else out
+        return archive_dir / name
+    target = out / name if out.is_dir() else out
     if not target.parent.is_dir():
         raise InputError(out, "--out", "directory does not exist")
     return target
@@ -29,9 +29,22 @@ def report(
                                            help="A campaign archive directory."),
         out: Path | None = typer.Option(None, "--out", metavar="PATH",
                                         help="Report file or directory "
-                                             "(default: ARCHIVE_DIR/report.html)."),
+                                             "(default: ARCHIVE_DIR/report.html, or "
+                                             "ARCHIVE_DIR/report-RUN_ID.html with --run)."),
+        run: str | None = typer.Option(None, "--run", metavar="RUN_ID",
+                                       help="Render only this run's detail page (time "
+                                            "histories, spectrum, scores)."),
+        jobs: int | None = typer.Option(None, "--jobs", min=1,
+                                        help="Processes drawing the per-run figures "
+                                             "(default: one per CPU)."),
 ) -> None:
     """Re-render the HTML report of a campaign archive (nothing is simulated)."""
-    from clutch_judder.report.render import render_campaign_report
+    from clutch_judder.report.render import (render_campaign_report, render_run_report,
+                                             run_report_name)
 
-    typer.echo(str(render_campaign_report(archive_dir, report_path(archive_dir, out))))
+    if run is not None:
+        target = None if out is None else report_path(archive_dir, out, run_report_name(run))
+        typer.echo(str(render_run_report(archive_dir, run, target)))
+        return
+    typer.echo(str(render_campaign_report(archive_dir, report_path(archive_dir, out),
+                                          jobs=jobs)))

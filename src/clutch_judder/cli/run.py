@@ -2,7 +2,7 @@
 
 Progress goes to stderr (a rich progress bar on a terminal, else one line per finished run),
 the summary table and the archive / report paths to stdout. Exit code 0 when every run is
-ok, 1 when any run failed, 2 on bad input (nothing written), 130 on Ctrl-C (the finished runs
+completed (whatever its verdict), 1 when any run ended in an error, 2 on bad input (nothing written), 130 on Ctrl-C (the finished runs
 are kept; the message says how to resume).
 """
 
@@ -17,7 +17,7 @@ from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campa
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, handle_errors, output_dir,
                                       run_line, stderr_is_tty, table_text)
 from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
-from clutch_judder.report.render import format_number
+from clutch_judder.report.render import counts_text, format_number, outcome_counts
 from clutch_judder.scores import result_column
 
 DEFAULT_OUT = Path("reports")
@@ -56,7 +56,7 @@ def summary_text(results) -> str:
             body.append([row["run_id"], *cells, row["verdict"] or "not scored"])
         else:
             body.append([row["run_id"], *["-"] * len(SUMMARY_COLUMNS),
-                         f"FAILED ({row['error']})"])
+                         f"ERROR ({row['error']})"])
     return table_text(header, body)
 
 
@@ -162,10 +162,13 @@ def run(
         typer.echo(f"interrupted: finished runs are kept in {started['archive']}; resume with\n"
                    f"  {resume_hint(campaign, started['archive'])}", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
-    report_path = render_campaign_report(result.archive_dir)
-    typer.echo(summary_text(read_archive(result.archive_dir).results))
+    report_path = render_campaign_report(result.archive_dir, jobs=jobs)
+    results = read_archive(result.archive_dir).results
+    typer.echo(summary_text(results))
+    typer.echo(f"{len(results)} runs: {counts_text(outcome_counts(results))}")
     typer.echo(f"archive: {result.archive_dir}")
     typer.echo(f"report: {report_path}")
     if result.n_failed:
-        typer.echo(f"{result.n_failed} of {result.n_ok + result.n_failed} runs failed", err=True)
+        typer.echo(f"{result.n_failed} of {result.n_ok + result.n_failed} runs ended in an "
+                   "error (no scores)", err=True)
         raise typer.Exit(EXIT_FAIL)

@@ -135,45 +135,118 @@ def _ok_runs(results: pd.DataFrame) -> pd.DataFrame:
     return results[results["status"] == "ok"]
 
 
-@_default_style
-def amplitude_vs_gradient(results: pd.DataFrame) -> str:
-    """Judder amplitude [m/s^2] against the lining's mean dmu/dv [s/m], one marker per driver.
+# Label and legend limits that keep summary plots readable from 10 to 1,000 runs.
+MAX_POINT_LABELS = 12     # label points with their material only up to this many points
+MAX_BAR_MATERIALS = 15    # per-material bars up to this many materials, else distributions
+MAX_LEGEND_MATERIALS = 12  # a legend entry per mu-v curve up to this many materials
+_LEGEND_OUT = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
+               "fontsize": "small"}
+_SUMMARY_IN = (10.0, 3.8)
+_SUMMARY_MARGIN_IN = {"left": 0.95, "right": 2.3, "bottom": 0.6, "top": 0.3}
 
-    Failed runs are left out; each point is labelled with its material id.
+
+def _summary_figure(bottom_in: float = _SUMMARY_MARGIN_IN["bottom"]) -> tuple[Figure, object]:
+    """One axes with room on the right for a legend outside it (labels never overlap data)."""
+    fig = Figure(figsize=_SUMMARY_IN, dpi=DPI)
+    FigureCanvasAgg(fig)
+    width_in, height_in = _SUMMARY_IN
+    margin = _SUMMARY_MARGIN_IN
+    fig.subplots_adjust(left=margin["left"] / width_in, right=1.0 - margin["right"] / width_in,
+                        bottom=bottom_in / height_in, top=1.0 - margin["top"] / height_in)
+    ax = fig.subplots()
+    ax.grid(True, lw=0.5, alpha=0.5)
+    return fig, ax
+
+
+def _limit_line(ax, limit: float | None, vertical: bool = False) -> None:
+    """The amplitude limit [m/s^2] as a dashed line, if known."""
+    if limit is not None and np.isfinite(limit):
+        line = ax.axvline if vertical else ax.axhline
+        line(limit, color="tab:red", ls="--", lw=1.0, label=f"limit {limit:g} m/s$^2$")
+
+
+@_default_style
+def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> str:
+    """Judder amplitude [m/s^2] against the lining's mean dmu/dv [s/m]: colour per driver,
+    marker per variant, the amplitude ``limit`` dashed.
+
+    Errors are left out; points carry their material id only while there are few
+    (``MAX_POINT_LABELS``); markers get smaller and translucent as runs get many.
     """
     ok = _ok_runs(results)
-    fig, (ax,) = _new_figure(_WIDE_IN)
-    for i, (driver, group) in enumerate(ok.groupby("driver", sort=True)):
-        ax.plot(group["dmu_dv_s_m"], group["amplitude_m_s2"], ls="none",
-                marker=_MARKERS[i % len(_MARKERS)], label=str(driver))
-        for gradient, amplitude, material in zip(group["dmu_dv_s_m"], group["amplitude_m_s2"],
-                                                 group["material"]):
+    fig, ax = _summary_figure()
+    drivers = sorted(ok["driver"].astype(str).unique())
+    variants = sorted(ok["variant"].astype(str).unique()) if "variant" in ok else []
+    many = len(ok) > 100
+    style = {"ls": "none", "ms": 4 if many else 6, "alpha": 0.5 if many else 0.9}
+    for i, driver in enumerate(drivers):
+        for j, variant in enumerate(variants or [""]):
+            group = ok[(ok["driver"].astype(str) == driver)
+                       & ((ok["variant"].astype(str) == variant) if variants else True)]
+            label = driver if len(variants) <= 1 else f"{driver} / {variant}"
+            ax.plot(group["dmu_dv_s_m"], group["amplitude_m_s2"], color=f"C{i % 10}",
+                    marker=_MARKERS[j % len(_MARKERS)], label=label, **style)
+    if len(ok) <= MAX_POINT_LABELS:
+        for gradient, amplitude, material in zip(ok["dmu_dv_s_m"], ok["amplitude_m_s2"],
+                                                 ok["material"]):
             ax.annotate(str(material), (gradient, amplitude), fontsize="x-small",
                         xytext=(3, 3), textcoords="offset points")
+    _limit_line(ax, limit)
     ax.set_xlabel("mean friction gradient dmu/dv [s/m]")
     ax.set_ylabel("judder amplitude [m/s$^2$]")
     if not ok.empty:
-        ax.legend(title="driver", loc="best", fontsize="small")
+        ax.legend(title="driver" if len(variants) <= 1 else "driver / variant", **_LEGEND_OUT)
     return to_png_base64(fig)
 
 
+def distribution_caption(results: pd.DataFrame) -> str:
+    """What ``amplitude_distribution`` shows for these results."""
+    if _ok_runs(results)["material"].nunique() <= MAX_BAR_MATERIALS:
+        return "Judder amplitude per material and driver; dashed: the amplitude limit."
+    return ("Distribution of the judder amplitude per driver (empirical CDF: the share of "
+            "runs at or below an amplitude); dashed: the amplitude limit.")
+
+
 @_default_style
-def amplitude_by_driver(results: pd.DataFrame) -> str:
+def amplitude_distribution(results: pd.DataFrame, limit: float | None = None) -> str:
+    """Judder amplitude [m/s^2] per driver: grouped bars per material while there are at most
+    ``MAX_BAR_MATERIALS`` materials, else one empirical CDF per driver."""
+    ok = _ok_runs(results)
+    if ok["material"].nunique() <= MAX_BAR_MATERIALS:
+        return _amplitude_bars(ok, limit)
+    fig, ax = _summary_figure()
+    for i, (driver, group) in enumerate(ok.groupby("driver", sort=True)):
+        amplitude = np.sort(group["amplitude_m_s2"].to_numpy(float))
+        amplitude = amplitude[np.isfinite(amplitude)]
+        share = np.arange(1, amplitude.size + 1) / max(amplitude.size, 1)
+        ax.step(amplitude, share, where="post", color=f"C{i % 10}",
+                label=f"{driver} ({amplitude.size})")
+    _limit_line(ax, limit, vertical=True)
+    ax.set_xlabel("judder amplitude [m/s$^2$]")
+    ax.set_ylabel("share of runs [-]")
+    ax.set_ylim(0.0, 1.02)
+    ax.legend(title="driver (runs)", **_LEGEND_OUT)
+    return to_png_base64(fig)
+
+
+def _amplitude_bars(ok: pd.DataFrame, limit: float | None) -> str:
     """Grouped bars: judder amplitude [m/s^2] per material (groups) and driver (bars)."""
-    table = _ok_runs(results).pivot_table(index="material", columns="driver",
-                                          values="amplitude_m_s2", aggfunc="max")
-    fig, (ax,) = _new_figure(_WIDE_IN)
+    table = ok.pivot_table(index="material", columns="driver", values="amplitude_m_s2",
+                           aggfunc="max")
+    longest = max((len(str(m)) for m in table.index), default=0)
+    fig, ax = _summary_figure(bottom_in=0.45 + 0.055 * longest)  # room for slanted labels
     n_drivers = max(len(table.columns), 1)
     width = 0.8 / n_drivers
     positions = np.arange(len(table.index))
     for i, driver in enumerate(table.columns):
         ax.bar(positions + (i - (n_drivers - 1) / 2) * width, table[driver].to_numpy(float),
-               width=width, label=str(driver))
+               width=width, label=str(driver), color=f"C{i % 10}")
     ax.set_xticks(positions, [str(m) for m in table.index], rotation=30, ha="right",
-                  fontsize="small")
+                  rotation_mode="anchor", fontsize="small")
+    _limit_line(ax, limit)
     ax.set_ylabel("judder amplitude [m/s$^2$]")
     if len(table.columns):
-        ax.legend(title="driver", loc="best", fontsize="small")
+        ax.legend(title="driver", **_LEGEND_OUT)
     return to_png_base64(fig)
 
 
@@ -183,15 +256,22 @@ def mu_v_curves(materials_df: pd.DataFrame,
     """Every material's friction coefficient mu [-] against slip speed [m/s].
 
     ``reached`` = (low, high) slip speed [m/s] actually reached in the runs, shaded if given.
+    Each curve is in the legend while there are at most ``MAX_LEGEND_MATERIALS``; beyond,
+    the curves are thin and translucent and only the count is given.
     """
-    fig, (ax,) = _new_figure(_WIDE_IN)
-    for material, group in materials_df.groupby("material", sort=True):
+    fig, ax = _summary_figure()
+    groups = list(materials_df.groupby("material", sort=True))
+    few = len(groups) <= MAX_LEGEND_MATERIALS
+    for material, group in groups:
         group = group.sort_values("slip_speed_m_s")
-        ax.plot(group["slip_speed_m_s"], group["mu"], marker=".", lw=1.0, label=str(material))
+        style = {"marker": ".", "lw": 1.0, "label": str(material)} if few else \
+            {"lw": 0.6, "alpha": 0.35, "color": "tab:blue"}
+        ax.plot(group["slip_speed_m_s"], group["mu"], **style)
     if reached is not None and all(np.isfinite(reached)):
         ax.axvspan(reached[0], reached[1], **_SHADE, label="slip speed reached")
     ax.set_xlabel("slip speed [m/s]")
     ax.set_ylabel("friction coefficient mu [-]")
-    if not materials_df.empty:
-        ax.legend(loc="best", fontsize="x-small", ncol=2)
+    if groups:
+        ax.legend(fontsize="x-small", title=None if few else f"{len(groups)} materials",
+                  **{k: v for k, v in _LEGEND_OUT.items() if k != "fontsize"})
     return to_png_base64(fig)

@@ -1,10 +1,18 @@
 """The campaign report: one self-contained HTML file written into the archive directory.
 
-``render_campaign_report`` reads an archive (docs/architecture.md "Archive"), draws the
-figures of ``report.figures`` and fills ``templates/campaign.html.j2``. Everything is inline
-(CSS, PNGs as data URIs), nothing is fetched. All text from the archive is escaped by jinja2's
-autoescape; the template never marks it safe. The output depends only on the archive, so the
-same archive renders to the same bytes.
+``render_campaign_report`` reads an archive (docs/architecture.md "Archive") and fills
+``templates/campaign.html.j2``. The report leads with what a reader needs at any campaign
+size: counts, verdict totals, the limits that decided the verdicts (and where they came
+from), the criterion each failing run failed; then summary plots drawn for many runs, the
+table of every run, and per-run time histories and spectra for a bounded set only (the
+``DETAIL_WORST_N`` worst runs whose histories the archive kept, and any run asked for).
+Those per-run figures are drawn in a process pool (``executor.ProcessExecutor``), each
+worker reading its run's histories from the archive itself. ``render_run_report`` writes
+one run's detail page on demand.
+
+Everything is inline (CSS, PNGs as data URIs), nothing is fetched. All text from the archive
+is escaped by jinja2's autoescape; the template never marks it safe. The output depends only
+on the archive (and the runs asked for), so the same archive renders to the same bytes.
 """
 
 from __future__ import annotations
@@ -17,13 +25,18 @@ import numpy as np
 import pandas as pd
 
 from clutch_judder.atomicfile import atomic_write_text
-from clutch_judder.archive import read_archive, scoring_band_hz
-from clutch_judder.report import figures
+from clutch_judder.archive import keep_settings, read_archive, safe_child, scoring_band_hz, \
+    validate_run_id
+from clutch_judder.errors import InputError
+from clutch_judder.report import details, figures, verdicts
+from clutch_judder.report.details import figure_entry, text_of
+from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.scores import result_column
-from clutch_judder.scoring import band_spectrum
 
 REPORT_NAME = "report.html"
-SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
+# Detail sections (time histories + spectrum, ~110 KB of page each) for at most this many
+# of the worst runs: a 1,000-run report stays a few MB and renders in seconds.
+DETAIL_WORST_N = 20
 
 # Summary-table columns: (header, results column, format); units from the registry.
 SUMMARY_COLUMNS = (
@@ -44,28 +57,6 @@ def unit_html(column: str) -> str:
     return _UNIT_HTML.get(unit, unit)
 
 
-# --- spectra --------------------------------------------------------------------------------
-
-def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
-    """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``,
-    by ``scoring.band_spectrum`` (the same detrending as the score)."""
-    time_s = window["time_s"].to_numpy(float)
-    signal = window[SPECTRUM_SIGNAL].to_numpy(float)
-    lockup = lockup_time_s if np.isfinite(lockup_time_s) else None
-    spectrum = band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup)
-    return (np.asarray(spectrum.frequency_hz, float), np.asarray(spectrum.amplitude, float),
-            float(spectrum.peak_frequency_hz))
-
-
-def takeup_rows(ts_one_run: pd.DataFrame, takeup_start_s: float,
-                lockup_time_s: float) -> pd.DataFrame:
-    """Rows of one run inside [takeup_start_s, lockup_time_s] (to the end if no lock-up)."""
-    t_s = ts_one_run["time_s"]
-    start_s = takeup_start_s if np.isfinite(takeup_start_s) else -np.inf
-    end_s = lockup_time_s if np.isfinite(lockup_time_s) else np.inf
-    return ts_one_run[(t_s >= start_s) & (t_s <= end_s)]
-
-
 # --- context ------------------------------------------------------------------------------
 
 def format_number(value, fmt: str, missing: str = "–") -> str:
@@ -77,43 +68,33 @@ def format_number(value, fmt: str, missing: str = "–") -> str:
     return fmt.format(number) if math.isfinite(number) else missing
 
 
-def _text(value) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return ""
-    return str(value)
+def outcome_counts(results: pd.DataFrame) -> dict[str, int]:
+    """Runs in the archive: ``runs``, ``completed`` (scored ``pass``/``fail``) and ``errors``
+    (runs that did not complete: a run scored 'fail' is a completed run, not an error)."""
+    completed = results["status"] == "ok"
+    return {"runs": len(results), "completed": int(completed.sum()),
+            "pass": int((completed & (results["verdict"] == "pass")).sum()),
+            "fail": int((completed & (results["verdict"] == "fail")).sum()),
+            "errors": int((~completed).sum())}
 
 
-def _summary_row(row: pd.Series) -> dict:
+def counts_text(counts: dict[str, int]) -> str:
+    """``'N completed (P pass, F fail), E errors'``: the wording of report and terminal."""
+    errors = counts["errors"]
+    return (f"{counts['completed']} completed ({counts['pass']} pass, {counts['fail']} fail), "
+            f"{errors} error{'' if errors == 1 else 's'}")
+
+
+def _summary_row(row: dict, detailed: set[str]) -> dict:
     ok = row["status"] == "ok"
     cells = [format_number(row.get(col), fmt) if ok else "–" for _, col, fmt in SUMMARY_COLUMNS]
     if ok and not np.isfinite(float(row.get("lockup_time_s", math.nan))):
         cells[-1] = "no lock-up"
-    return {"run_id": _text(row["run_id"]), "material": _text(row["material"]),
-            "material_name": _text(row["material_name"]), "driver": _text(row["driver"]),
-            "variant": _text(row["variant"]), "cells": cells, "ok": ok,
-            "verdict": (_text(row["verdict"]) or "not scored") if ok else "failed"}
-
-
-def _figure(png: str, alt: str, caption: str) -> dict:
-    return {"png": png, "alt": alt, "caption": caption}
-
-
-def _run_section(row: pd.Series, ts_one_run: pd.DataFrame, band_hz) -> dict:
-    run_id = _text(row["run_id"])
-    takeup_s = float(row["takeup_start_s"])
-    lockup_s = float(row["lockup_time_s"])
-    label = f"{run_id} ({_text(row['material_name'])})"
-    history = figures.time_history(ts_one_run, takeup_s, lockup_s, run_id)
-    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts_one_run, takeup_s, lockup_s),
-                                                band_hz, lockup_s)
-    spec = figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id)
-    return {"run_id": run_id, "label": label, "verdict": _text(row["verdict"]), "figures": [
-        _figure(history, f"Time histories of run {label}: flywheel and disc speed, clamp load, "
-                "vehicle acceleration", "Time histories; shaded: take-up, dashed: lock-up."),
-        _figure(spec, f"Spectrum of the vehicle acceleration of run {label} during take-up",
-                f"Take-up spectrum of the vehicle acceleration; shaded: band "
-                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
-    ]}
+    return {"run_id": text_of(row["run_id"]), "material": text_of(row["material"]),
+            "material_name": text_of(row["material_name"]), "driver": text_of(row["driver"]),
+            "variant": text_of(row["variant"]), "cells": cells, "ok": ok,
+            "detail": row["run_id"] in detailed,
+            "verdict": (text_of(row["verdict"]) or "not scored") if ok else "error"}
 
 
 def _reached_slip_m_s(results: pd.DataFrame) -> tuple[float, float] | None:
@@ -122,55 +103,117 @@ def _reached_slip_m_s(results: pd.DataFrame) -> tuple[float, float] | None:
     return (0.0, float(reached.max())) if not reached.empty else None
 
 
-def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame) -> dict:
+def _limit_value(found: list[verdicts.Limit], column: str) -> float | None:
+    return next((limit.value for limit in found if limit.column == column), None)
+
+
+def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame,
+                      found: list[verdicts.Limit]) -> dict:
+    limit = _limit_value(found, "amplitude_m_s2")
+    n_ok = int((results["status"] == "ok").sum())
     return {
-        "gradient": _figure(figures.amplitude_vs_gradient(results),
-                            "Judder amplitude against friction gradient, one marker per driver",
-                            "Judder amplitude against mean dmu/dv (failed runs omitted)."),
-        "by_driver": _figure(figures.amplitude_by_driver(results),
-                             "Judder amplitude per material, grouped by driver",
-                             "Judder amplitude per material and driver."),
-        "mu_v": _figure(figures.mu_v_curves(materials, _reached_slip_m_s(results)),
+        "gradient": figure_entry(figures.amplitude_vs_gradient(results, limit),
+                            "Judder amplitude against friction gradient: colour per driver, "
+                            "marker per variant",
+                            f"Judder amplitude against mean dmu/dv, {n_ok} completed runs "
+                            "(errors omitted); dashed: the amplitude limit."),
+        "by_driver": figure_entry(figures.amplitude_distribution(results, limit),
+                             "Judder amplitude per driver: per material when few, "
+                             "else its distribution",
+                             figures.distribution_caption(results)),
+        "mu_v": figure_entry(figures.mu_v_curves(materials, _reached_slip_m_s(results)),
                         "Friction coefficient against slip speed for every material",
-                        "mu-v curves; shaded: slip-speed range reached in the runs."),
+                        f"mu-v curves of {materials['material'].nunique()} materials; "
+                        "shaded: slip-speed range reached in the runs."),
     }
 
 
 def provenance_rows(provenance: dict) -> list[tuple[str, str]]:
     keys = ("tool_version", "git_revision", "created_utc", "schema_version",
             "campaign_sha256", "vehicle_sha256")
-    rows = [(key, _text(provenance.get(key))) for key in keys if key in provenance]
+    rows = [(key, text_of(provenance.get(key))) for key in keys if key in provenance]
     material_hashes = provenance.get("material_sha256") or {}
     if isinstance(material_hashes, dict):
-        rows += [(f"material_sha256[{m}]", _text(h)) for m, h in material_hashes.items()]
+        rows += [(f"material_sha256[{m}]", text_of(h)) for m, h in material_hashes.items()]
     return rows
 
 
-def build_context(archive) -> dict:
-    """Everything the template shows, as plain strings, lists and base64 PNGs."""
+def _limit_row(limit: verdicts.Limit) -> dict:
+    unit = unit_html(limit.column)
+    sign = "≤" if limit.kind == "max" else "≥"
+    return {"name": limit.name, "rule": f"{limit.column} {sign} {limit.value:g}",
+            "unit": unit, "source": limit.source}
+
+
+def _criterion_text(row: dict, limit: verdicts.Limit) -> str:
+    value = format_number(row.get(limit.column), "{:.4g}", missing="not scored (NaN)")
+    sign = ">" if limit.kind == "max" else "<"
+    if value.startswith("not"):
+        return f"{limit.column} {value}"
+    return f"{limit.column} = {value} {sign} {limit.value:g} {unit_html(limit.column)}"
+
+
+def _failing_rows(rows: list[dict], found: list[verdicts.Limit], detailed: set[str]) -> list:
+    failing = []
+    for row in rows:
+        if row["status"] == "ok" and row["verdict"] == "fail":
+            broken = verdicts.failed_criteria(row, found)
+            failing.append({"run_id": text_of(row["run_id"]), "detail": row["run_id"] in detailed,
+                            "material_name": text_of(row["material_name"]),
+                            "driver": text_of(row["driver"]),
+                            "criteria": [_criterion_text(row, b) for b in broken]
+                            or ["no limit broken by the stored scores"]})
+    return failing
+
+
+def _keep_text(provenance: dict) -> str:
+    keep = keep_settings(provenance)
+    return {"all": "every completed run", "none": "no run (scores only)",
+            "failing": "every run scored 'fail'",
+            "worst": f"the {keep.worst_n} worst runs"}[keep.timeseries]
+
+
+def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
+                  worst_n: int = DETAIL_WORST_N) -> dict:
+    """Everything the template shows, as plain strings, lists and base64 PNGs.
+
+    Detail sections for ``details.detail_run_ids`` (the ``worst_n`` worst, plus ``named``),
+    drawn with ``jobs`` worker processes.
+    """
     results = archive.results.reset_index(drop=True)
+    rows = results.to_dict("records")
     provenance = archive.provenance or {}
     band_hz = scoring_band_hz(provenance)
-    series = dict(tuple(archive.timeseries().groupby("run_id", sort=False)))
-    ok_rows = [row for _, row in results.iterrows()
-               if row["status"] == "ok" and row["run_id"] in series]
+    found = verdicts.limits(provenance)
+    detail_ids = details.detail_run_ids(archive, worst_n, named)
+    by_id = {row["run_id"]: row for row in rows}
+    drawn = details.draw_runs(archive.path, [by_id[i] for i in detail_ids], band_hz, jobs)
     campaign = provenance.get("campaign") or (
-        _text(results["campaign"].iloc[0]) if len(results) else "")
+        text_of(results["campaign"].iloc[0]) if len(results) else "")
+    counts = outcome_counts(results)
     return {
-        "campaign": _text(campaign),
+        "campaign": text_of(campaign), "counts": counts, "counts_text": counts_text(counts),
         "provenance": provenance_rows(provenance),
-        "campaign_toml": _text(provenance.get("campaign_toml")),
-        "band_hz": band_hz,
-        "n_runs": len(results), "n_ok": int((results["status"] == "ok").sum()),
+        "campaign_toml": text_of(provenance.get("campaign_toml")),
+        "band_hz": band_hz, "limits": [_limit_row(limit) for limit in found],
+        "kept": _keep_text(provenance), "n_stored": len(archive.timeseries_run_ids()),
+        "worst_n": worst_n,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
-        "summary": [_summary_row(row) for _, row in results.iterrows()],
-        "overview": _overview_figures(results, archive.materials()),
-        "runs": [_run_section(row, series[row["run_id"]].sort_values("time_s"), band_hz)
-                 for row in ok_rows],
-        "failed": [{"run_id": _text(r["run_id"]), "material_name": _text(r["material_name"]),
-                    "error": _text(r["error"]) or "no reason recorded"}
-                   for _, r in results[results["status"] != "ok"].iterrows()],
+        "summary": [_summary_row(row, set(detail_ids)) for row in rows],
+        "failing": _failing_rows(rows, found, set(detail_ids)),
+        "overview": _overview_figures(results, archive.materials(), found),
+        "runs": [_run_section(by_id[i], figs) for i, figs in zip(detail_ids, drawn)],
+        "errors": [{"run_id": text_of(r["run_id"]), "material_name": text_of(r["material_name"]),
+                    "error": text_of(r["error"]) or "no reason recorded"}
+                   for r in rows if r["status"] != "ok"],
     }
+
+
+def _run_section(row: dict, drawn: list[dict]) -> dict:
+    run_id = text_of(row["run_id"])
+    verdict = (text_of(row["verdict"]) or "not scored") if row["status"] == "ok" else "error"
+    return {"run_id": run_id, "label": f"{run_id} ({text_of(row['material_name'])})",
+            "verdict": verdict, "figures": drawn, "error": text_of(row.get("error"))}
 
 
 # --- rendering ----------------------------------------------------------------------------
@@ -182,22 +225,65 @@ def environment() -> jinja2.Environment:
         trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
 
 
-def render_html(context: dict) -> str:
+def render_html(context: dict, template: str = "campaign.html.j2") -> str:
     """The report HTML for a context from ``build_context``."""
-    return environment().get_template("campaign.html.j2").render(**context)
+    return environment().get_template(template).render(**context)
 
 
-def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None) -> Path:
+def render_campaign_report(archive_dir: str | Path, out_path: str | Path | None = None,
+                           runs: tuple[str, ...] = (), jobs: int | None = None) -> Path:
     """Render the archive in ``archive_dir`` to a self-contained HTML report.
 
     Args:
         archive_dir: a campaign archive directory (holding ``results.parquet``).
         out_path: where to write; default ``<archive_dir>/report.html``. Written atomically.
+        runs: run ids that get a detail section besides the worst ones.
+        jobs: worker processes drawing the per-run figures (default: one per CPU).
 
-    Returns the path written. Raises ``ArchiveError`` if the directory is not an archive.
+    Returns the path written. Raises ``ArchiveError`` if the directory is not an archive,
+    ``InputError`` for a run id that is not in it.
     """
     archive_dir = Path(archive_dir)
     out = Path(out_path) if out_path is not None else archive_dir / REPORT_NAME
-    html = render_html(build_context(read_archive(archive_dir)))
-    atomic_write_text(out, html)
+    archive = read_archive(archive_dir)
+    named = tuple(_check_named(archive, run_id) for run_id in runs)
+    atomic_write_text(out, render_html(build_context(archive, named, jobs)))
+    return out
+
+
+def _check_named(archive, run_id: str) -> str:
+    if run_id not in set(archive.results["run_id"]):
+        raise InputError(archive.path, "--run", f"no run {run_id!r} in this archive")
+    return run_id
+
+
+def run_report_name(run_id: str) -> str:
+    """File name of one run's detail page: ``report-<run_id>.html``."""
+    return f"report-{validate_run_id(run_id)}.html"
+
+
+def render_run_report(archive_dir: str | Path, run_id: str,
+                      out_path: str | Path | None = None) -> Path:
+    """Render one run's detail page (scores, verdict criteria, time histories, spectrum).
+
+    Default ``<archive_dir>/report-<run_id>.html``, written atomically. A run whose histories
+    the archive did not keep gets the page without figures, saying so.
+    """
+    archive_dir = Path(archive_dir)
+    archive = read_archive(archive_dir)
+    _check_named(archive, run_id)
+    out = Path(out_path) if out_path is not None else safe_child(archive_dir,
+                                                                 run_report_name(run_id))
+    row = archive.results.set_index("run_id", drop=False).loc[run_id].to_dict()
+    provenance = archive.provenance or {}
+    found = verdicts.limits(provenance)
+    band_hz = scoring_band_hz(provenance)
+    drawn = details.draw_runs(archive_dir, [row], band_hz, jobs=1)[0]
+    context = {"campaign": text_of(provenance.get("campaign") or row.get("campaign")),
+               "run": _run_section(row, drawn), "kept": _keep_text(provenance),
+               "limits": [_limit_row(limit) for limit in found],
+               "failing": _failing_rows([row], found, set()),
+               "scores": [(h, format_number(row.get(col), fmt), unit_html(col))
+                          for h, col, fmt in SUMMARY_COLUMNS]}
+    atomic_write_text(out, render_html(context, "run.html.j2"))
     return out

@@ -1,0 +1,116 @@
+"""Per-run detail of a report: which runs get one, and their figures, drawn in a pool.
+
+A detail section is a run's time histories and take-up spectrum (``report.figures``). They
+are drawn for a bounded set of runs (``detail_run_ids``: the ``worst_n`` worst runs whose
+histories the archive kept, plus any run asked for), in worker processes that each read
+their run's histories from the archive: the parent never holds every history, and drawing
+scales with the cores. The sections come back in planned order whatever order the workers
+finish in, so the report's bytes do not depend on the pool.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from clutch_judder.archive import read_archive, severity_key
+from clutch_judder.errors import ArchiveError
+from clutch_judder.executor import ProcessExecutor, SerialExecutor
+from clutch_judder.report import figures
+from clutch_judder.scoring import band_spectrum
+
+SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
+# Up to this many runs the figures are drawn in this process: a pool costs more than it saves.
+SERIAL_DETAIL_RUNS = 2
+
+
+def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
+    """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``,
+    by ``scoring.band_spectrum`` (the same detrending as the score)."""
+    time_s = window["time_s"].to_numpy(float)
+    signal = window[SPECTRUM_SIGNAL].to_numpy(float)
+    lockup = lockup_time_s if np.isfinite(lockup_time_s) else None
+    spectrum = band_spectrum(time_s, signal, band_hz, lockup_time_s=lockup)
+    return (np.asarray(spectrum.frequency_hz, float), np.asarray(spectrum.amplitude, float),
+            float(spectrum.peak_frequency_hz))
+
+
+def takeup_rows(ts_one_run: pd.DataFrame, takeup_start_s: float,
+                lockup_time_s: float) -> pd.DataFrame:
+    """Rows of one run inside [takeup_start_s, lockup_time_s] (to the end if no lock-up)."""
+    t_s = ts_one_run["time_s"]
+    start_s = takeup_start_s if np.isfinite(takeup_start_s) else -np.inf
+    end_s = lockup_time_s if np.isfinite(lockup_time_s) else np.inf
+    return ts_one_run[(t_s >= start_s) & (t_s <= end_s)]
+
+
+def detail_run_ids(archive, worst_n: int, named: tuple[str, ...] = ()) -> list[str]:
+    """Runs (planned order) that get a detail section: the ``worst_n`` worst completed runs
+    whose histories are stored (``archive.severity_key``), and every run in ``named``."""
+    ids = list(archive.results["run_id"])
+    order = {run_id: i for i, run_id in enumerate(ids)}
+    stored = set(archive.timeseries_run_ids())
+    rows = [row for row in archive.results.to_dict("records")
+            if row["status"] == "ok" and row["run_id"] in stored]
+    worst = heapq.nsmallest(worst_n, rows, key=lambda row: severity_key(row, order))
+    chosen = {row["run_id"] for row in worst} | set(named)
+    return [run_id for run_id in ids if run_id in chosen]
+
+
+def text_of(value) -> str:
+    """A cell as text: '' for None / NaN."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return str(value)
+
+
+def figure_entry(png: str, alt: str, caption: str) -> dict:
+    """A figure as the template shows it: base64 PNG, alt text, caption."""
+    return {"png": png, "alt": alt, "caption": caption}
+
+
+def run_figures(row: dict, ts_one_run: pd.DataFrame, band_hz) -> list[dict]:
+    """The time-history and spectrum figures of one run (empty if it has no histories)."""
+    if ts_one_run.empty:
+        return []
+    run_id = text_of(row["run_id"])
+    takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
+    label = f"{run_id} ({text_of(row['material_name'])})"
+    history = figures.time_history(ts_one_run, takeup_s, lockup_s, run_id)
+    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts_one_run, takeup_s, lockup_s),
+                                                band_hz, lockup_s)
+    spec = figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id)
+    return [
+        figure_entry(history, f"Time histories of run {label}: flywheel and disc speed, clamp load, "
+                "vehicle acceleration", "Time histories; shaded: take-up, dashed: lock-up."),
+        figure_entry(spec, f"Spectrum of the vehicle acceleration of run {label} during take-up",
+                f"Take-up spectrum of the vehicle acceleration; shaded: band "
+                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
+    ]
+
+
+def draw_run(task: tuple[str, dict, tuple[float, float]]) -> list[dict]:
+    """Worker task: read one run's histories from the archive at ``task[0]`` and draw them."""
+    archive_dir, row, band_hz = task
+    series = read_archive(archive_dir).timeseries(row["run_id"]).sort_values("time_s")
+    return run_figures(row, series, band_hz)
+
+
+def draw_runs(archive_dir: Path, rows: list[dict], band_hz, jobs: int | None = None) -> list:
+    """The figures of every run in ``rows`` (in that order), drawn in a process pool."""
+    tasks = [(str(archive_dir), row, tuple(band_hz)) for row in rows]
+    workers = min(jobs or os.cpu_count() or 1, len(tasks))
+    executor = (SerialExecutor() if workers <= 1 or len(tasks) <= SERIAL_DETAIL_RUNS
+                else ProcessExecutor(workers))
+    drawn: list = [None] * len(tasks)
+    for index, outcome in executor.map_unordered(draw_run, tasks):
+        if not outcome.ok:
+            raise ArchiveError(f"{archive_dir}: figures of run {rows[index]['run_id']}: "
+                               f"{outcome.error}")
+        drawn[index] = outcome.value
+    return drawn
