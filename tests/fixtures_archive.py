@@ -199,5 +199,6 @@ def write_synthetic_archive(directory: str | Path, n_runs: int = 3, with_failure
         run_id = frame["run_id"].iloc[0]
         archive.atomic_write_parquet(
             archive.timeseries_table(run_id, frame.drop(columns="run_id")),
-            archive.timeseries_file(directory, run_id), provenance)
+            archive.timeseries_file(directory, run_id),
+            archive.run_provenance(provenance, str(run_id).split("__")[0]))
     return directory

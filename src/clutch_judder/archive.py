@@ -152,6 +152,21 @@ def provenance(*, campaign: str, campaign_toml: str = "", campaign_sha256: str |
     }
 
 
+# Provenance entries that grow with the campaign; a per-run file carries only its own part.
+_CAMPAIGN_WIDE_KEYS = ("campaign_toml", "material_sha256")
+
+
+def run_provenance(provenance: Mapping[str, Any], material: str) -> dict[str, Any]:
+    """The provenance a per-run file carries: the archive's, without the campaign text and
+    with only its own material's hash (the full record is in results.parquet and plan.json;
+    at 1,000 runs of 500 materials the full one would be ~40 KB in every run's files)."""
+    own = {k: v for k, v in provenance.items() if k not in _CAMPAIGN_WIDE_KEYS}
+    hashes = provenance.get("material_sha256")
+    if isinstance(hashes, Mapping):
+        own["material_sha256"] = {material: hashes[material]} if material in hashes else {}
+    return own
+
+
 def scoring_band_hz(provenance: Mapping[str, Any]) -> tuple[float, float]:
     """The judder band [Hz] an archive's runs were scored in.
 
@@ -543,12 +558,13 @@ class ArchiveWriter:
             raise ArchiveError(f"{self.directory}: run {run_id!r} is not in the plan")
         kept = kept_run_ids({**self._rows, run_id: row}.values(), self.keep, self._order)
         ts_path = timeseries_file(self.directory, run_id)
+        provenance = run_provenance(self.provenance, row["material"])
         if timeseries is not None and run_id in kept:
             table = timeseries_table(run_id, timeseries)
-            atomic_write_parquet(table, ts_path, self.provenance)
+            atomic_write_parquet(table, ts_path, provenance)
             self._stored.add(run_id)
         atomic_write_parquet(_results_table([row]), run_file(self.directory, run_id, "result"),
-                             self.provenance)
+                             provenance)
         self._rows[run_id] = row
         self._prune(kept)  # a re-run without time series must not keep a stale one either
         self._write_results()

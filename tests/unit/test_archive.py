@@ -174,7 +174,21 @@ def test_every_file_carries_the_provenance(tmp_path):
     # results + materials, a result per run, a time series per ok run (each stored once)
     assert len(files) == 2 + len(RUN_IDS) + len(RUN_IDS) - 1  # failed run: no time series
     assert not (directory / "timeseries.parquet").exists()
-    assert all(read_provenance(p) == expected for p in files)
+    per_run = [p for p in files if p.parent.name in ("runs", "timeseries")]
+    assert len(per_run) == len(RUN_IDS) + len(RUN_IDS) - 1
+    for path in files:
+        if path in per_run:  # its own part: no campaign text, only its own material's hash
+            assert read_provenance(path) == arc.run_provenance(expected, "") != {}
+        else:
+            assert read_provenance(path) == expected
+
+
+def test_a_run_file_carries_only_its_own_part_of_the_provenance():
+    own = arc.run_provenance(PROVENANCE, "mat-00")
+    assert own["material_sha256"] == {"mat-00": "ef" * 32} and "campaign_toml" not in own
+    assert {k: v for k, v in own.items() if k != "material_sha256"} == {
+        k: v for k, v in PROVENANCE.items() if k not in ("campaign_toml", "material_sha256")}
+    assert arc.run_provenance(PROVENANCE, "other")["material_sha256"] == {}
 
 
 def test_failed_record_is_a_row_with_its_reason(tmp_path):
