@@ -186,17 +186,41 @@ def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> 
             label = driver if len(variants) <= 1 else f"{driver} / {variant}"
             ax.plot(group["dmu_dv_s_m"], group["amplitude_m_s2"], color=f"C{i % 10}",
                     marker=_MARKERS[j % len(_MARKERS)], label=label, **style)
-    if len(ok) <= MAX_POINT_LABELS:
-        for gradient, amplitude, material in zip(ok["dmu_dv_s_m"], ok["amplitude_m_s2"],
-                                                 ok["material"]):
-            ax.annotate(str(material), (gradient, amplitude), fontsize="x-small",
-                        xytext=(3, 3), textcoords="offset points")
     _limit_line(ax, limit)
+    if len(ok) <= MAX_POINT_LABELS:
+        _label_worst_points(ax, ok)
     ax.set_xlabel("mean friction gradient dmu/dv [s/m]")
     ax.set_ylabel("judder amplitude [m/s$^2$]")
     if not ok.empty:
         ax.legend(title="driver" if len(variants) <= 1 else "driver / variant", **_LEGEND_OUT)
     return to_png_base64(fig)
+
+
+_LABEL_CHAR_PX, _LABEL_HEIGHT_PX = 5.5, 10.0  # an x-small label's size at DPI = 100
+
+
+def _label_worst_points(ax, ok: pd.DataFrame) -> None:
+    """Label points with their material, worst (largest amplitude) first, skipping any label
+    that would overlap one already placed or leave the axes: labels never collide or clip."""
+    ax.autoscale_view()
+    box = ax.get_window_extent()
+    placed: list[tuple[float, float, float, float]] = []
+    worst = ok.sort_values("amplitude_m_s2", ascending=False, na_position="last")
+    for gradient, amplitude, material in zip(worst["dmu_dv_s_m"], worst["amplitude_m_s2"],
+                                             worst["material"]):
+        if not (np.isfinite(gradient) and np.isfinite(amplitude)):
+            continue
+        x_px, y_px = ax.transData.transform((gradient, amplitude))
+        width = _LABEL_CHAR_PX * len(str(material))
+        left = x_px + 3 if x_px + 3 + width <= box.x1 else x_px - 3 - width
+        rect = (left, y_px + 3, left + width, y_px + 3 + _LABEL_HEIGHT_PX)
+        inside = rect[0] >= box.x0 and rect[3] <= box.y1
+        if inside and not any(rect[0] < r[2] and r[0] < rect[2] and rect[1] < r[3]
+                              and r[1] < rect[3] for r in placed):
+            placed.append(rect)
+            ax.annotate(str(material), (gradient, amplitude), fontsize="x-small",
+                        xytext=(3 if left > x_px else -3, 3), textcoords="offset points",
+                        ha="left" if left > x_px else "right")
 
 
 def distribution_caption(results: pd.DataFrame) -> str:

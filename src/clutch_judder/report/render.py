@@ -37,6 +37,8 @@ REPORT_NAME = "report.html"
 # Detail sections (time histories + spectrum, ~110 KB of page each) for at most this many
 # of the worst runs: a 1,000-run report stays a few MB and renders in seconds.
 DETAIL_WORST_N = 20
+# A list of failing runs longer than this starts folded (its totals per limit lead).
+OPEN_TABLE_ROWS = 25
 
 # Summary-table columns: (header, results column, format); units from the registry.
 SUMMARY_COLUMNS = (
@@ -138,11 +140,12 @@ def provenance_rows(provenance: dict) -> list[tuple[str, str]]:
     return rows
 
 
-def _limit_row(limit: verdicts.Limit) -> dict:
+def _limit_row(limit: verdicts.Limit, rows: list[dict]) -> dict:
     unit = unit_html(limit.column)
     sign = "≤" if limit.kind == "max" else "≥"
+    broken = sum(row["status"] == "ok" and verdicts.violated(row, limit) for row in rows)
     return {"name": limit.name, "rule": f"{limit.column} {sign} {limit.value:g}",
-            "unit": unit, "source": limit.source}
+            "unit": unit, "source": limit.source, "n_broken": broken}
 
 
 def _criterion_text(row: dict, limit: verdicts.Limit) -> str:
@@ -150,7 +153,8 @@ def _criterion_text(row: dict, limit: verdicts.Limit) -> str:
     sign = ">" if limit.kind == "max" else "<"
     if value.startswith("not"):
         return f"{limit.column} {value}"
-    return f"{limit.column} = {value} {sign} {limit.value:g} {unit_html(limit.column)}"
+    unit = unit_html(limit.column)
+    return f"{limit.column} = {value} {sign} {limit.value:g}" + ("" if unit == "–" else f" {unit}")
 
 
 def _failing_rows(rows: list[dict], found: list[verdicts.Limit], detailed: set[str]) -> list:
@@ -195,9 +199,9 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
         "campaign": text_of(campaign), "counts": counts, "counts_text": counts_text(counts),
         "provenance": provenance_rows(provenance),
         "campaign_toml": text_of(provenance.get("campaign_toml")),
-        "band_hz": band_hz, "limits": [_limit_row(limit) for limit in found],
+        "band_hz": band_hz, "limits": [_limit_row(limit, rows) for limit in found],
         "kept": _keep_text(provenance), "n_stored": len(archive.timeseries_run_ids()),
-        "worst_n": worst_n,
+        "worst_n": worst_n, "open_rows": OPEN_TABLE_ROWS,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row, set(detail_ids)) for row in rows],
         "failing": _failing_rows(rows, found, set(detail_ids)),
@@ -281,7 +285,7 @@ def render_run_report(archive_dir: str | Path, run_id: str,
     drawn = details.draw_runs(archive_dir, [row], band_hz, jobs=1)[0]
     context = {"campaign": text_of(provenance.get("campaign") or row.get("campaign")),
                "run": _run_section(row, drawn), "kept": _keep_text(provenance),
-               "limits": [_limit_row(limit) for limit in found],
+               "limits": [_limit_row(limit, [row]) for limit in found],
                "failing": _failing_rows([row], found, set()),
                "scores": [(h, format_number(row.get(col), fmt), unit_html(col))
                           for h, col, fmt in SUMMARY_COLUMNS]}
