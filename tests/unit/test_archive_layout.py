@@ -1,0 +1,158 @@
+"""Archive schema 2: each history stored once, which runs keep one, plain readers, schema 1."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import random
+
+import numpy as np
+import pandas as pd
+import pyarrow.dataset as ds
+import pytest
+
+from clutch_judder import archive as arc
+from clutch_judder.archive import ArchiveWriter, kept_run_ids, read_archive
+from clutch_judder.errors import ArchiveError
+from clutch_judder.settings import ArchiveSettings
+from tests.fixtures_archive import write_synthetic_archive
+from tests.unit.test_archive import PROVENANCE, _record, _timeseries
+
+RUN_IDS = [f"mat-{i:02d}__normal__base" for i in range(6)]
+# amplitude [m/s^2] and verdict per run: two fail, one of them the smallest amplitude
+AMPLITUDES = [0.10, 0.50, 0.05, 0.40, 0.20, 0.30]
+VERDICTS = ["pass", "fail", "fail", "pass", "pass", "pass"]
+
+
+def _scored(run_id: str) -> dict:
+    i = RUN_IDS.index(run_id)
+    return {**_record(run_id), "amplitude_m_s2": AMPLITUDES[i], "verdict": VERDICTS[i]}
+
+
+def _frame(run_id: str) -> pd.DataFrame:
+    return _timeseries(f"mat-{RUN_IDS.index(run_id):02d}__normal__base")
+
+
+def _write(directory, keep: ArchiveSettings, order=RUN_IDS, finalize=True) -> ArchiveWriter:
+    writer = ArchiveWriter(directory, RUN_IDS, PROVENANCE, keep)
+    for run_id in order:
+        writer.add(_scored(run_id), _frame(run_id))
+    if finalize:
+        writer.finalize()
+    return writer
+
+
+def _stored(directory) -> set[str]:
+    return {p.name.removesuffix(".parquet") for p in (directory / "timeseries").iterdir()}
+
+
+@pytest.mark.parametrize("keep, expected", [
+    (ArchiveSettings("all"), set(RUN_IDS)),
+    (ArchiveSettings("none"), set()),
+    (ArchiveSettings("failing"), {RUN_IDS[1], RUN_IDS[2]}),
+    # worst: verdict 'fail' first (by amplitude), then the largest amplitudes
+    (ArchiveSettings("worst", worst_n=3), {RUN_IDS[1], RUN_IDS[2], RUN_IDS[3]}),
+    (ArchiveSettings("worst", worst_n=1), {RUN_IDS[1]}),
+])
+def test_keep_setting_chooses_which_runs_keep_time_histories(tmp_path, keep, expected):
+    _write(tmp_path / "a", keep)
+    assert _stored(tmp_path / "a") == expected
+    got = read_archive(tmp_path / "a")
+    assert set(got.timeseries_run_ids()) == expected
+    assert set(got.timeseries()["run_id"]) == expected
+    assert len(got.results) == len(RUN_IDS)  # scores are kept for every run
+    for run_id in set(RUN_IDS) - expected:
+        assert got.timeseries(run_id).empty
+
+
+def test_worst_n_is_the_same_set_whatever_order_the_runs_complete_in(tmp_path):
+    keep = ArchiveSettings("worst", worst_n=2)
+    orders = random.Random(4).sample(list(itertools.permutations(RUN_IDS)), 6)
+    for k, order in enumerate(orders):
+        _write(tmp_path / str(k), keep, order)
+        assert _stored(tmp_path / str(k)) == {RUN_IDS[1], RUN_IDS[2]}, order
+
+
+def test_worst_n_never_holds_more_than_n_plus_one_files_while_running(tmp_path):
+    writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE, ArchiveSettings("worst", 2))
+    for run_id in RUN_IDS:
+        writer.add(_scored(run_id), _frame(run_id))
+        assert len(_stored(tmp_path / "a")) <= 2
+
+
+def test_an_interrupted_worst_archive_resumes_to_the_same_files(tmp_path):
+    keep = ArchiveSettings("worst", worst_n=2)
+    _write(tmp_path / "ref", keep)
+    first = _write(tmp_path / "cut", keep, order=RUN_IDS[3:], finalize=False)
+    # killed between writing a history and pruning the one it displaced: an extra file
+    arc.atomic_write_parquet(arc.timeseries_table(RUN_IDS[4], _frame(RUN_IDS[4])),
+                             arc.timeseries_file(tmp_path / "cut", RUN_IDS[4]), {})
+    del first
+    resumed = ArchiveWriter.resume(tmp_path / "cut")
+    assert resumed.keep == keep  # from the plan, not from the caller
+    for run_id in RUN_IDS[:3]:
+        resumed.add(_scored(run_id), _frame(run_id))
+    resumed.finalize()
+    assert _stored(tmp_path / "cut") == _stored(tmp_path / "ref") == {RUN_IDS[1], RUN_IDS[2]}
+    for name in _stored(tmp_path / "ref"):
+        path = f"timeseries/{name}.parquet"
+        assert (tmp_path / "cut" / path).read_bytes() == (tmp_path / "ref" / path).read_bytes()
+
+
+def test_kept_run_ids_ranks_nan_amplitude_last_and_skips_errors():
+    order = {r: i for i, r in enumerate(RUN_IDS)}
+    rows = [{**_scored(r), "status": "ok"} for r in RUN_IDS[:3]]
+    rows[0]["amplitude_m_s2"] = float("nan")
+    rows.append({**_scored(RUN_IDS[3]), "status": "failed", "amplitude_m_s2": 9.0})
+    assert kept_run_ids(rows, ArchiveSettings("worst", 2), order) == {RUN_IDS[1], RUN_IDS[2]}
+    assert RUN_IDS[3] not in kept_run_ids(rows, ArchiveSettings("all"), order)
+
+
+@pytest.mark.parametrize("kwargs", [{"timeseries": "some"}, {"worst_n": 0}, {"worst_n": True}])
+def test_bad_archive_settings_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        ArchiveSettings(**kwargs)
+
+
+def test_the_time_series_dataset_reads_with_plain_pandas_and_pyarrow(tmp_path):
+    _write(tmp_path / "a", ArchiveSettings("all"))
+    frame = pd.read_parquet(tmp_path / "a" / "timeseries")
+    assert set(frame["run_id"]) == set(RUN_IDS) and len(frame) == 50 * len(RUN_IDS)
+    table = ds.dataset(tmp_path / "a" / "timeseries", format="parquet").to_table(
+        filter=ds.field("run_id") == RUN_IDS[2])
+    assert table.num_rows == 50
+    assert table.schema.field("clamp_load_n").metadata[b"unit"] == b"N"
+    assert str(table.schema.field("clamp_load_n").type) == "float"  # float32 on disk
+
+
+def test_the_archive_reads_with_polars_and_duckdb_if_installed(tmp_path):
+    _write(tmp_path / "a", ArchiveSettings("all"))
+    polars = pytest.importorskip("polars")
+    assert polars.read_parquet(tmp_path / "a" / "results.parquet").height == len(RUN_IDS)
+    assert polars.scan_parquet(str(tmp_path / "a" / "timeseries" / "*.parquet")) \
+        .collect().height == 50 * len(RUN_IDS)
+    duckdb = pytest.importorskip("duckdb")
+    glob = str(tmp_path / "a" / "timeseries" / "*.parquet")
+    assert duckdb.sql(f"select count(distinct run_id) from '{glob}'").fetchone()[0] == 6
+
+
+def test_a_schema_1_archive_is_still_read(tmp_path):
+    old = write_synthetic_archive(tmp_path / "old", n_runs=3, layout=1)
+    new = write_synthetic_archive(tmp_path / "new", n_runs=3, layout=2)
+    assert (old / "timeseries.parquet").exists() and not (old / "timeseries").exists()
+    a, b = read_archive(old), read_archive(new)
+    assert a.schema_version == 1 and b.schema_version == 2
+    assert a.timeseries_run_ids() == b.timeseries_run_ids() == list(a.results["run_id"])[:2]
+    one = a.results["run_id"].iloc[1]
+    np.testing.assert_allclose(a.timeseries(one)["clamp_load_n"],
+                               b.timeseries(one)["clamp_load_n"], rtol=2.0 ** -24)
+    assert list(a.timeseries().columns) == list(b.timeseries().columns)
+
+
+def test_a_schema_1_plan_is_not_resumed(tmp_path):
+    _write(tmp_path / "a", ArchiveSettings("all"), finalize=False)
+    plan = json.loads((tmp_path / "a" / "plan.json").read_text())
+    plan["schema_version"] = 1
+    (tmp_path / "a" / "plan.json").write_text(json.dumps(plan))
+    with pytest.raises(ArchiveError, match="schema 1.*not resumed"):
+        ArchiveWriter.resume(tmp_path / "a")
