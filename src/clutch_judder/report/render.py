@@ -178,12 +178,13 @@ def _keep_text(provenance: dict) -> str:
 
 
 def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
-                  worst_n: int = DETAIL_WORST_N) -> dict:
+                  worst_n: int | None = None) -> dict:
     """Everything the template shows, as plain strings, lists and base64 PNGs.
 
     Detail sections for ``details.detail_run_ids`` (the ``worst_n`` worst, plus ``named``),
     drawn with ``jobs`` worker processes.
     """
+    worst_n = DETAIL_WORST_N if worst_n is None else worst_n
     results = archive.results.reset_index(drop=True)
     rows = results.to_dict("records")
     provenance = archive.provenance or {}
