@@ -128,6 +128,18 @@ def test_exit_code_1_and_a_failed_row_when_a_run_fails_in_its_worker(tmp_path):
     assert "1 of 2 runs ended in an error (no scores)" in result.stderr
 
 
+def test_report_run_renders_one_runs_page_and_refuses_an_unknown_run(reference_archive):
+    run_id = QUICK_RUN_IDS[0]
+    result = invoke("report", str(reference_archive), "--run", run_id)
+    assert result.exit_code == 0, result.output
+    page = reference_archive / f"report-{run_id}.html"
+    assert result.stdout.strip() == str(page)
+    html = page.read_text(encoding="utf-8")
+    assert html.count("<img ") == 2 and run_id in html
+    bad = invoke("report", str(reference_archive), "--run", "no-such-run")
+    assert bad.exit_code == 2 and "--run: no run 'no-such-run'" in bad.output
+
+
 @pytest.mark.parametrize("args", [["run", "no-such-campaign.toml"],
                                   ["run", str(QUICK), "--resume", "no-such-archive"],
                                   ["report", "no-such-archive"]])

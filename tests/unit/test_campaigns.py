@@ -167,6 +167,9 @@ def test_defaults_when_optional_tables_missing(tree):
     assert [r.run_id for r in campaign.runs] == [f"{m}__normal__base" for m in MATERIAL_IDS]
     assert campaign.variants == {"base": ()}
     assert campaign.simulation == campaigns.SimulationSettings()
+    assert campaign.archive == campaigns.ArchiveSettings("worst", 20)
+    doc["archive"] = {"timeseries": "failing"}
+    assert load_campaign(write(tree, doc)).archive == campaigns.ArchiveSettings("failing")
 
 
 def test_database_dir_argument_overrides_file(tree, tmp_path_factory):
@@ -400,6 +403,11 @@ CASES = [
      "matrix[1].simulation.output_rate_hz", ("alias",)),
     ("matrix-not-array", _set("matrix", {"materials": ["all"]}), "matrix",
      ("array of tables",)),
+    ("archive-keep-unknown", _set("archive", {"timeseries": "most"}), "archive.timeseries",
+     ("'most'",)),
+    ("archive-worst-n-zero", _set("archive", {"worst_n": 0}), "archive.worst_n", (">= 1",)),
+    ("archive-misspelt", _set("archive", {"worstn": 3}), "archive.worstn",
+     ("did you mean 'worst_n'",)),
     ("datetime-value", _set("simulation", "duration_s",
                             __import__("datetime").date(2024, 1, 1)),
      "simulation.duration_s", ("must be a number", "date")),
