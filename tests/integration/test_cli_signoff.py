@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
@@ -36,6 +37,8 @@ def test_positive_gradient_lining_passes_with_exit_0(tmp_path):
     html = (out / "signoff.html").read_text(encoding="utf-8")
     assert 'class="banner PASS"' in html and "paper-mu043-p008" in html
     assert (out / "results.parquet").exists() and (out / "timeseries").is_dir()
+    n_ok = int((pd.read_parquet(out / "results.parquet")["status"] == "ok").sum())
+    assert len(list((out / "timeseries").iterdir())) == n_ok  # every history: the report's
     doc = json.loads((out / "signoff.json").read_text(encoding="utf-8"))
     assert doc["verdict"] == "PASS" and doc["material"]["sha256"]
 

@@ -19,6 +19,7 @@ from clutch_judder.executor import make_executor
 from clutch_judder.materials import (MATERIAL_SUFFIXES, Material, load_database,
                                      load_material_file, sanitise_id)  # noqa: F401
 from clutch_judder.pipeline import campaign_provenance, run_campaign
+from clutch_judder.settings import ArchiveSettings
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
 from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
@@ -93,8 +94,11 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     archive_dir = Path(archive_dir)
     # bad jobs / backend / unreachable scheduler: fail before the archive is created
     make_executor(jobs, backend, address, campaign.execution.run_timeout_s)
+    # every history kept: the sign-off report draws the candidate's worst run, which need
+    # not be among the campaign's worst N
     archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
-                          signoff_provenance(campaign, material, policy))
+                          signoff_provenance(campaign, material, policy),
+                          ArchiveSettings(timeseries="all"))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
                  backend=backend, progress=progress, address=address, notify=notify)
     results = archive.read_archive(archive_dir).results
