@@ -299,3 +299,9 @@ def mu_v_curves(materials_df: pd.DataFrame,
         ax.legend(fontsize="x-small", title=None if few else f"{len(groups)} materials",
                   **{k: v for k, v in _LEGEND_OUT.items() if k != "fontsize"})
     return to_png_base64(fig)
+
+
+def amplitude_by_driver(results: pd.DataFrame, limit: float | None = None) -> str:
+    """Judder amplitude [m/s^2] per material and driver (``amplitude_distribution``; the name
+    the sign-off report uses)."""
+    return amplitude_distribution(results, limit)
