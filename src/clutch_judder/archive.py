@@ -408,7 +408,10 @@ class Archive:
         ids = list(self.results["run_id"])
         if self.schema_version < 2:
             return _legacy_timeseries_ids(self.path, ids)
-        return [run_id for run_id in ids if timeseries_file(self.path, run_id).exists()]
+        folder = safe_child(self.path, TIMESERIES_DIR)
+        held = {p.name.removesuffix(".parquet") for p in folder.glob("*.parquet")} \
+            if folder.is_dir() else set()  # one listing, not one lookup per run
+        return [run_id for run_id in ids if run_id in held]
 
     def timeseries(self, run_id: str | None = None) -> pd.DataFrame:
         """Time histories of one run (or of every run that kept them), as float64, read lazily.

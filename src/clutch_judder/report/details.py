@@ -49,12 +49,14 @@ def takeup_rows(ts_one_run: pd.DataFrame, takeup_start_s: float,
     return ts_one_run[(t_s >= start_s) & (t_s <= end_s)]
 
 
-def detail_run_ids(archive, worst_n: int, named: tuple[str, ...] = ()) -> list[str]:
+def detail_run_ids(archive, worst_n: int, named: tuple[str, ...] = (),
+                   stored: list[str] | None = None) -> list[str]:
     """Runs (planned order) that get a detail section: the ``worst_n`` worst completed runs
-    whose histories are stored (``archive.severity_key``), and every run in ``named``."""
+    whose histories are stored (``stored``, default ``archive.timeseries_run_ids()``; by
+    ``archive.severity_key``), and every run in ``named``."""
     ids = list(archive.results["run_id"])
     order = {run_id: i for i, run_id in enumerate(ids)}
-    stored = set(archive.timeseries_run_ids())
+    stored = set(archive.timeseries_run_ids() if stored is None else stored)
     rows = [row for row in archive.results.to_dict("records")
             if row["status"] == "ok" and row["run_id"] in stored]
     worst = heapq.nsmallest(worst_n, rows, key=lambda row: severity_key(row, order))

@@ -190,7 +190,8 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
     provenance = archive.provenance or {}
     band_hz = scoring_band_hz(provenance)
     found = verdicts.limits(provenance)
-    detail_ids = details.detail_run_ids(archive, worst_n, named)
+    stored = archive.timeseries_run_ids()
+    detail_ids = details.detail_run_ids(archive, worst_n, named, stored)
     by_id = {row["run_id"]: row for row in rows}
     drawn = details.draw_runs(archive.path, [by_id[i] for i in detail_ids], band_hz, jobs)
     campaign = provenance.get("campaign") or (
@@ -201,7 +202,7 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
         "provenance": provenance_rows(provenance),
         "campaign_toml": text_of(provenance.get("campaign_toml")),
         "band_hz": band_hz, "limits": [_limit_row(limit, rows) for limit in found],
-        "kept": _keep_text(provenance), "n_stored": len(archive.timeseries_run_ids()),
+        "kept": _keep_text(provenance), "n_stored": len(stored),
         "worst_n": worst_n, "open_rows": OPEN_TABLE_ROWS,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row, set(detail_ids)) for row in rows],
