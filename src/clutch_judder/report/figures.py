@@ -139,6 +139,8 @@ def _ok_runs(results: pd.DataFrame) -> pd.DataFrame:
 MAX_POINT_LABELS = 12     # label points with their material only up to this many points
 MAX_BAR_MATERIALS = 15    # per-material bars up to this many materials, else distributions
 MAX_LEGEND_MATERIALS = 12  # a legend entry per mu-v curve up to this many materials
+MAX_LEGEND_DRIVERS = 10   # a colour (and legend entry) per driver up to this many drivers
+MAX_BAR_DRIVERS = 4       # grouped bars only while each group has at most this many bars
 _LEGEND_OUT = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
                "fontsize": "small"}
 _SUMMARY_IN = (10.0, 3.8)
@@ -176,6 +178,9 @@ def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> 
     ok = _ok_runs(results)
     fig, ax = _summary_figure()
     drivers = sorted(ok["driver"].astype(str).unique())
+    if len(drivers) > MAX_LEGEND_DRIVERS:  # one colour: 84 legend entries help no one
+        ok = ok.assign(driver=f"all {len(drivers)} drivers")
+        drivers = [f"all {len(drivers)} drivers"]
     variants = sorted(ok["variant"].astype(str).unique()) if "variant" in ok else []
     many = len(ok) > 100
     style = {"ls": "none", "ms": 4 if many else 6, "alpha": 0.5 if many else 0.9}
@@ -223,21 +228,30 @@ def _label_worst_points(ax, ok: pd.DataFrame) -> None:
                         ha="left" if left > x_px else "right")
 
 
+def _bars_fit(ok: pd.DataFrame) -> bool:
+    return (ok["material"].nunique() <= MAX_BAR_MATERIALS
+            and ok["driver"].nunique() <= MAX_BAR_DRIVERS)
+
+
 def distribution_caption(results: pd.DataFrame) -> str:
     """What ``amplitude_distribution`` shows for these results."""
-    if _ok_runs(results)["material"].nunique() <= MAX_BAR_MATERIALS:
+    if _bars_fit(_ok_runs(results)):
         return "Judder amplitude per material and driver; dashed: the amplitude limit."
-    return ("Distribution of the judder amplitude per driver (empirical CDF: the share of "
-            "runs at or below an amplitude); dashed: the amplitude limit.")
+    return ("Distribution of the judder amplitude per driver, or of all runs when drivers are "
+            "many (empirical CDF: the share of runs at or below an amplitude); dashed: the "
+            "amplitude limit.")
 
 
 @_default_style
 def amplitude_distribution(results: pd.DataFrame, limit: float | None = None) -> str:
     """Judder amplitude [m/s^2] per driver: grouped bars per material while there are at most
-    ``MAX_BAR_MATERIALS`` materials, else one empirical CDF per driver."""
+    ``MAX_BAR_MATERIALS`` materials and ``MAX_BAR_DRIVERS`` drivers, else one empirical CDF
+    per driver (one for all runs beyond ``MAX_LEGEND_DRIVERS`` drivers)."""
     ok = _ok_runs(results)
-    if ok["material"].nunique() <= MAX_BAR_MATERIALS:
+    if _bars_fit(ok):
         return _amplitude_bars(ok, limit)
+    if ok["driver"].nunique() > MAX_LEGEND_DRIVERS:
+        ok = ok.assign(driver=f"all {ok['driver'].nunique()} drivers")
     fig, ax = _summary_figure()
     for i, (driver, group) in enumerate(ok.groupby("driver", sort=True)):
         amplitude = np.sort(group["amplitude_m_s2"].to_numpy(float))
