@@ -28,8 +28,9 @@ def test_dry_run_prints_the_matrix_and_writes_nothing(tmp_path):
 
 def test_run_writes_a_complete_archive(reference_run):
     result, archive_dir = reference_run
-    for name in ("results.parquet", "timeseries.parquet", "materials.parquet", "report.html"):
+    for name in ("results.parquet", "materials.parquet", "report.html"):
         assert (archive_dir / name).is_file(), name
+    assert (archive_dir / "timeseries").is_dir()  # one file per run, each history once
     assert f"report: {archive_dir / 'report.html'}" in result.stdout
     results = pd.read_parquet(archive_dir / "results.parquet")
     assert list(results.columns) == list(RESULT_COLUMNS)
@@ -48,7 +49,7 @@ def test_run_writes_a_complete_archive(reference_run):
 
 
 def test_time_series_and_materials_read_back_with_pyarrow(reference_archive):
-    table = pq.read_table(reference_archive / "timeseries.parquet")
+    table = pq.read_table(reference_archive / "timeseries")  # the dataset directory
     assert table.column_names == ["run_id", *COLUMNS]
     frame = table.to_pandas()
     assert sorted(frame["run_id"].unique()) == sorted(QUICK_RUN_IDS)
@@ -120,8 +121,23 @@ def test_exit_code_1_and_a_failed_row_when_a_run_fails_in_its_worker(tmp_path):
     assert math.isnan(failed["dominant_frequency_hz"]) and failed["verdict"] == ""
     summary = next(line for line in result.stdout.splitlines()
                    if line.startswith("paper-mu043-flat__quick__overtravel"))
-    assert "FAILED (SimulationError" in summary
-    assert "1 of 2 runs failed" in result.stderr
+    assert "ERROR (SimulationError" in summary
+    verdict = by_id.loc["paper-mu043-flat__quick__base", "verdict"]
+    assert f"2 runs: 1 completed ({int(verdict == 'pass')} pass, {int(verdict == 'fail')} " \
+           "fail), 1 error" in result.stdout
+    assert "1 of 2 runs ended in an error (no scores)" in result.stderr
+
+
+def test_report_run_renders_one_runs_page_and_refuses_an_unknown_run(reference_archive):
+    run_id = QUICK_RUN_IDS[0]
+    result = invoke("report", str(reference_archive), "--run", run_id)
+    assert result.exit_code == 0, result.output
+    page = reference_archive / f"report-{run_id}.html"
+    assert result.stdout.strip() == str(page)
+    html = page.read_text(encoding="utf-8")
+    assert html.count("<img ") == 2 and run_id in html
+    bad = invoke("report", str(reference_archive), "--run", "no-such-run")
+    assert bad.exit_code == 2 and "--run: no run 'no-such-run'" in bad.output
 
 
 @pytest.mark.parametrize("args", [["run", "no-such-campaign.toml"],
