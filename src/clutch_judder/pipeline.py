@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,8 +62,7 @@ def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
     start = time.perf_counter()
     with threadpool_limits(limits=1):
         try:
-            vehicle = load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
-                                        dict(spec.vehicle_overrides))
+            vehicle = _vehicle_of(spec)
             curve = spec.material.curve()
             eng = simulate(vehicle, curve, spec.driver, spec.simulation)
             scores = score_engagement(eng, vehicle, curve, spec)
@@ -72,6 +72,27 @@ def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
     record = {**base_fields(spec), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
     return record, eng.timeseries
+
+
+def _vehicle_of(spec: RunSpec):
+    """The spec's vehicle, parsed once per worker for each (text, source, overrides).
+
+    Parsing and checking the vehicle file cost ~15 ms, more than the fast solver's whole
+    engagement; a campaign's runs share a handful of vehicles. ``load_vehicle_text`` is a pure
+    function of these three, so the cached vehicle is the one it would build again.
+    """
+    key = (spec.vehicle_text, str(spec.vehicle_source), spec.vehicle_overrides)
+    try:
+        return _load_vehicle_cached(key)
+    except TypeError:  # an unhashable override value (a table): parse it every time
+        return load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
+                                 dict(spec.vehicle_overrides))
+
+
+@functools.lru_cache(maxsize=64)
+def _load_vehicle_cached(key: tuple):
+    text, source, overrides = key
+    return load_vehicle_text(text, source, dict(overrides))
 
 
 def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
