@@ -23,12 +23,20 @@ import tomli_w
 
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
-from clutch_judder.inputs.csvtable import read_csv_rows
 from clutch_judder.inputs.fields import Document, Spec, optional, type_name
 from clutch_judder.inputs.files import read_toml
 from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.smoothing import (DEFAULT_SPAN, METHOD_EXACT, METHOD_LOCAL,
+                                             SmoothedCurve, smooth_curve)
+from clutch_judder.rigcsv import RigCurve, read_rig_csv
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 1            # an exact table; schema 1 files load unchanged
+MEASURED_SCHEMA_VERSION = 2   # a measured material (kind = "measured") needs schema 2
+KIND_EXACT, KIND_MEASURED = "exact", "measured"
+KINDS = (KIND_EXACT, KIND_MEASURED)
+# A stored scatter is the one the points give: recomputed on load, they must agree to this
+# relative tolerance (the file is a record of the smoothing, not an input to it).
+SIGMA_REL_TOL = 1e-6
 ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 SPEED_UNIT = "m/s"
 MU_UNIT = "1"
@@ -52,7 +60,7 @@ GLOB_CHARS = "*?["
 
 TOP_REQUIRED = ("schema", "id", "name", "supplier", "grade", "revision", "source",
                 "test_conditions", "curve")
-TOP_OPTIONAL = ("notes", "mu_static")
+TOP_OPTIONAL = ("notes", "mu_static", "kind", "measured")
 CURVE_REQUIRED = ("slip_speed_unit", "mu_unit", "slip_speed_m_s", "mu")
 # Text fields shown on one line in tables and reports; the others may span lines.
 ONE_LINE_FIELDS = ("id", "name", "supplier", "grade", "revision", "source")
@@ -71,6 +79,13 @@ class Material:
         mu: kinetic friction coefficient at each speed [-].
         path: the file it was loaded from, or None when built in memory.
         sha256: hex digest of the file bytes, or of the canonical TOML text in memory.
+        kind: ``"exact"`` (the table is the curve, used as it is) or ``"measured"`` (the
+            raw points below are the data; speed_m_s / mu are their stated smoothing).
+        raw_speed_m_s, raw_mu: measured points as measured, file order, repeats kept
+            [m/s], [-]; empty for an exact table.
+        smoothing_span: span [-] of the local-quadratic smoothing (measured only).
+        sigma_mu: measurement scatter of mu [-] (0 for an exact table);
+        sigma_source: ``"repeats"``, ``"residuals"`` or ``"exact"``.
     """
 
     id: str
@@ -86,10 +101,23 @@ class Material:
     mu: tuple[float, ...]
     path: Path | None = None
     sha256: str = ""
+    kind: str = KIND_EXACT
+    raw_speed_m_s: tuple[float, ...] = ()
+    raw_mu: tuple[float, ...] = ()
+    smoothing_span: float | None = None
+    sigma_mu: float = 0.0
+    sigma_source: str = "exact"
 
     def curve(self) -> FrictionCurve:
-        """The PCHIP mu(v) curve of this material (speeds in m/s)."""
+        """The PCHIP mu(v) curve of this material (speeds in m/s): the model's curve."""
         return FrictionCurve(self.speed_m_s, self.mu, self.mu_static)
+
+    def smoothed(self) -> SmoothedCurve:
+        """The curve with its scatter and standard errors (zero for an exact table)."""
+        if self.kind == KIND_MEASURED:
+            return smooth_curve(self.raw_speed_m_s, self.raw_mu, method=METHOD_LOCAL,
+                                bandwidth=self.smoothing_span)
+        return smooth_curve(self.speed_m_s, self.mu, method=METHOD_EXACT)
 
 
 # --------------------------------------------------------------------------- validation
@@ -99,7 +127,8 @@ def _text_spec(name: str, description: str, required: bool = True) -> Spec:
 
 
 TOP_SPECS = (
-    Spec("schema", "integer", description=f"format version, the integer {SCHEMA_VERSION}"),
+    Spec("schema", "integer", description=f"format version: {SCHEMA_VERSION}, or "
+                                          f"{MEASURED_SCHEMA_VERSION} for a measured material"),
     _text_spec("id", "identifier, equal to the file stem"),
     _text_spec("name", "human-readable name"),
     _text_spec("supplier", "who makes the lining"),
@@ -107,8 +136,10 @@ TOP_SPECS = (
     _text_spec("revision", "revision of the data"),
     _text_spec("source", "where the numbers come from"),
     _text_spec("test_conditions", "how and where the curve was measured"),
-    Spec("curve", "table", description="the mu-v table"),
+    optional("curve", "table", description="the mu-v table (an exact material)"),
     _text_spec("notes", "free text", required=False),
+    optional("kind", "text", description='"exact" (default) or "measured"'),
+    optional("measured", "table", description="the measured points and their smoothing"),
     optional("mu_static", "number", unit=MU_UNIT, low=MU_MIN, high=MU_MAX,
              description="static friction coefficient at v = 0 (default: mu at v = 0)"),
 )
@@ -118,6 +149,16 @@ CURVE_SPECS = (
     Spec("slip_speed_m_s", "array", unit=SPEED_UNIT,
          description="slip speeds at the mean friction radius, increasing"),
     Spec("mu", "array", unit=MU_UNIT, description="kinetic friction coefficient per speed"),
+)
+MEASURED_SPECS = CURVE_SPECS[:2] + (
+    Spec("slip_speed_m_s", "array", unit=SPEED_UNIT,
+         description="slip speed of each measured point, file order, repeats allowed"),
+    Spec("mu", "array", unit=MU_UNIT, description="measured friction coefficient per point"),
+    Spec("smoothing", "text", description=f'the smoothing method, "{METHOD_LOCAL}"'),
+    Spec("span", "number", unit="1", low=0.0, description="span of the smoothing (> 0)"),
+    Spec("sigma_mu", "number", unit=MU_UNIT, low=0.0,
+         description="scatter of mu the points give (recomputed and checked)"),
+    Spec("sigma_source", "text", description='"repeats" or "residuals"'),
 )
 TOP_REQUIRED = tuple(s.name for s in TOP_SPECS if s.required)
 TOP_OPTIONAL = tuple(s.name for s in TOP_SPECS if not s.required)
@@ -201,6 +242,73 @@ def _check_curve(doc: Document, table: Mapping) -> tuple[tuple[float, ...], tupl
     return speeds, mu
 
 
+def _check_measured_points(doc: Document, table: Mapping) -> tuple[tuple, tuple]:
+    """Measured points [m/s], [-]: any order, repeats allowed, each in the physical range."""
+    speeds, mus = [], []
+    raw_speeds = doc.array(table["slip_speed_m_s"], ("measured", "slip_speed_m_s"),
+                           "an array of numbers")
+    raw_mu = doc.array(table["mu"], ("measured", "mu"), "an array of numbers")
+    for index, value in enumerate(raw_speeds):
+        where = ("measured", "slip_speed_m_s", index)
+        speeds.append(doc.number(value, where))
+        reason = _speed_reason(speeds[-1], None)
+        if reason:
+            doc.fail(where, reason)
+    mus = [_mu_value(doc, value, ("measured", "mu", i)) for i, value in enumerate(raw_mu)]
+    if len(mus) != len(speeds):
+        doc.fail(("measured", "mu"), f"has {len(mus)} values but measured.slip_speed_m_s "
+                                     f"has {len(speeds)}")
+    return tuple(speeds), tuple(mus)
+
+
+def _check_measured(doc: Document, table: Mapping) -> dict:
+    """The [measured] table: points, smoothing and stated scatter -> Material fields."""
+    measured = doc.keys(table.get("measured"), ("measured",), MEASURED_SPECS)
+    for key, unit in (("slip_speed_unit", SPEED_UNIT), ("mu_unit", MU_UNIT)):
+        if measured[key] != unit:
+            doc.fail(("measured", key), f"unit must be \"{unit}\", got {measured[key]!r}"[:160])
+    if measured["smoothing"] != METHOD_LOCAL:
+        doc.fail(("measured", "smoothing"), f"must be \"{METHOD_LOCAL}\", got "
+                                            f"{measured['smoothing']!r}"[:160])
+    values = {spec.name: doc.value(measured, ("measured",), spec) for spec in MEASURED_SPECS}
+    speeds, mus = _check_measured_points(doc, measured)
+    try:
+        smoothed = smooth_curve(speeds, mus, method=METHOD_LOCAL, bandwidth=values["span"])
+    except ValueError as exc:
+        doc.fail(("measured",), f"cannot smooth the points: {exc}")
+    for key, got in (("sigma_mu", smoothed.sigma_mu), ("sigma_source", smoothed.sigma_source)):
+        stated = values[key]
+        same = (abs(stated - got) <= SIGMA_REL_TOL * max(abs(got), 1e-12)
+                if isinstance(got, float) else stated == got)
+        if not same:
+            doc.fail(("measured", key), f"states {stated!r} but the points give {got!r}")
+    return {"kind": KIND_MEASURED, "raw_speed_m_s": speeds, "raw_mu": mus,
+            "smoothing_span": float(values["span"]), "sigma_mu": smoothed.sigma_mu,
+            "sigma_source": smoothed.sigma_source,
+            "speed_m_s": smoothed.speed_m_s, "mu": smoothed.mu}
+
+
+def _check_kind(doc: Document, table: Mapping) -> str:
+    """kind, its schema and its curve table: exact needs [curve], measured [measured]."""
+    kind = doc.text_value(table.get("kind", KIND_EXACT), ("kind",))
+    if kind not in KINDS:
+        doc.fail(("kind",), f"must be \"exact\" or \"measured\", got {kind!r}"[:160])
+    if kind == KIND_MEASURED:
+        doc.schema(table, MEASURED_SCHEMA_VERSION)
+    elif table.get("schema") == MEASURED_SCHEMA_VERSION and "kind" not in table:
+        doc.fail(("schema",), f"unsupported schema {MEASURED_SCHEMA_VERSION} without kind = "
+                              f"\"measured\" (an exact table is schema {SCHEMA_VERSION})")
+    else:
+        doc.schema(table, SCHEMA_VERSION)
+    needed, other = ("measured", "curve") if kind == KIND_MEASURED else ("curve", "measured")
+    if needed not in table:
+        doc.fail((needed,), f"missing required table (kind = \"{kind}\")")
+    if other in table:
+        doc.fail((other,), f"not allowed with kind = \"{kind}\" (the material has one "
+                           f"curve: [{needed}])")
+    return kind
+
+
 def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = None,
                           stem: str | None = None, path: Path | None = None,
                           sha256: str | None = None) -> Material:
@@ -219,16 +327,20 @@ def material_from_mapping(doc: Mapping, source: Path | str, text: str | None = N
     if not doc:
         check.fail((), "no material in the file (no keys)")
     check.keys(doc, (), TOP_SPECS)
-    check.schema(doc, SCHEMA_VERSION)
+    kind = _check_kind(check, doc)
     material_id = _check_id(check, doc, stem)
     texts = {key: _text_field(check, doc, key) for key in
              ("name", "supplier", "grade", "revision", "source", "test_conditions", "notes")}
     mu_static = None
     if "mu_static" in doc:
         mu_static = _mu_value(check, doc["mu_static"], ("mu_static",))
-    speeds, mu = _check_curve(check, doc)
-    material = Material(id=material_id, mu_static=mu_static, speed_m_s=speeds, mu=mu,
-                        path=path, sha256="", **texts)
+    if kind == KIND_MEASURED:
+        curve_fields = _check_measured(check, doc)
+    else:
+        speeds, mu = _check_curve(check, doc)
+        curve_fields = {"speed_m_s": speeds, "mu": mu}
+    material = Material(id=material_id, mu_static=mu_static, path=path, sha256="",
+                        **curve_fields, **texts)
     try:
         material.curve()
     except ValueError as exc:  # a last guard: whatever loads must be usable by the physics
@@ -266,9 +378,10 @@ def is_material_file(spec: str | Path) -> bool:
 
 
 def load_material_file(path: str | Path, material_id: str | None = None, supplier: str = "",
-                       imported_by: str = "clutch-judder") -> Material:
-    """A material from a file: a material ``.toml``, or a supplier ``.csv`` of slip speed
-    [m/s] and mu [-] imported in memory (nothing is written).
+                       imported_by: str = "clutch-judder",
+                       kind: str = KIND_EXACT) -> Material:
+    """A material from a file: a material ``.toml``, or a supplier rig ``.csv`` imported in
+    memory (nothing is written) as ``kind`` ("measured": smoothed; "exact": as a table).
 
     A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``; its
     test conditions say which command imported it. Any fault raises one InputError.
@@ -278,7 +391,7 @@ def load_material_file(path: str | Path, material_id: str | None = None, supplie
         return load_material(path)
     return import_csv(path, material_id or sanitise_id(path.stem),
                       name=f"{path.stem} (imported from {path.name})", supplier=supplier,
-                      test_conditions=f"supplier CSV, imported by {imported_by}")
+                      test_conditions=f"supplier CSV, imported by {imported_by}", kind=kind)
 
 
 def index_by_id(materials: list[Material], source: Path | str) -> dict[str, Material]:
@@ -342,12 +455,24 @@ def _match_pattern(pattern: str, database: Mapping[str, Material], source, where
 
 def material_to_toml(material: Material) -> str:
     """The canonical TOML text of a material (the format of docs/architecture.md)."""
-    doc: dict = {"schema": SCHEMA_VERSION, "id": material.id, "name": material.name,
+    measured = material.kind == KIND_MEASURED
+    doc: dict = {"schema": MEASURED_SCHEMA_VERSION if measured else SCHEMA_VERSION}
+    if measured:
+        doc["kind"] = KIND_MEASURED
+    doc |= {"id": material.id, "name": material.name,
                  "supplier": material.supplier, "grade": material.grade,
                  "revision": material.revision, "source": material.source,
                  "test_conditions": material.test_conditions, "notes": material.notes}
     if material.mu_static is not None:
         doc["mu_static"] = float(material.mu_static)
+    if measured:
+        doc["measured"] = {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
+                           "slip_speed_m_s": [float(v) for v in material.raw_speed_m_s],
+                           "mu": [float(m) for m in material.raw_mu],
+                           "smoothing": METHOD_LOCAL, "span": float(material.smoothing_span),
+                           "sigma_mu": float(material.sigma_mu),
+                           "sigma_source": material.sigma_source}
+        return tomli_w.dumps(doc)
     doc["curve"] = {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
                     "slip_speed_m_s": [float(v) for v in material.speed_m_s],
                     "mu": [float(m) for m in material.mu]}
@@ -376,96 +501,74 @@ def write_material(material: Material, path: str | Path, overwrite: bool = False
 
 # --------------------------------------------------------------------------- CSV import
 
-def _pick_column(header: list[str], choice: str | int | None, default: int,
-                 source: Path, what: str) -> int:
-    """0-based column index chosen by header name or index (given as int or digits)."""
-    if choice is None:
-        choice = default
-    if isinstance(choice, str) and choice.strip().isdigit():
-        choice = int(choice.strip())
-    if isinstance(choice, int):
-        if not 0 <= choice < len(header):
-            raise InputError(source, what, f"column {choice} does not exist; the header has "
-                                           f"{len(header)} columns")
-        return choice
-    names = [name.strip() for name in header]
-    if choice.strip() in names:
-        return names.index(choice.strip())
-    lowered = [name.lower() for name in names]
-    if choice.strip().lower() in lowered:
-        return lowered.index(choice.strip().lower())
-    raise InputError(source, what, f"no column named '{choice}'; the header has "
-                                   f"{', '.join(repr(n) for n in names)}")
+_POINT_FIELD = re.compile(r"(?:curve|measured)\.(?:slip_speed_m_s|mu)\[(\d+)\]")
 
 
-def _csv_number(cells: list[str], column: int, source: Path, line: int, what: str) -> float:
-    if column >= len(cells) or not cells[column].strip():
-        raise InputError(source, what, "missing value", line=line)
+def conditions_text(rig: RigCurve, given: str = "") -> str:
+    """Test conditions: the given text, then the CSV's ``#`` comment lines, one per line."""
+    comments = [line.lstrip("#").strip() for line in rig.comments]
+    return "\n".join(part for part in [given.strip(), *comments] if part)
+
+
+def _curve_table(rig: RigCurve, kind: str, span: float) -> dict:
+    """The material's curve table from the rig's points: exact as given, or measured."""
+    if kind == KIND_EXACT:
+        return {"curve": {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
+                          "slip_speed_m_s": list(rig.speed_m_s), "mu": list(rig.mu)}}
     try:
-        return float(cells[column])
-    except ValueError:
-        raise InputError(source, what, f"'{cells[column].strip()[:40]}' is not a number",
-                         line=line) from None
+        smoothed = smooth_curve(rig.speed_m_s, rig.mu, method=METHOD_LOCAL, bandwidth=span)
+    except ValueError as exc:
+        raise InputError(rig.path, "curve", f"cannot smooth the measured points: {exc}; a "
+                                            "fitted table is imported as it is with --exact"
+                         ) from None
+    return {"kind": KIND_MEASURED, "measured": {
+        "slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
+        "slip_speed_m_s": list(rig.speed_m_s), "mu": list(rig.mu),
+        "smoothing": METHOD_LOCAL, "span": float(span), "sigma_mu": smoothed.sigma_mu,
+        "sigma_source": smoothed.sigma_source}}
 
 
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
+def material_from_rig(rig: RigCurve, material_id: str, name: str, *, kind: str = KIND_MEASURED,
+                      span: float = DEFAULT_SPAN, supplier: str = "", grade: str = "",
+                      source: str | None = None, test_conditions: str = "", notes: str = "",
+                      revision: str = "1") -> Material:
+    """A material from a rig export (nothing is written).
 
-
-def _read_csv_points(csv_path: Path, speed_column, mu_column):
-    """Speeds [m/s], mu [-] and the CSV line of each point."""
-    rows = read_csv_rows(csv_path)
-    if not rows:
-        raise InputError(csv_path, None, "no header row")
-    header_line, header = rows[0]
-    if all(_is_number(cell) for cell in header):
-        raise InputError(csv_path, None, "the first row holds numbers; a header row naming "
-                                         "the columns is required", line=header_line)
-    speed_col = _pick_column(header, speed_column, 0, csv_path, "speed_column")
-    mu_col = _pick_column(header, mu_column, 1, csv_path, "mu_column")
-    if speed_col == mu_col:
-        raise InputError(csv_path, "mu_column", "is the same column as the speed")
-    speed_field = f"column '{header[speed_col].strip()}'"
-    mu_field = f"column '{header[mu_col].strip()}'"
-    speeds, mu, lines = [], [], []
-    for line, cells in rows[1:]:
-        speeds.append(_csv_number(cells, speed_col, csv_path, line, speed_field))
-        mu.append(_csv_number(cells, mu_col, csv_path, line, mu_field))
-        lines.append(line)
-    return speeds, mu, lines
-
-
-_POINT_FIELD = re.compile(r"curve\.(?:slip_speed_m_s|mu)\[(\d+)\]")
-
-
-def import_csv(csv_path: str | Path, material_id: str, name: str, supplier: str = "",
-               grade: str = "", source: str | None = None, test_conditions: str = "",
-               notes: str = "", speed_column: str | int | None = None,
-               mu_column: str | int | None = None, revision: str = "1") -> Material:
-    """Build a material from a CSV of slip speed [m/s] and mu [-] (nothing is written).
-
-    The first non-comment line is the header; lines starting with '#' and blank lines are
-    skipped. Columns are chosen by header name or 0-based index (default: the first two).
-    The points are validated like a material file; errors name the CSV line of the point.
-    ``source`` defaults to ``"imported from <csv file name>"``.
+    ``kind="measured"`` keeps the raw points and smooths them (local quadratic, ``span``);
+    ``kind="exact"`` takes the points as the table itself (a supplier's fitted curve: speeds
+    strictly increasing). The CSV's comment lines are appended to ``test_conditions``.
+    Errors on a point name its CSV line.
     """
-    csv_path = Path(csv_path)
-    speeds, mu, lines = _read_csv_points(csv_path, speed_column, mu_column)
-    doc = {"schema": SCHEMA_VERSION, "id": material_id, "name": name, "supplier": supplier,
+    if kind not in KINDS:
+        raise InputError(rig.path, "kind", f"must be \"exact\" or \"measured\", got {kind!r}")
+    schema = MEASURED_SCHEMA_VERSION if kind == KIND_MEASURED else SCHEMA_VERSION
+    doc = {"schema": schema, "id": material_id, "name": name, "supplier": supplier,
            "grade": grade, "revision": revision,
-           "source": source if source is not None else f"imported from {csv_path.name}",
-           "test_conditions": test_conditions, "notes": notes,
-           "curve": {"slip_speed_unit": SPEED_UNIT, "mu_unit": MU_UNIT,
-                     "slip_speed_m_s": speeds, "mu": mu}}
+           "source": source if source is not None else f"imported from {rig.path.name}",
+           "test_conditions": conditions_text(rig, test_conditions), "notes": notes,
+           **_curve_table(rig, kind, span)}
     try:
-        return material_from_mapping(doc, csv_path)
+        return material_from_mapping(doc, rig.path)
     except InputError as exc:
         match = _POINT_FIELD.fullmatch(exc.field or "")
-        if match and int(match.group(1)) < len(lines):
-            raise InputError(csv_path, exc.field, exc.reason,
-                             line=lines[int(match.group(1))]) from None
+        if match and int(match.group(1)) < len(rig.lines):
+            raise InputError(rig.path, exc.field, exc.reason,
+                             line=rig.lines[int(match.group(1))]) from None
         raise
+
+
+def import_csv(csv_path: str | Path, material_id: str, name: str, *,
+               speed_column: str | int | None = None, mu_column: str | int | None = None,
+               delimiter: str | None = None, decimal: str | None = None,
+               speed_unit: str = "m/s", friction_radius_m: float | None = None,
+               **material_options) -> Material:
+    """Build a material from a rig CSV export (nothing is written).
+
+    The reading options are those of :func:`clutch_judder.rigcsv.read_rig_csv`;
+    ``material_options`` go to :func:`material_from_rig` (kind, span, supplier, grade,
+    source, test_conditions, notes, revision).
+    """
+    rig = read_rig_csv(Path(csv_path), delimiter=delimiter, decimal=decimal,
+                       speed_unit=speed_unit, friction_radius_m=friction_radius_m,
+                       speed_column=speed_column, mu_column=mu_column)
+    return material_from_rig(rig, material_id, name, **material_options)

@@ -447,11 +447,12 @@ ROUTES = [
     Route("material", "simulate", lambda d, f: _simulate(str(f), d)),
     Route("material", "signoff", lambda d, f: _signoff(str(f), d)),
     Route("csv", "materials import", lambda d, f: [
-        "materials", "import", str(f), "--id", "x", "--name", "y", "--out", str(d / "x.toml")]),
+        "materials", "import", str(f), "--exact", "--id", "x", "--name", "y",
+        "--out", str(d / "x.toml")]),
     Route("csv", "materials validate", lambda d, f: ["materials", "validate", str(f)]),
     Route("csv", "materials show", lambda d, f: ["materials", "show", str(f)]),
     Route("csv", "simulate", lambda d, f: _simulate(str(f), d)),
-    Route("csv", "signoff", lambda d, f: _signoff(str(f), d)),
+    Route("csv", "signoff", lambda d, f: _signoff(str(f), d, "--exact")),
     Route("campaign", "run", lambda d, f: ["run", str(f), "--out", str(d / "out")]),
     Route("campaign", "run --dry-run", lambda d, f: ["run", str(f), "--dry-run"]),
     Route("campaign", "signoff", lambda d, f: _signoff("paper-mu043-flat", d)[:2]

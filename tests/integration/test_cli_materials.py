@@ -130,7 +130,7 @@ def test_validate_a_directory_and_a_missing_file(database, tmp_path):
 def test_import_writes_a_valid_file_and_prints_its_path(database, tmp_path):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(CSV, encoding="utf-8")
-    result = run("import", str(csv_path), "--id", "bench-17", "--name", "Bench 17",
+    result = run("import", str(csv_path), "--id", "bench-17", "--name", "Bench 17", "--exact",
                  "--supplier", "ACME", "--mu-column", "mu", "--database", str(database))
     assert result.exit_code == 0, result.output
     target = database / "bench-17.toml"
@@ -145,11 +145,11 @@ def test_import_refuses_to_overwrite_without_force(database, tmp_path):
     target = database / "maucher-n0075.toml"
     before = target.read_bytes()
     result = run("import", str(csv_path), "--id", "maucher-n0075", "--name", "X",
-                 "--database", str(database))
+                 "--exact", "--database", str(database))
     assert_one_line_error(result, "file exists; use --force")
     assert target.read_bytes() == before
     forced = run("import", str(csv_path), "--id", "maucher-n0075", "--name", "X",
-                 "--database", str(database), "--force")
+                 "--exact", "--database", str(database), "--force")
     assert forced.exit_code == 0 and load_material(target).name == "X"
 
 
@@ -157,7 +157,8 @@ def test_import_to_out_path(database, tmp_path):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(CSV, encoding="utf-8")
     out = tmp_path / "bench-18.toml"
-    result = run("import", str(csv_path), "--id", "bench-18", "--name", "B", "--out", str(out))
+    result = run("import", str(csv_path), "--id", "bench-18", "--name", "B", "--out", str(out),
+                 "--exact")
     assert result.exit_code == 0 and load_material(out).id == "bench-18"
 
 
@@ -172,7 +173,7 @@ def test_import_bad_input_writes_nothing(database, tmp_path, csv_text, extra, fr
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(csv_text, encoding="utf-8")
     before = snapshot(database)
-    args = ["import", str(csv_path), "--name", "N", "--database", str(database)]
+    args = ["import", str(csv_path), "--name", "N", "--exact", "--database", str(database)]
     if "--id" not in extra:
         args += ["--id", "bench-17"]
     result = run(*args, *extra)
@@ -182,5 +183,5 @@ def test_import_bad_input_writes_nothing(database, tmp_path, csv_text, extra, fr
 
 def test_import_missing_csv(database, tmp_path):
     result = run("import", str(tmp_path / "none.csv"), "--id", "x", "--name", "X",
-                 "--database", str(database))
+                 "--exact", "--database", str(database))
     assert_one_line_error(result, "none.csv", "file not found")

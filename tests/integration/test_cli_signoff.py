@@ -57,7 +57,7 @@ def test_supplier_csv_short_noisy_range_is_imported_extrapolation_listed_and_esc
     csv.write_text("# bench 3\nv_m_s,mu\n0,0.401\n1.5,0.412\n3,0.409\n6,0.421\n9,0.428\n",
                    encoding="utf-8")
     out = tmp_path / "acme"
-    result = signoff(csv, "--supplier", "<script>alert(1)</script>", "--out", out)
+    result = signoff(csv, "--exact", "--supplier", "<script>alert(1)</script>", "--out", out)
     assert result.exit_code == 1, result.output
     assert result.stdout.startswith("sign-off acme-lining-7: FAIL")
     assert _verdicts(result.stdout)["extrapolation"] == "FAIL"
@@ -86,5 +86,6 @@ def test_csv_id_clashing_with_a_reference_material_is_bad_input(tmp_path):
     csv = tmp_path / "x.csv"
     csv.write_text("v,mu\n0,0.40\n20,0.41\n", encoding="utf-8")
     result = CliRunner().invoke(app, ["signoff", "--campaign", str(QUICK), str(csv),
-                                      "--id", "paper-mu043-flat", "--out", str(tmp_path / "o")])
+                                      "--id", "paper-mu043-flat", "--exact",
+                                      "--out", str(tmp_path / "o")])
     assert result.exit_code == 2 and "choose another --id" in result.stderr

@@ -543,7 +543,8 @@ def write_csv(tmp_path: Path, text: str, name: str = "bench.csv") -> Path:
 
 
 def test_import_noisy_csv_with_a_header_and_comments(tmp_path):
-    m = import_csv(write_csv(tmp_path, NOISY_CSV), "bench-17", "Bench 17", supplier="ACME")
+    m = import_csv(write_csv(tmp_path, NOISY_CSV), "bench-17", "Bench 17", supplier="ACME",
+                   kind="exact")
     assert m.speed_m_s == (0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
     assert m.mu == (0.4512, 0.4387, 0.4301, 0.4215, 0.4188, 0.4233, 0.4302)
     assert m.source == "imported from bench.csv" and m.supplier == "ACME"
@@ -557,14 +558,15 @@ def test_import_noisy_csv_with_a_header_and_comments(tmp_path):
 @pytest.mark.parametrize("speed_column, mu_column", [("slip_speed_m_s", "mu"), (0, 1),
                                                      ("0", "1"), ("SLIP_SPEED_M_S", " Mu ")])
 def test_import_chooses_columns_by_name_or_index(tmp_path, speed_column, mu_column):
-    m = import_csv(write_csv(tmp_path, NOISY_CSV), "bench-17", "Bench 17",
+    m = import_csv(write_csv(tmp_path, NOISY_CSV), "bench-17", "Bench 17", kind="exact",
                    speed_column=speed_column, mu_column=mu_column)
     assert m.mu[0] == 0.4512
 
 
 def test_import_other_column_order(tmp_path):
     text = "temp,mu,v\n20,0.40,0\n21,0.41,3\n"
-    m = import_csv(write_csv(tmp_path, text), "x", "X", speed_column="v", mu_column=1)
+    m = import_csv(write_csv(tmp_path, text), "x", "X", speed_column="v", mu_column=1,
+                   kind="exact")
     assert m.speed_m_s == (0.0, 3.0) and m.mu == (0.40, 0.41)
 
 
@@ -584,7 +586,7 @@ def test_import_column_index_out_of_range(tmp_path):
 def test_import_non_number_names_the_line(tmp_path):
     path = write_csv(tmp_path, NOISY_CSV.replace("0.4215", "n/a"))
     with pytest.raises(InputError) as info:
-        import_csv(path, "x", "X")
+        import_csv(path, "x", "X", kind="exact")
     assert info.value.line == 9 and info.value.field == "column 'mu'"
     assert "'n/a' is not a number" in info.value.reason
 
@@ -592,7 +594,7 @@ def test_import_non_number_names_the_line(tmp_path):
 def test_import_unsorted_speed_names_the_csv_line(tmp_path):
     path = write_csv(tmp_path, NOISY_CSV.replace("5.0,0.4188", "1.5,0.4188"))
     with pytest.raises(InputError) as info:
-        import_csv(path, "x", "X")
+        import_csv(path, "x", "X", kind="exact")
     assert info.value.line == 10 and info.value.field == "curve.slip_speed_m_s[4]"
     assert "increasing" in info.value.reason and str(path) in str(info.value)
 
@@ -600,26 +602,26 @@ def test_import_unsorted_speed_names_the_csv_line(tmp_path):
 def test_import_mu_in_percent_is_rejected(tmp_path):
     path = write_csv(tmp_path, "v,mu\n0,43\n10,41\n")
     with pytest.raises(InputError) as info:
-        import_csv(path, "x", "X")
-    assert info.value.field == "curve.mu[0]" and info.value.line == 2
+        import_csv(path, "x", "X", kind="exact")
+    assert info.value.field == "column 'mu'" and info.value.line == 2
 
 
 def test_import_requires_a_header_row(tmp_path):
     with pytest.raises(InputError, match="header row"):
-        import_csv(write_csv(tmp_path, "0,0.4\n10,0.41\n"), "x", "X")
+        import_csv(write_csv(tmp_path, "0,0.4\n10,0.41\n"), "x", "X", kind="exact")
 
 
 @pytest.mark.parametrize("text, reason", [("# only comments\n", "no header row"),
-                                          ("v,mu\n0,0.4\n", "needs at least 2 points"),
+                                          ("v,mu\n0,0.4\n", "needs at least 2 data rows"),
                                           ("v,mu\n0\n", "missing value")])
 def test_import_degenerate_csv(tmp_path, text, reason):
     with pytest.raises(InputError, match=reason):
-        import_csv(write_csv(tmp_path, text), "x", "X")
+        import_csv(write_csv(tmp_path, text), "x", "X", kind="exact")
 
 
 def test_import_validates_the_id(tmp_path):
     with pytest.raises(InputError) as info:
-        import_csv(write_csv(tmp_path, NOISY_CSV), "Bad Id", "X")
+        import_csv(write_csv(tmp_path, NOISY_CSV), "Bad Id", "X", kind="exact")
     assert info.value.field == "id"
 
 
@@ -797,12 +799,12 @@ def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
 
     csv_path = tmp_path / "Rig Export 7.csv"
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,0.44\n5.0,0.42\n", encoding="utf-8")
-    from_csv = load_material_file(csv_path, imported_by="a test")
+    from_csv = load_material_file(csv_path, imported_by="a test", kind="exact")
     assert from_csv.id == "rig-export-7" and "imported by a test" in from_csv.test_conditions
     toml_path = write_material(from_csv, tmp_path / f"{from_csv.id}.toml")
     from_toml = load_material_file(toml_path)
     assert (from_toml.speed_m_s, from_toml.mu) == (from_csv.speed_m_s, from_csv.mu)
-    assert load_material_file(csv_path, material_id="given").id == "given"
+    assert load_material_file(csv_path, material_id="given", kind="exact").id == "given"
     assert is_material_file(str(csv_path)) and is_material_file("x.toml")
     assert not is_material_file("paper-mu043-flat") and not is_material_file("paper-*")
 
@@ -814,4 +816,4 @@ def test_a_bad_csv_given_as_a_material_names_its_line(tmp_path):
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,4.4\n", encoding="utf-8")
     with pytest.raises(InputError) as info:
         load_material_file(csv_path)
-    assert info.value.line == 3 and info.value.field == "curve.mu[1]"
+    assert info.value.line == 3 and info.value.field == "column 'mu'"

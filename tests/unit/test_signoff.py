@@ -266,7 +266,7 @@ def test_resolve_material_by_id_toml_and_csv(tmp_path):
     assert by_file.id == "maucher-n0075"
     csv = tmp_path / "Supplier X.csv"
     csv.write_text("v,mu\n0,0.40\n2,0.41\n6,0.405\n", encoding="utf-8")
-    imported = resolve_material(str(csv), tmp_path, supplier="X GmbH")
+    imported = resolve_material(str(csv), tmp_path, supplier="X GmbH", kind="exact")
     assert (imported.id, imported.supplier, imported.speed_m_s[-1]) == ("supplier-x", "X GmbH", 6.0)
     with pytest.raises(InputError, match="not a material id"):
         resolve_material("no-such-lining", REPO / "materials")

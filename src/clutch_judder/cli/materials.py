@@ -9,8 +9,10 @@ import typer
 
 from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors, table_text
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (Material, import_csv, is_material_file, load_database,
-                                     load_material_file, resolve_materials, write_material)
+from clutch_judder.materials import (Material, is_material_file, load_database,
+                                     load_material_file, material_from_rig, resolve_materials,
+                                     write_material)
+from clutch_judder.rigcsv import read_rig_csv
 
 app = typer.Typer(help="The friction-material database: list, show, validate, import.",
                   no_args_is_help=True)
@@ -137,30 +139,78 @@ def validate(paths: list[Path] | None = typer.Argument(
         raise typer.Exit(EXIT_BAD_INPUT)
 
 
+def rig_read_options(delimiter: str | None, decimal: str | None, speed_unit: str,
+                     friction_radius_mm: float | None, speed_column: str | None,
+                     mu_column: str | None) -> dict:
+    """The CLI's rig-format options as ``read_rig_csv`` keywords (radius mm -> m)."""
+    radius_m = friction_radius_mm / 1000.0 if friction_radius_mm is not None else None
+    return {"delimiter": delimiter, "decimal": decimal, "speed_unit": speed_unit,
+            "friction_radius_m": radius_m, "speed_column": speed_column,
+            "mu_column": mu_column}
+
+
+def columns_message(material: Material, rig) -> str:
+    """One line: which columns and units were used, and how the curve was made."""
+    note = rig.columns_note()
+    if material.kind == "measured":
+        how = (f"measured: {len(material.raw_mu)} points kept, local-quadratic smoothing, "
+               f"span {material.smoothing_span:g}, sigma_mu {material.sigma_mu:.2g} "
+               f"(from {material.sigma_source})")
+    else:
+        how = "exact: the points are the table, used as they are"
+    return f"{rig.path}: {note}; {how}"
+
+
 @app.command("import")
 @handle_errors
 def import_material(
-        csv_path: Path = typer.Argument(..., metavar="CSV", help="CSV of slip speed [m/s], mu."),
+        csv_path: Path = typer.Argument(..., metavar="CSV",
+                                        help="A rig's CSV export of slip speed and mu."),
         material_id: str = typer.Option(..., "--id", help="Material id (the file stem)."),
         name: str = typer.Option(..., "--name", help="Human-readable name."),
         supplier: str = typer.Option("", "--supplier"),
         grade: str = typer.Option("", "--grade"),
         source: str | None = typer.Option(None, "--source",
                                           help="Where the data come from (default: the CSV)."),
-        test_conditions: str = typer.Option("", "--test-conditions"),
+        test_conditions: str = typer.Option("", "--test-conditions",
+                                            help="Prepended to the CSV's # comment lines."),
         notes: str = typer.Option("", "--notes"),
-        speed_column: str | None = typer.Option(None, "--speed-column",
-                                                help="Header name or 0-based index (default 0)."),
-        mu_column: str | None = typer.Option(None, "--mu-column",
-                                             help="Header name or 0-based index (default 1)."),
+        delimiter: str | None = typer.Option(None, "--delimiter",
+                                             help="',' ';' or 'tab' (default: detected)."),
+        decimal: str | None = typer.Option(None, "--decimal",
+                                           help="'.' or ',' (default: detected)."),
+        speed_unit: str = typer.Option("m/s", "--speed-unit",
+                                       help="Unit of the speed column: m/s, rpm or km/h."),
+        friction_radius_mm: float | None = typer.Option(
+            None, "--friction-radius-mm", min=0.0,
+            help="Mean friction radius in mm (needed for rpm: v = omega R)."),
+        speed_column: str | None = typer.Option(
+            None, "--speed-column", help="Header name or 0-based index (default: the one "
+                                         "column named as a slip speed)."),
+        mu_column: str | None = typer.Option(
+            None, "--mu-column", help="Header name or 0-based index (default: the one "
+                                      "column named as mu)."),
+        exact: bool = typer.Option(False, "--exact", help="The points are a fitted table "
+                                   "(increasing speeds), used as they are, not smoothed."),
+        span: float = typer.Option(0.5, "--span", min=0.0,
+                                   help="Smoothing span of measured points (fraction of "
+                                        "the distinct speeds per window)."),
         out: Path | None = typer.Option(None, "--out", help="Default: <database>/<id>.toml."),
         database: Path = DatabaseOption,
         force: bool = typer.Option(False, "--force", help="Replace an existing file.")) -> None:
-    """Import a measured mu-v curve from CSV into a validated material file."""
-    material = import_csv(csv_path, material_id, name, supplier=supplier, grade=grade,
-                          source=source, test_conditions=test_conditions, notes=notes,
-                          speed_column=speed_column, mu_column=mu_column)
+    """Import a rig's mu-v export into a validated material file.
+
+    Measured points are kept as measured (sweeps, repeats) and the curve is their stated
+    smoothing; --exact takes a fitted table as it is. Prints the columns used (stderr).
+    """
+    read = rig_read_options(delimiter, decimal, speed_unit, friction_radius_mm,
+                            speed_column, mu_column)
+    rig = read_rig_csv(csv_path, **read)
+    material = material_from_rig(rig, material_id, name, kind="exact" if exact else "measured",
+                                 span=span, supplier=supplier, grade=grade, source=source,
+                                 test_conditions=test_conditions, notes=notes)
     target = out if out is not None else database / f"{material.id}.toml"
     if target.exists() and not force:
         raise InputError(target, None, "file exists; use --force to replace it")
+    typer.echo(columns_message(material, rig), err=True)
     typer.echo(str(write_material(material, target, overwrite=force)))

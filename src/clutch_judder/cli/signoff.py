@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import datetime as dt
+import shlex
 from pathlib import Path
 
 import typer
 
-from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, handle_errors, output_dir,
-                                      run_line, table_text)
+from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, handle_errors,
+                                      output_dir, run_line, table_text)
+from clutch_judder.errors import InputError
+from clutch_judder.rigcsv import read_rig_csv
 from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
 from clutch_judder.report.render import format_number
 
@@ -63,10 +66,61 @@ def _print_outcome(outcome, campaign, report_path: Path) -> None:
     typer.echo(f"\nreport: {report_path}\narchive: {outcome.archive_dir}")
 
 
+def resume_command(material: str, options: dict, archive_dir: Path) -> str:
+    """The command line that resumes this sign-off into ``archive_dir``."""
+    words = ["clutch-judder", "signoff", material]
+    for flag, value in options.items():
+        if value is True:
+            words.append(flag)
+        elif value not in (None, False, ""):
+            words += [flag, str(value)]
+    return " ".join(shlex.quote(w) for w in words + ["--resume", str(archive_dir)])
+
+
+def _interrupted(material: str, options: dict, archive_dir: Path) -> typer.Exit:
+    typer.echo(f"interrupted: finished runs are kept in {archive_dir}; resume with\n"
+               f"  {resume_command(material, options, archive_dir)}", err=True)
+    return typer.Exit(EXIT_INTERRUPTED)
+
+
+def _target(out: Path | None, resume: Path | None, material_id: str) -> Path:
+    if resume is not None and out is not None:
+        raise InputError(resume, "--resume", "cannot be combined with --out (the archive "
+                                             "to resume is where the runs go)")
+    if resume is not None:
+        if not resume.is_dir():
+            raise InputError(resume, "--resume", "archive directory not found")
+        return resume
+    return _archive_dir(out, material_id)
+
+
+def _inputs(material: str, options: dict):
+    """(material under test, prepared campaign, policy) from the command's options."""
+    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.cli.materials import columns_message, rig_read_options
+    from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material
+    from clutch_judder.signoff.policy import load_policy
+
+    loaded_policy = load_policy(options["--policy"])
+    campaign, database = options["--campaign"], options["--database"]
+    loaded = load_campaign(campaign, database)  # validated before its database is looked up
+    database_dir = database if database is not None else _campaign_database(campaign)
+    read = rig_read_options(options["--delimiter"], options["--decimal"],
+                            options["--speed-unit"] or "m/s", options["--friction-radius-mm"],
+                            options["--speed-column"], options["--mu-column"])
+    under_test = resolve_material(material, database_dir, options["--id"],
+                                  options["--supplier"],
+                                  "exact" if options["--exact"] else "measured", read)
+    prepared = prepare_signoff(under_test, loaded, loaded_policy)
+    if material.lower().endswith(".csv"):
+        typer.echo(columns_message(under_test, read_rig_csv(Path(material), **read)), err=True)
+    return under_test, prepared, loaded_policy
+
+
 @handle_errors
 def signoff(
         material: str = typer.Argument(..., metavar="MATERIAL",
-                                       help="A material id, a material .toml, or a supplier CSV."),
+                                       help="A material id, a material .toml, or a rig CSV."),
         campaign: Path = typer.Option(DEFAULT_CAMPAIGN, "--campaign",
                                       help="Sign-off campaign file."),
         policy: Path | None = typer.Option(None, "--policy",
@@ -75,8 +129,23 @@ def signoff(
                                              help="Materials database (default: the campaign's)."),
         material_id: str | None = typer.Option(None, "--id", help="Id for an imported CSV."),
         supplier: str = typer.Option("", "--supplier", help="Supplier of an imported CSV."),
+        exact: bool = typer.Option(False, "--exact", help="The CSV is a fitted table (used "
+                                   "as it is), not measured points (smoothed)."),
+        delimiter: str | None = typer.Option(None, "--delimiter",
+                                             help="CSV cell separator: ',' ';' or 'tab'."),
+        decimal: str | None = typer.Option(None, "--decimal", help="CSV decimal: '.' or ','."),
+        speed_unit: str = typer.Option("m/s", "--speed-unit",
+                                       help="Unit of the CSV speed column: m/s, rpm or km/h."),
+        friction_radius_mm: float | None = typer.Option(
+            None, "--friction-radius-mm", min=0.0, help="Mean friction radius in mm (rpm)."),
+        speed_column: str | None = typer.Option(None, "--speed-column",
+                                                help="CSV speed column: name or index."),
+        mu_column: str | None = typer.Option(None, "--mu-column",
+                                             help="CSV mu column: name or index."),
         out: Path | None = typer.Option(None, "--out", help="Archive directory (default: "
                                         "reports/signoff/<material>/<stamp>)."),
+        resume: Path | None = typer.Option(None, "--resume", metavar="ARCHIVE_DIR",
+                                           help="Complete an interrupted sign-off's archive."),
         jobs: int | None = typer.Option(None, "--jobs", min=1,
                                         help="Worker processes (default: CPUs)."),
         backend: Backend = "process",
@@ -84,22 +153,27 @@ def signoff(
 ) -> None:
     """Run the sign-off campaign with MATERIAL and judge it against the sign-off policy.
 
-    Exit code 0: PASS, 1: FAIL, 2: bad input (nothing written).
+    Exit code 0: PASS, 1: FAIL, 2: bad input (nothing written), 130: interrupted (the
+    finished runs are kept; the message gives the command that resumes).
     """
-    from clutch_judder.campaigns import load_campaign
     from clutch_judder.report.signoff import render_signoff_report
     from clutch_judder.signoff.evaluate import PASS
-    from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material, run_signoff
-    from clutch_judder.signoff.policy import load_policy
+    from clutch_judder.signoff.orchestrate import run_signoff
 
     backend = check_backend_options(backend, dask_address)
-    loaded_policy = load_policy(policy)
-    loaded = load_campaign(campaign, database)  # validated before its database is looked up
-    database_dir = database if database is not None else _campaign_database(campaign)
-    under_test = resolve_material(material, database_dir, material_id, supplier)
-    prepared = prepare_signoff(under_test, loaded, loaded_policy)
-    target = _archive_dir(out, under_test.id)
-    outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress,
-                          backend=backend, address=dask_address, notify=print_note)
+    options = {"--campaign": campaign, "--policy": policy, "--database": database,
+               "--id": material_id, "--supplier": supplier, "--exact": exact,
+               "--delimiter": delimiter, "--decimal": decimal,
+               "--speed-unit": None if speed_unit == "m/s" else speed_unit,
+               "--friction-radius-mm": friction_radius_mm, "--speed-column": speed_column,
+               "--mu-column": mu_column, "--jobs": jobs}
+    under_test, prepared, loaded_policy = _inputs(material, options)
+    target = _target(out, resume, under_test.id)
+    try:
+        outcome = run_signoff(under_test, prepared, loaded_policy, target, jobs, _progress,
+                              backend=backend, address=dask_address, notify=print_note,
+                              resume=resume is not None)
+    except KeyboardInterrupt:
+        raise _interrupted(material, options, target) from None
     _print_outcome(outcome, prepared, render_signoff_report(outcome.archive_dir, outcome))
     raise typer.Exit(EXIT_OK if outcome.verdict == PASS else EXIT_FAIL)

@@ -16,8 +16,8 @@ from clutch_judder import archive
 from clutch_judder.campaigns import Campaign, with_material
 from clutch_judder.errors import InputError
 from clutch_judder.executor import make_executor
-from clutch_judder.materials import (MATERIAL_SUFFIXES, Material, load_database,
-                                     load_material_file, sanitise_id)  # noqa: F401
+from clutch_judder.materials import (KIND_MEASURED, MATERIAL_SUFFIXES, Material, import_csv,
+                                     load_database, load_material_file, sanitise_id)
 from clutch_judder.pipeline import campaign_provenance, run_campaign
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
@@ -26,12 +26,20 @@ from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
 # --------------------------------------------------------------------------- the material
 
 def resolve_material(spec: str, database_dir: str | Path, material_id: str | None = None,
-                     supplier: str = "") -> Material:
+                     supplier: str = "", kind: str = KIND_MEASURED,
+                     read_options: dict | None = None) -> Material:
     """The material under test: a ``.csv`` (imported), a material ``.toml``, or a database id.
 
-    A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``.
+    A CSV gets the id ``material_id`` or its sanitised file stem, and ``supplier``; it is
+    imported as ``kind`` (a rig's measured points by default, ``"exact"`` for a fitted
+    table) with the rig-format ``read_options`` of ``rigcsv.read_rig_csv``.
     """
     path = Path(spec)
+    if path.suffix.lower() == ".csv":
+        return import_csv(path, material_id or sanitise_id(path.stem),
+                          f"{path.stem} (imported from {path.name})", supplier=supplier,
+                          test_conditions="supplier CSV, imported by signoff", kind=kind,
+                          **(read_options or {}))
     if path.suffix.lower() in MATERIAL_SUFFIXES or path.exists():
         return load_material_file(path, material_id, supplier, imported_by="signoff")
     database = load_database(database_dir)
@@ -78,13 +86,34 @@ def prepare_signoff(material: Material, campaign: Campaign, policy: Policy) -> C
     return with_material(campaign, material)
 
 
+def check_resumable(archive_dir: Path, material: Material, policy: Policy) -> None:
+    """An archive to resume must be a sign-off of the same material data and policy."""
+    plan_path = Path(archive_dir) / archive.PLAN_NAME
+    try:
+        provenance = json.loads(plan_path.read_text(encoding="utf-8"))["provenance"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise InputError(archive_dir, "--resume", "not an archive an interrupted sign-off "
+                                                  "left (no readable plan.json)") from None
+    stated = {"signoff_material": material.id, "policy_sha256": policy.sha256}
+    for key, wanted in stated.items():
+        if provenance.get(key) != wanted:
+            raise InputError(archive_dir, "--resume", f"the archive's {key} is "
+                             f"{provenance.get(key)!r}, not {wanted!r} of this sign-off")
+    if (provenance.get("material_sha256") or {}).get(material.id) != material.sha256:
+        raise InputError(archive_dir, "--resume", f"the archive signed off other data for "
+                                                  f"{material.id!r} (material sha256 differs)")
+
+
 def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_dir: Path,
                 jobs: int | None = None, progress: Callable | None = None,
                 backend: str = "process", address: str | None = None,
-                notify: Callable[[str], None] | None = None) -> SignoffOutcome:
+                notify: Callable[[str], None] | None = None,
+                resume: bool = False) -> SignoffOutcome:
     """Run the prepared campaign into ``archive_dir``, evaluate the policy, write signoff.json.
 
-    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``.
+    ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``. With
+    ``resume`` the archive is one an interrupted sign-off of the same material and policy
+    left: only its missing runs are run (the finished archive is the same bit for bit).
 
     The archive is created here with the sign-off provenance and then completed by
     ``pipeline.run_campaign`` (as a resume of it), so it is an ordinary campaign archive.
@@ -93,8 +122,11 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     archive_dir = Path(archive_dir)
     # bad jobs / backend / unreachable scheduler: fail before the archive is created
     make_executor(jobs, backend, address, campaign.execution.run_timeout_s)
-    archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
-                          signoff_provenance(campaign, material, policy))
+    if resume:
+        check_resumable(archive_dir, material, policy)
+    else:
+        archive.ArchiveWriter(archive_dir, [r.run_id for r in campaign.runs],
+                              signoff_provenance(campaign, material, policy))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
                  backend=backend, progress=progress, address=address, notify=notify)
     results = archive.read_archive(archive_dir).results
