@@ -49,6 +49,17 @@ def verdict_table(criteria) -> str:
     return table_text(["criterion", "measured", "limit", "worst run", "verdict"], rows)
 
 
+def why_text(criteria) -> str:
+    """One line per failing criterion saying why; gradients within noise are noted too."""
+    from clutch_judder.signoff.explain import disagreement_note
+
+    lines = [f"FAIL {c.id}: {c.why or c.detail}" for c in criteria if not c.passed]
+    lines += [f"note {c.id}: {c.why}" for c in criteria
+              if c.passed and c.classification == "within noise"]
+    note = disagreement_note(criteria)
+    return "\n" + "\n".join(lines + ([f"note: {note}"] if note else [])) if lines else ""
+
+
 def _progress(done: int, total: int, n_failed: int, record: dict) -> None:
     typer.echo(run_line(done, total, record), err=True)
 
@@ -61,6 +72,7 @@ def _print_outcome(outcome, campaign, report_path: Path) -> None:
     typer.echo(f"  policy {policy.name} v{policy.version} | campaign "
                f"{campaign.name} ({len(campaign.runs)} runs)\n")
     typer.echo(verdict_table(outcome.criteria))
+    typer.echo(why_text(outcome.criteria))
     for row in outcome.extrapolated:
         typer.echo(f"extrapolated: {row['run_id']}: {row['how']}")
     typer.echo(f"\nreport: {report_path}\narchive: {outcome.archive_dir}")

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from clutch_judder.physics.smoothing import SmoothedCurve
+from clutch_judder.signoff import gradients
+from clutch_judder.signoff.explain import column_sentence, gradient_sentence, runs_text
 from clutch_judder.signoff.policy import Criterion, Policy
 
 PASS, FAIL = "PASS", "FAIL"
@@ -22,7 +25,13 @@ EXTRAPOLATION = "extrapolation"
 
 @dataclass(frozen=True)
 class CriterionResult:
-    """The verdict of one criterion: the worst measured value, its run, PASS/FAIL."""
+    """The verdict of one criterion: the worst measured value, its run, PASS/FAIL.
+
+    ``why`` is one sentence in physical terms; ``runs_showing`` the runs outside the limit;
+    for a gradient criterion judged on the curve, ``classification`` ("negative beyond
+    noise" | "within noise" | "holds") and ``gradient`` (the worst run's assessment:
+    range, slopes [s/m], bound, what would pass).
+    """
 
     id: str
     title: str
@@ -35,6 +44,10 @@ class CriterionResult:
     detail: str
     basis: str
     n_runs: int
+    why: str = ""
+    runs_showing: tuple[str, ...] = ()
+    classification: str = ""
+    gradient: dict | None = None
 
     @property
     def verdict(self) -> str:
@@ -98,11 +111,48 @@ def _worst(crit: Criterion, measures: pd.DataFrame) -> tuple[float, str, bool, s
     return value, run, n_bad == 0, detail
 
 
-def _result(crit: Criterion, measures: pd.DataFrame, suffix: str = "") -> CriterionResult:
+def _outside(crit: Criterion, measures: pd.DataFrame) -> tuple[str, ...]:
+    """Runs (not exempt) whose measure is outside the limit or not measurable."""
+    judged = measures[~measures["exempt"]]
+    value = judged["value"]
+    ok = value >= crit.threshold if crit.bound == "min" else value <= crit.threshold
+    return tuple(str(r) for r in judged.loc[~ok.fillna(False).astype(bool), "run_id"])
+
+
+def _result(crit: Criterion, measures: pd.DataFrame, suffix: str = "",
+            results: pd.DataFrame | None = None) -> CriterionResult:
     measured, run_id, passed, detail = _worst(crit, measures)
+    why = column_sentence(crit, results, run_id, measured) if results is not None else ""
     return CriterionResult(crit.id + suffix, crit.title, crit.measure_text(),
                            crit.threshold_text(), crit.unit, measured, run_id, passed, detail,
-                           crit.basis, len(measures))
+                           crit.basis, len(measures), why, _outside(crit, measures))
+
+
+def _gradient_detail(assessed: list) -> str:
+    counts = gradients.classification_counts(assessed)
+    return "; ".join(f"{n} {label}" for label, n in counts.items() if n) + \
+        f" (of {len(assessed)} runs)"
+
+
+def _gradient_result(crit: Criterion, scope: pd.DataFrame, curve: SmoothedCurve,
+                     suffix: str = "") -> CriterionResult:
+    """A curve-gradient criterion: every run judged on the smoothed curve with its band."""
+    assessed = gradients.assess_runs(crit, curve, scope)
+    worst = gradients.worst_assessment(assessed)
+    if worst is None:
+        return _result(crit, pd.DataFrame({"run_id": [], "driver": [], "value": [],
+                                           "exempt": []}), suffix)
+    row, a = worst
+    failing = gradients.failing_runs(assessed)
+    shown = failing or gradients.noisy_runs(assessed)
+    why = gradient_sentence(crit, a, row, curve.sigma_mu)
+    if shown:
+        why += f" Runs: {runs_text(shown, len(assessed))}."
+    return CriterionResult(
+        crit.id + suffix, crit.title, crit.measure_text() + " (smoothed curve)",
+        crit.threshold_text(), crit.unit, a.margin_s_m + crit.threshold, str(row["run_id"]),
+        not failing, _gradient_detail(assessed), crit.basis, len(assessed), why, shown,
+        a.classification, gradients.assessment_record(a, row, curve))
 
 
 def _completed(runs: pd.DataFrame) -> CriterionResult:
@@ -171,8 +221,8 @@ def _extrapolation(runs: pd.DataFrame, policy: Policy,
 
 
 def evaluate_policy(results: pd.DataFrame, policy: Policy, material_id: str,
-                    table_range_m_s: tuple[float, float] | None = None
-                    ) -> list[CriterionResult]:
+                    table_range_m_s: tuple[float, float] | None = None,
+                    curve: SmoothedCurve | None = None) -> list[CriterionResult]:
     """Every criterion of ``policy`` on the runs of ``material_id`` in ``results``.
 
     ``results`` is a results table (archive columns); reference criteria look up the
@@ -180,19 +230,25 @@ def evaluate_policy(results: pd.DataFrame, policy: Policy, material_id: str,
     criterion reports the worst value over the (ok) runs it applies to and that run's id;
     ``per_driver`` criteria give one result per driver (id ``<id>[<driver>]``). With
     ``table_range_m_s`` (the mu-v table's first and last slip speed [m/s]) the
-    extrapolation criterion is added. Pure: reads nothing, writes nothing.
+    extrapolation criterion is added. With ``curve`` (the material's smoothed curve),
+    ``curve_gradient`` criteria are judged on it with its confidence band
+    (signoff/gradients.py). Pure: reads nothing, writes nothing.
     """
     runs = results[results["material"] == material_id]
     ok = runs[runs["status"] == "ok"]
     out = [_completed(runs)]
     for crit in policy.criteria:
         scope = ok if crit.drivers is None else ok[ok["driver"].isin(crit.drivers)]
+        if crit.curve_gradient and curve is not None:
+            out.append(_gradient_result(crit, scope, curve))
+            continue
         measures = _measures(crit, scope, results)
         if crit.per_driver:
             drivers = sorted(set(runs["driver"]) if crit.drivers is None else crit.drivers)
-            out += [_result(crit, measures[measures["driver"] == d], f"[{d}]") for d in drivers]
+            out += [_result(crit, measures[measures["driver"] == d], f"[{d}]", results)
+                    for d in drivers]
         else:
-            out.append(_result(crit, measures))
+            out.append(_result(crit, measures, results=results))
     if table_range_m_s is not None:
         out.append(_extrapolation(ok, policy, table_range_m_s))
     return out

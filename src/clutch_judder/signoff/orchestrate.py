@@ -132,7 +132,8 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     results = archive.read_archive(archive_dir).results
     curve = material.curve()
     table_range = (curve.v_min_m_s, curve.v_max_m_s)
-    criteria = evaluate_policy(results, policy, material.id, table_range)
+    criteria = evaluate_policy(results, policy, material.id, table_range,
+                               curve=material.smoothed())
     outcome = SignoffOutcome(overall_verdict(criteria), material, policy, tuple(criteria),
                              tuple(extrapolation_rows(results, material.id, table_range)),
                              archive_dir)

@@ -43,7 +43,13 @@ CRITERION_SPECS = (
     optional("floor", "number", description="values of `column` at or below it are exempt"),
     optional("drivers", description="drivers the criterion applies to (default all)"),
     optional("per_driver", "boolean", description="one verdict per driver"),
+    optional("curve_gradient", "nonempty",
+             description='"local" or "mean": judged on the smoothed curve with its band'),
+    optional("confidence", "number", unit="1", low=0.5, high=0.999,
+             description="confidence of the gradient judgement (default 0.9)"),
 )
+CURVE_GRADIENTS = {"local": "dmu_dv_min_s_m", "mean": "dmu_dv_s_m"}
+DEFAULT_CONFIDENCE = 0.9
 EXTRAPOLATION_SPECS = (
     Spec("max_beyond_table_m_s", "number", unit="m/s", low=0.0,
          description="how far a reached slip may lie outside the mu-v table"),
@@ -67,6 +73,8 @@ class Criterion:
     floor: float | None = None
     drivers: tuple[str, ...] | None = None
     per_driver: bool = False
+    curve_gradient: str | None = None
+    confidence: float = DEFAULT_CONFIDENCE
 
     def measure_text(self) -> str:
         """What is measured, e.g. ``dmu_dv_min_s_m - critical_dmu_dv_s_m``."""
@@ -128,7 +136,9 @@ def _parse_criterion(doc: Document, index: int, table: Any) -> Criterion:
                   if "subtract" in table else None),
         drivers=_drivers(doc, table, at("drivers")),
         per_driver=values["per_driver"] or False,
-        **{k: v for k, v in values.items() if k not in ("per_driver",)})
+        confidence=values["confidence"] if values["confidence"] is not None
+        else DEFAULT_CONFIDENCE,
+        **{k: v for k, v in values.items() if k not in ("per_driver", "confidence")})
     _check_criterion(doc, crit, where)
     return crit
 
@@ -153,6 +163,14 @@ def _check_criterion(doc: Document, crit: Criterion, where: tuple) -> None:
         if crit.bound != "max" or crit.threshold <= 0.0:
             doc.fail(where + ("threshold",), "a ratio to a reference needs bound = \"max\" "
                                              "and a threshold > 0")
+    if crit.curve_gradient is not None:
+        wanted = CURVE_GRADIENTS.get(crit.curve_gradient)
+        if wanted is None:
+            doc.fail(where + ("curve_gradient",), f'must be "local" or "mean", got '
+                                                  f"{crit.curve_gradient!r}"[:160])
+        if crit.column != wanted or crit.bound != "min" or crit.reference:
+            doc.fail(where + ("curve_gradient",), f'"{crit.curve_gradient}" judges column '
+                                                  f'{wanted} with bound = "min"')
     if crit.floor is not None and (crit.reference is None or crit.floor < 0.0):
         doc.fail(where + ("floor",), "needs a reference and must be >= 0")
     plain = crit.subtract is None and crit.reference is None
