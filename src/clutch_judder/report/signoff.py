@@ -22,7 +22,9 @@ from clutch_judder.report import figures
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.report.render import (environment, format_number, provenance_rows,
                                          takeup_rows, takeup_spectrum)
+from clutch_judder.report.signoff_figures import gradient_zoom
 from clutch_judder.signoff.evaluate import criterion_values
+from clutch_judder.signoff.explain import classification_label, disagreement_note
 
 REPORT_NAME = "signoff.html"
 _BAR_HEIGHT_IN = 0.22
@@ -149,14 +151,63 @@ def _overview_figures(outcome, archive, results: pd.DataFrame) -> dict:
     }
 
 
+def _verdict_reasons(outcome) -> dict:
+    """The first screen: a sentence per failing criterion, gradients within noise, and why
+    amplitude and stability both matter when they disagree."""
+    failing = [{"id": c.id, "title": c.title, "why": c.why or c.detail,
+                "runs": list(c.runs_showing)} for c in outcome.criteria if not c.passed]
+    noisy = [{"id": c.id, "why": c.why} for c in outcome.criteria
+             if c.passed and c.classification == "within noise"]
+    return {"failing": failing, "noisy": noisy,
+            "disagreement": disagreement_note(outcome.criteria)}
+
+
+def _gradient_sections(outcome) -> list[dict]:
+    """Per gradient criterion judged on the curve: where it is worst, the zoomed mu-v plot
+    with the points, curve and band, and what would pass."""
+    curve, sections = outcome.material.smoothed(), []
+    for c in outcome.criteria:
+        g = c.gradient
+        if not g:
+            continue
+        lo, hi = g["interval_m_s"]
+        sections.append({
+            "id": c.id, "title": c.title, "verdict": c.verdict,
+            "classification": classification_label(c.classification), "why": c.why,
+            "range": f"{lo:.3g}-{hi:.3g} m/s", "run_id": g["run_id"],
+            "worst": f"{g['worst_slope_s_m']:+.4f} s/m at {g['worst_speed_m_s']:.3g} m/s",
+            "bound": f"{g['slope_bound_s_m']:+.4f} s/m ({g['confidence']:.0%}, at "
+                     f"{g['bound_speed_m_s']:.3g} m/s)",
+            "limit": f"{g['limit_s_m']:+.4f} s/m", "margin": f"{g['margin_s_m']:+.4f} s/m",
+            "needed": f"{g['needed_slope_s_m']:+.4f} s/m (shown to hold beyond the noise at "
+                      f"{g['needed_slope_confident_s_m']:+.4f} s/m); mu rising "
+                      f"{g['mu_rise_needed']:.4f} more across {lo:.3g}-{hi:.3g} m/s",
+            "figure": _figure(gradient_zoom(curve, g, f"{c.id}: {lo:.3g}-{hi:.3g} m/s"),
+                              f"{c.id}: mu-v zoomed to {lo:.3g}-{hi:.3g} m/s",
+                              "Zoomed to the range where the criterion is worst (shaded): "
+                              "measured points, the smoothed curve the model uses and its "
+                              "band (top); its slope, band and the run's limit (bottom).")})
+    return sections
+
+
+def _curve_rows(material) -> list[tuple[str, str]]:
+    if material.kind != "measured":
+        return [("curve", f"exact table, {len(material.speed_m_s)} points, "
+                          f"{material.speed_m_s[0]:g}-{material.speed_m_s[-1]:g} m/s, used "
+                          "as it is")]
+    raw = material.raw_speed_m_s
+    return [("curve", f"measured: {len(raw)} points ({len(set(raw))} distinct speeds, "
+                      f"{min(raw):g}-{max(raw):g} m/s), local-quadratic smoothing, span "
+                      f"{material.smoothing_span:g}"),
+            ("scatter", f"sigma_mu = {material.sigma_mu:.3g} (from {material.sigma_source})")]
+
+
 def _material_rows(material) -> list[tuple[str, str]]:
     return [("id", material.id), ("name", material.name), ("supplier", material.supplier),
             ("revision", material.revision), ("grade", material.grade),
             ("source", material.source), ("test conditions", material.test_conditions),
             ("file", str(material.path) if material.path else "(in memory)"),
-            ("sha256", material.sha256),
-            ("table", f"{len(material.speed_m_s)} points, {material.speed_m_s[0]:g}-"
-                      f"{material.speed_m_s[-1]:g} m/s")]
+            ("sha256", material.sha256), *_curve_rows(material)]
 
 
 def build_signoff_context(archive, outcome) -> dict:
@@ -173,6 +224,7 @@ def build_signoff_context(archive, outcome) -> dict:
         "policy_name": outcome.policy.name, "policy_version": outcome.policy.version,
         "policy_sha256": outcome.policy.sha256, "policy_text": outcome.policy.text,
         "criteria": _criteria_rows(outcome, charts), "charts": charts,
+        "reasons": _verdict_reasons(outcome), "gradients": _gradient_sections(outcome),
         "extrapolated": [{**row, "slip": f"{row['slip_speed_max_m_s']:.2f}",
                           "beyond": _fmt(row["beyond_m_s"])} for row in outcome.extrapolated],
         "overview": _overview_figures(outcome, archive, results),
