@@ -89,3 +89,86 @@ def test_csv_id_clashing_with_a_reference_material_is_bad_input(tmp_path):
                                       "--id", "paper-mu043-flat", "--exact",
                                       "--out", str(tmp_path / "o")])
     assert result.exit_code == 2 and "choose another --id" in result.stderr
+
+
+# --------------------------------------------------------------------------- supplier rig CSVs
+# issue 11: a rising lining (+0.0025 s/m) with realistic scatter (sigma 0.002, a noisy pair
+# below 0.1 m/s) must pass; a falling one (-0.004 s/m) under the same scatter must fail, and
+# say why in physical terms. On the reduced campaign (one driver, one clamp load).
+
+RIG = QUICK.parent / "rig"
+
+
+@pytest.fixture(scope="module")
+def rig_signoffs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rig-signoff")
+    return {name: (signoff(RIG / f"{name}-lining.csv", "--supplier", "Rig GmbH",
+                           "--out", root / name), root / name)
+            for name in ("good", "negative")}
+
+
+@pytest.mark.slow
+def test_good_lining_with_realistic_scatter_passes(rig_signoffs):
+    result, out = rig_signoffs["good"]
+    assert result.exit_code == 0, result.output
+    assert result.stdout.startswith("sign-off good-lining: PASS")
+    assert set(_verdicts(result.stdout).values()) == {"PASS"}
+    doc = json.loads((out / "signoff.json").read_text(encoding="utf-8"))
+    local = next(c for c in doc["criteria"] if c["id"] == "gradient-local")
+    assert local["classification"] in ("holds", "within noise")
+    assert local["gradient"]["sigma_source"] == "residuals"
+    html = (out / "signoff.html").read_text(encoding="utf-8")
+    assert 'class="banner PASS"' in html and "Every criterion holds." in html
+    assert 'id="gradient-gradient-local"' in html and "what would pass" in html
+
+
+@pytest.mark.slow
+def test_negative_slope_under_the_same_scatter_fails_and_says_why(rig_signoffs):
+    result, out = rig_signoffs["negative"]
+    assert result.exit_code == 1, result.output
+    verdicts = _verdicts(result.stdout)
+    for failed in ("gradient-mean", "gradient-local", "damping-ratio", "critical-margin"):
+        assert verdicts[failed] == "FAIL"
+    why = {line.split(":", 1)[0][5:]: line for line in result.stdout.splitlines()
+           if line.startswith("FAIL ")}
+    assert "self-excited below" in why["gradient-local"] and " N (eq. 20)" in why["gradient-local"]
+    assert "between " in why["gradient-local"] and "negative-lining__normal__clamp-100" in \
+        why["gradient-local"]
+    doc = json.loads((out / "signoff.json").read_text(encoding="utf-8"))
+    local = next(c for c in doc["criteria"] if c["id"] == "gradient-local")
+    assert local["classification"] == "negative beyond noise"
+    assert local["gradient"]["slope_bound_s_m"] < local["gradient"]["limit_s_m"]
+    html = (out / "signoff.html").read_text(encoding="utf-8")
+    assert 'class="banner FAIL"' in html and 'id="why-failing"' in html
+
+
+@pytest.mark.slow
+def test_an_interrupted_signoff_resumes_to_the_same_results(rig_signoffs, tmp_path):
+    import shutil
+
+    import pandas as pd
+
+    _, done = rig_signoffs["good"]
+    archive = tmp_path / "archive"
+    shutil.copytree(done, archive)
+    missing = "good-lining__normal__clamp-100"
+    for kind in ("result", "timeseries"):
+        (archive / "runs" / f"{missing}.{kind}.parquet").unlink()
+    for name in ("results.parquet", "timeseries.parquet", "signoff.json", "signoff.html"):
+        (archive / name).unlink()
+    result = signoff(RIG / "good-lining.csv", "--supplier", "Rig GmbH", "--resume", archive)
+    assert result.exit_code == 0, result.output
+    columns = [c for c in pd.read_parquet(done / "results.parquet").columns if c != "wall_time_s"]
+    pd.testing.assert_frame_equal(pd.read_parquet(archive / "results.parquet")[columns],
+                                  pd.read_parquet(done / "results.parquet")[columns])
+    other = signoff(RIG / "negative-lining.csv", "--resume", archive)
+    assert other.exit_code == 2 and "signoff_material" in other.stderr
+
+
+def test_resume_command_repeats_the_options_and_names_the_archive(tmp_path):
+    from clutch_judder.cli.signoff import resume_command
+
+    text = resume_command("my lining.csv", {"--id": "x", "--exact": True, "--jobs": None},
+                          tmp_path / "a b")
+    assert text == (f"clutch-judder signoff 'my lining.csv' --id x --exact --resume "
+                    f"'{tmp_path / 'a b'}'")

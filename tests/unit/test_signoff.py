@@ -308,3 +308,90 @@ def test_report_escapes_supplier_text_and_shows_verdict_and_policy(tmp_path):
     assert "ISO 2631-1" in html and "ab" * 32 in html
     assert html.count("data:image/png;base64,") >= 4
     assert "http://" not in html and "https://" not in html
+
+
+# --------------------------------------------------------------------------- gradients on the curve
+
+RIG = REPO / "tests" / "data" / "rig"
+
+
+def _one_run(material_id: str, critical_s_m: float = -0.0009) -> pd.DataFrame:
+    """A results table with one ok run of the material reaching 15 m/s (the columns the
+    gradient criteria read)."""
+    return pd.DataFrame([{"run_id": f"{material_id}__normal__base", "material": material_id,
+                          "status": "ok", "error": "", "driver": "normal", "variant": "base",
+                          "slip_speed_max_m_s": 15.0, "critical_dmu_dv_s_m": critical_s_m,
+                          "peak_clamp_load_n": 3300.0, "dmu_dv_min_s_m": math.nan,
+                          "dmu_dv_s_m": math.nan}])
+
+
+def _gradient_policy(criterion_id: str):
+    from dataclasses import replace
+    return replace(POLICY, criteria=tuple(c for c in POLICY.criteria if c.id == criterion_id))
+
+
+def test_one_noisy_pair_fails_the_raw_table_but_not_the_measured_curve():
+    """Issue 11: the rising lining's raw table has a PCHIP slope of about -0.1 s/m between
+    its noisy pair of points and fails gradient-local; judged on its smoothed curve with the
+    scatter's band, it is not failed."""
+    from clutch_judder.materials import import_csv
+    from clutch_judder.signoff.evaluate import evaluate_policy
+
+    policy = _gradient_policy("gradient-local")
+    verdicts = {}
+    for kind in ("exact", "measured"):
+        material = import_csv(RIG / "good-lining.csv", "good", "Good", kind=kind)
+        result = evaluate_policy(_one_run("good"), policy, "good",
+                                 curve=material.smoothed())[1]
+        verdicts[kind] = result
+    exact, measured = verdicts["exact"], verdicts["measured"]
+    assert not exact.passed and exact.classification == "negative beyond noise"
+    assert exact.gradient["worst_slope_s_m"] < -0.05
+    assert exact.gradient["worst_speed_m_s"] < 0.1       # the dip is where the noisy pair is
+    assert measured.passed and measured.classification in ("holds", "within noise")
+
+
+def test_a_falling_lining_fails_beyond_noise_and_the_sentence_gives_range_limit_and_load():
+    from clutch_judder.materials import import_csv
+    from clutch_judder.signoff.evaluate import evaluate_policy
+
+    material = import_csv(RIG / "negative-lining.csv", "neg", "Neg")
+    result = evaluate_policy(_one_run("neg"), _gradient_policy("gradient-local"), "neg",
+                             curve=material.smoothed())[1]
+    g = result.gradient
+    assert not result.passed and result.runs_showing == ("neg__normal__base",)
+    assert g["slope_bound_s_m"] < g["limit_s_m"] == pytest.approx(-0.0009)
+    lo, hi = g["interval_m_s"]
+    assert lo <= g["worst_speed_m_s"] <= hi and g["mu_rise_needed"] > 0
+    assert f"between {lo:.2g} and {hi:.2g} m/s" in result.why
+    assert "self-excited below -0.0009 s/m at 3,300 N" in result.why
+
+
+def test_the_mean_gradient_within_noise_passes_and_reports_its_margin():
+    """A flat measured lining: its mean slope is within the noise of 0 either way; if it
+    is below 0 it is 'within noise' (passes, margin stated), never failed beyond noise."""
+    from clutch_judder.physics.smoothing import smooth_curve
+    from clutch_judder.signoff.evaluate import evaluate_policy
+
+    import numpy as np
+
+    rng = np.random.default_rng(5)
+    speeds = [0.0, 0.5, 1, 2, 3, 4, 5, 6, 8, 10, 12, 14, 16, 18, 20]
+    mu = 0.4 + rng.normal(0.0, 0.002, len(speeds))
+    curve = smooth_curve(speeds, mu)
+    result = evaluate_policy(_one_run("flat"), _gradient_policy("gradient-mean"), "flat",
+                             curve=curve)[1]
+    assert result.classification in ("holds", "within noise")
+    assert result.passed
+    if result.classification == "within noise":
+        assert "within the measurement noise" in result.why
+        assert f"{-result.gradient['margin_s_m']:.4f} s/m below" in result.why
+
+
+def test_curve_gradient_must_name_its_column(tmp_path):
+    doc = tomllib.loads(default_policy_path().read_text(encoding="utf-8"))
+    doc["criteria"][0]["curve_gradient"] = "local"         # gradient-mean reads dmu_dv_s_m
+    with pytest.raises(InputError) as info:
+        load_policy(_write(tmp_path, doc))
+    assert info.value.field == "criteria[0].curve_gradient"
+    assert "dmu_dv_min_s_m" in info.value.reason
