@@ -19,6 +19,7 @@ with pyarrow only; nothing is pickled.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -104,9 +105,18 @@ def git_revision(source_dir: str | Path | None = None) -> str | None:
     where = Path(source_dir) if source_dir is not None else Path(clutch_judder.__file__).parent
     head = _git(where, "rev-parse", "HEAD")
     if not head:
-        return None
+        return installed_revision()
     status = _git(where, "status", "--porcelain")
     return head.strip() + ("-dirty" if status and status.strip() else "")
+
+
+def installed_revision() -> str | None:
+    """Outside a checkout: the revision the wheel was built from (setup.py writes it), else
+    the installed version, stated as such."""
+    built = Path(clutch_judder.__file__).parent / "_revision.txt"
+    with contextlib.suppress(OSError, UnicodeDecodeError):
+        return built.read_text(encoding="utf-8").strip() or None
+    return f"unknown (installed version {clutch_judder.__version__}, not from a checkout)"
 
 
 def provenance(*, campaign: str, campaign_toml: str = "", campaign_sha256: str | None = None,

@@ -23,7 +23,7 @@ from clutch_judder.engagement import Engagement
 from clutch_judder.physics.driveline import build_driveline
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.linear import assess_judder
-from clutch_judder.scoring import score_signals, takeup_window, verdict
+from clutch_judder.scoring import band_peak_amplitude, score_signals, takeup_window, verdict
 from clutch_judder.settings import ScoringSettings, Thresholds
 
 # Column kinds: who fills the column of a result record.
@@ -74,6 +74,9 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     Column("amplitude_m_s2", SCORE, "float64", "m/s^2", "judder amplitude of the vehicle "
            "acceleration: mean of the oscillation envelope over the slip window, at the "
            "dominant frequency"),
+    Column("peak_amplitude_m_s2", SCORE, "float64", "m/s^2", "judder amplitude of the "
+           "vehicle acceleration as a driver feels it: half peak-to-peak of the signal "
+           "band-passed to the judder band (zero-phase Butterworth) over the take-up"),
     Column("amplitude_end_m_s2", SCORE, "float64", "m/s^2",
            "oscillation envelope at the end of the slip window"),
     Column("gearbox_frequency_hz", SCORE, "float64", "Hz",
@@ -181,6 +184,8 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve,
     return {
         "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
         **{name: signals[name] for name in _SIGNAL_SCORES},
+        "peak_amplitude_m_s2": band_peak_amplitude(
+            t, ts["vehicle_accel_m_s2"].to_numpy(), (start_s, end_s, locked), scoring.band_hz),
         "takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
         "peak_clamp_load_n": peak_clamp,
         "min_clamp_load_n": float(clamp.min()) if clamp.size else math.nan,

@@ -510,3 +510,38 @@ def verdict(amplitude_m_s2: float, damping_ratio: float, thresholds: Thresholds)
     ok = (amplitude_m_s2 <= thresholds.max_amplitude_m_s2
           and damping_ratio >= thresholds.min_damping_ratio)
     return "pass" if ok else "fail"
+
+
+# --------------------------------------------------------------------------- band-passed peak
+
+BAND_PASS_ORDER = 4   # Butterworth order of each band edge (24 dB/octave outside the band)
+
+
+def band_peak_amplitude(time_s, signal, window, band_hz=(5.0, 20.0),
+                        order: int = BAND_PASS_ORDER) -> float:
+    """Half peak-to-peak of ``signal`` band-passed to ``band_hz`` over the take-up window.
+
+    The amplitude "a driver feels" in the judder band, the second way of measuring it beside
+    the fit's envelope mean: the whole record is filtered forward and backward (zero phase,
+    so the peaks are not shifted in time) with a Butterworth band-pass of ``order`` per edge,
+    and ``(max - min) / 2`` is taken over ``window`` = (start_s, end_s, locked) from
+    ``takeup_window``. Filtering the whole record keeps the filter's start-up transient away
+    from the take-up. Units are those of ``signal`` (m/s^2 for the vehicle acceleration);
+    NaN when the window is empty or the sampling cannot resolve the band.
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    start_s, end_s = window[0], window[1]
+    t = np.asarray(time_s, dtype=float)
+    x = np.asarray(signal, dtype=float)
+    if not (np.isfinite(start_s) and np.isfinite(end_s)) or t.size < 16:
+        return math.nan
+    rate_hz = 1.0 / float(np.median(np.diff(t)))
+    if not band_hz[1] < 0.5 * rate_hz:
+        return math.nan
+    sos = butter(order, band_hz, btype="bandpass", fs=rate_hz, output="sos")
+    inside = (t >= start_s) & (t <= end_s)
+    if inside.sum() < 2 or x.size <= 3 * (2 * sos.shape[0] + 1):
+        return math.nan
+    filtered = sosfiltfilt(sos, x)[inside]
+    return float(0.5 * (filtered.max() - filtered.min()))

@@ -264,3 +264,36 @@ def test_verdict(amplitude, damping, expected):
                                                   (4.0, 8)])
 def test_trend_degree_grows_with_the_window(duration_s, degree):
     assert auto_trend_degree(duration_s, 5.0) == degree
+
+
+# --------------------------------------------------------------------------- band-passed peak
+
+def test_band_peak_amplitude_recovers_a_sine_on_a_ramp_beside_an_out_of_band_shuffle():
+    """Synthetic truth: a 7 Hz sine of 0.05 m/s^2 on a ramp, with a 1.4 Hz shuffle of
+    3 m/s^2 (60x larger, below the band): the band-passed half peak-to-peak over the window
+    is the sine's amplitude within 3 %."""
+    from clutch_judder.scoring import band_peak_amplitude
+
+    t = np.arange(0.0, 6.0, 1e-3)
+    accel = 0.3 * t + 0.05 * np.sin(2 * np.pi * 7.0 * t) + 3.0 * np.sin(2 * np.pi * 1.4 * t)
+    peak = band_peak_amplitude(t, accel, (2.0, 4.0, True), (5.0, 20.0))
+    assert peak == pytest.approx(0.05, rel=0.03)
+
+
+def test_band_peak_amplitude_of_a_growing_oscillation_is_its_largest_half_swing():
+    from clutch_judder.scoring import band_peak_amplitude
+
+    t = np.arange(0.0, 6.0, 1e-3)
+    envelope = 0.02 * np.exp(0.8 * (t - 2.0))
+    accel = envelope * np.sin(2 * np.pi * 8.0 * t)
+    peak = band_peak_amplitude(t, accel, (2.0, 4.0, True), (5.0, 20.0))
+    assert peak == pytest.approx(0.02 * np.exp(1.6), rel=0.05)   # the envelope at the end
+
+
+def test_band_peak_amplitude_is_nan_without_a_window_or_a_resolvable_band():
+    from clutch_judder.scoring import band_peak_amplitude
+
+    t = np.arange(0.0, 2.0, 1e-3)
+    assert math.isnan(band_peak_amplitude(t, np.sin(t), (math.nan, math.nan, False)))
+    coarse = np.arange(0.0, 2.0, 0.04)                       # 25 Hz: Nyquist below 20 Hz
+    assert math.isnan(band_peak_amplitude(coarse, np.sin(coarse), (0.5, 1.5, True)))

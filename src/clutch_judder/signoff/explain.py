@@ -98,8 +98,10 @@ def column_sentence(crit: Criterion, results: pd.DataFrame, run_id: str,
                 f"{crit.reference} with the same driver and clamp load (limit "
                 f"{crit.threshold:g} x).")
     if "amplitude" in crit.column:
+        peak = row.get("peak_amplitude_m_s2", math.nan)
         return (f"the vehicle judders at {value:.3g} m/s^2 ({crit.column}) at "
-                f"{_f(row, 'dominant_frequency_hz'):.2f} Hz (limit {crit.threshold:g} m/s^2).")
+                f"{_f(row, 'dominant_frequency_hz'):.2f} Hz (limit {crit.threshold:g} m/s^2; "
+                f"band-passed peak {float(peak):.3g} m/s^2).")
     return f"{crit.measure_text()} = {value:.4g} {crit.unit} (limit {crit.threshold_text()})."
 
 
