@@ -324,7 +324,19 @@ def test_provenance_helper_fields(tmp_path):
     assert list(prov["material_sha256"]) == ["a", "b"]
     assert prov["created_utc"].endswith("Z")
     no_git = provenance(campaign="c", source_dir=tmp_path)
-    assert no_git["git_revision"] is None
+    # outside a checkout (issue 11: empty after the README's own install): stated, not empty
+    assert no_git["git_revision"] == "unknown (installed version 0.1.0, not from a checkout)"
+
+
+def test_an_installed_wheel_reports_the_revision_it_was_built_from(tmp_path, monkeypatch):
+    import clutch_judder
+    from clutch_judder.archive import git_revision
+
+    package = tmp_path / "site-packages" / "clutch_judder"
+    package.mkdir(parents=True)
+    (package / "_revision.txt").write_text("0123abcd-dirty\n", encoding="utf-8")
+    monkeypatch.setattr(clutch_judder, "__file__", str(package / "__init__.py"))
+    assert git_revision() == "0123abcd-dirty"
 
 
 _KILLED_WRITER = """
