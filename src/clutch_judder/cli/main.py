@@ -14,6 +14,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_show_locals=False,
     add_completion=False,
+    rich_markup_mode=None,  # markup would eat the units in help text: "[s]", "[m/s]"
 )
 app.command(name="run")(run.run)
 app.command(name="report")(report.report)

@@ -121,16 +121,20 @@ def _worst_figures(archive, results: pd.DataFrame, run_id: str | None,
     if ts.empty:
         return []
     takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
-    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts, takeup_s, lockup_s),
-                                                band_hz, lockup_s)
+    freq_hz, amp, _ = takeup_spectrum(takeup_rows(ts, takeup_s, lockup_s), band_hz, lockup_s)
+    dominant_hz = float(row["dominant_frequency_hz"])   # one frequency per run: the archive's
     return [
         _figure(figures.time_history(ts, takeup_s, lockup_s, run_id),
                 f"Time histories of run {run_id}", "Time histories of the worst run; shaded: "
-                "take-up, dashed: lock-up."),
+                "take-up, dashed: lock-up. Only the take-up is scored: after lock-up the "
+                "vehicle acceleration is dominated by the driveline shuffle (about 1.4 Hz, "
+                f"below the {band_hz[0]:g}-{band_hz[1]:g} Hz judder band), which is not "
+                "scored."),
         _figure(figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id),
                 f"Take-up spectrum of run {run_id}",
                 f"Take-up spectrum of the vehicle acceleration; shaded: band "
-                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
+                f"{band_hz[0]:g}-{band_hz[1]:g} Hz; marked: the run's dominant frequency "
+                f"{dominant_hz:.2f} Hz (the fit's, as in the table and the archive)."),
     ]
 
 
