@@ -35,9 +35,9 @@ STAGES: tuple[tuple[str, ...], ...] = (
 )
 
 MAX_FUNCTION_LINES = 60
-# Functions of the model and solver that the fast-solver work (issue 10) splits up.
-KNOWN_LONG = {"clutch_judder.physics.driveline.evaluate",
-              "clutch_judder.solve.reference.integrate"}
+# No exceptions left: driveline.evaluate (61 lines) and reference.integrate (86) were split
+# by the solver interface of issue 8.
+KNOWN_LONG: set[str] = set()
 
 
 def _module_name(path: Path) -> str:
