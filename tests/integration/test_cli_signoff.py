@@ -151,13 +151,16 @@ def test_an_interrupted_signoff_resumes_to_the_same_results(rig_signoffs, tmp_pa
 
     import pandas as pd
 
+    from clutch_judder.archive import run_file, timeseries_file
+
     _, done = rig_signoffs["good"]
     archive = tmp_path / "archive"
     shutil.copytree(done, archive)
     missing = "good-lining__normal__clamp-100"
-    for kind in ("result", "timeseries"):
-        (archive / "runs" / f"{missing}.{kind}.parquet").unlink()
-    for name in ("results.parquet", "timeseries.parquet", "signoff.json", "signoff.html"):
+    # the run never finished: neither its commit marker nor its histories are there
+    run_file(archive, missing, "result").unlink()
+    timeseries_file(archive, missing).unlink()
+    for name in ("results.parquet", "signoff.json", "signoff.html"):
         (archive / name).unlink()
     result = signoff(RIG / "good-lining.csv", "--supplier", "Rig GmbH", "--resume", archive)
     assert result.exit_code == 0, result.output

@@ -77,22 +77,33 @@ def figure_entry(png: str, alt: str, caption: str) -> dict:
 
 
 def run_figures(row: dict, ts_one_run: pd.DataFrame, band_hz) -> list[dict]:
-    """The time-history and spectrum figures of one run (empty if it has no histories)."""
+    """The time-history and spectrum figures of one run (empty if it has no histories).
+
+    The spectrum marks the run's dominant frequency as scored (the fit's, the one in the
+    table and the archive), so every view of a run shows one frequency; the caption says
+    that the post-lock-up shuffle, below the band, is not scored.
+    """
     if ts_one_run.empty:
         return []
     run_id = text_of(row["run_id"])
     takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
     label = f"{run_id} ({text_of(row['material_name'])})"
     history = figures.time_history(ts_one_run, takeup_s, lockup_s, run_id)
-    freq_hz, amp, dominant_hz = takeup_spectrum(takeup_rows(ts_one_run, takeup_s, lockup_s),
-                                                band_hz, lockup_s)
+    freq_hz, amp, _ = takeup_spectrum(takeup_rows(ts_one_run, takeup_s, lockup_s),
+                                      band_hz, lockup_s)
+    dominant_hz = float(row["dominant_frequency_hz"])
     spec = figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id)
+    band = f"{band_hz[0]:g}-{band_hz[1]:g} Hz"
     return [
         figure_entry(history, f"Time histories of run {label}: flywheel and disc speed, clamp load, "
-                "vehicle acceleration", "Time histories; shaded: take-up, dashed: lock-up."),
+                "vehicle acceleration", "Time histories; shaded: take-up, dashed: lock-up. Only "
+                "the take-up is scored: after lock-up the vehicle acceleration is dominated by "
+                f"the driveline shuffle (about 1.4 Hz, below the {band} judder band), which is "
+                "not scored."),
         figure_entry(spec, f"Spectrum of the vehicle acceleration of run {label} during take-up",
-                f"Take-up spectrum of the vehicle acceleration; shaded: band "
-                f"{band_hz[0]:g}-{band_hz[1]:g} Hz."),
+                f"Take-up spectrum of the vehicle acceleration; shaded: band {band}; marked: "
+                f"the run's dominant frequency {dominant_hz:.2f} Hz (the fit's, as in the "
+                "table and the archive)."),
     ]
 
 

@@ -19,6 +19,7 @@ import matplotlib.style
 
 from clutch_judder.archive import read_archive, scoring_band_hz
 from clutch_judder.report import figures
+from clutch_judder.report.details import run_figures
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.report.render import (environment, format_number, provenance_rows,
                                          takeup_rows, takeup_spectrum)
@@ -116,26 +117,9 @@ def _worst_figures(archive, results: pd.DataFrame, run_id: str | None,
                    band_hz: tuple[float, float]) -> list[dict]:
     if run_id is None:
         return []
-    row = results.set_index("run_id").loc[run_id]
-    ts = archive.timeseries(run_id).sort_values("time_s")
-    if ts.empty:
-        return []
-    takeup_s, lockup_s = float(row["takeup_start_s"]), float(row["lockup_time_s"])
-    freq_hz, amp, _ = takeup_spectrum(takeup_rows(ts, takeup_s, lockup_s), band_hz, lockup_s)
-    dominant_hz = float(row["dominant_frequency_hz"])   # one frequency per run: the archive's
-    return [
-        _figure(figures.time_history(ts, takeup_s, lockup_s, run_id),
-                f"Time histories of run {run_id}", "Time histories of the worst run; shaded: "
-                "take-up, dashed: lock-up. Only the take-up is scored: after lock-up the "
-                "vehicle acceleration is dominated by the driveline shuffle (about 1.4 Hz, "
-                f"below the {band_hz[0]:g}-{band_hz[1]:g} Hz judder band), which is not "
-                "scored."),
-        _figure(figures.spectrum(freq_hz, amp, band_hz, dominant_hz, run_id),
-                f"Take-up spectrum of run {run_id}",
-                f"Take-up spectrum of the vehicle acceleration; shaded: band "
-                f"{band_hz[0]:g}-{band_hz[1]:g} Hz; marked: the run's dominant frequency "
-                f"{dominant_hz:.2f} Hz (the fit's, as in the table and the archive)."),
-    ]
+    row = results.set_index("run_id").loc[run_id].to_dict()
+    row["run_id"] = run_id
+    return run_figures(row, archive.timeseries(run_id).sort_values("time_s"), band_hz)
 
 
 def _overview_figures(outcome, archive, results: pd.DataFrame) -> dict:
