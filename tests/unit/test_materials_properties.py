@@ -11,9 +11,9 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.errors import InputError
 from clutch_judder.materials import (CURVE_REQUIRED, ID_PATTERN, MU_MAX, MU_MIN, TOP_OPTIONAL,
                                      TOP_REQUIRED, Material, load_material, material_to_toml)
+from tests.loaders import loads_or_one_line_error
 
 STEM = "good"
 PROPERTY_SETTINGS = settings(max_examples=300, deadline=None,
@@ -43,13 +43,7 @@ def assert_valid(material: Material) -> None:
 
 
 def load_or_input_error(path: Path) -> None:
-    try:
-        material = load_material(path)
-    except InputError as exc:
-        text = str(exc)
-        assert "\n" not in text and text.startswith(str(path))
-        return
-    assert_valid(material)
+    loads_or_one_line_error(load_material, path, assert_valid)
 
 
 @PROPERTY_SETTINGS

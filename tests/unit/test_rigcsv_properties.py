@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.errors import InputError
 from clutch_judder.rigcsv import MU_MAX, MU_MIN, RigCurve, read_rig_csv
+from tests.loaders import loads_or_one_line_error
 
 PROPERTY_SETTINGS = settings(max_examples=300, deadline=None,
                              suppress_health_check=[HealthCheck.too_slow,
@@ -36,13 +36,7 @@ def assert_valid(curve: RigCurve) -> None:
 
 
 def read_or_input_error(path: Path) -> None:
-    try:
-        curve = read_rig_csv(path)
-    except InputError as exc:
-        text = str(exc)
-        assert "\n" not in text and text.startswith(str(path))
-        return
-    assert_valid(curve)
+    loads_or_one_line_error(read_rig_csv, path, assert_valid)
 
 
 CELL = st.one_of(st.text(alphabet="0123456789.,;-+eE# \tnaif", max_size=8),
