@@ -60,6 +60,7 @@ Definitions of the reported quantities
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -672,7 +673,7 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     """(the whole record band-passed, zero phase; the mask of ``window``'s samples), or None
     when the window is empty or the sampling cannot resolve the band
     (``band_peak_amplitude``)."""
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfiltfilt
 
     start_s, end_s = window[0], window[1]
     t = np.asarray(time_s, dtype=float)
@@ -682,11 +683,25 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     rate_hz = 1.0 / float(np.median(np.diff(t)))
     if not band_hz[1] < 0.5 * rate_hz:
         return None
-    sos = butter(order, band_hz, btype="bandpass", fs=rate_hz, output="sos")
+    sos = _band_pass_sos(order, float(band_hz[0]), float(band_hz[1]), rate_hz)
     inside = (t >= start_s) & (t <= end_s)
     if inside.sum() < 2 or x.size <= 3 * (2 * sos.shape[0] + 1):
         return None
     return sosfiltfilt(sos, x), inside
+
+
+def _band_pass_sos(order: int, low_hz: float, high_hz: float, rate_hz: float) -> np.ndarray:
+    """The Butterworth band-pass of ``band_passed`` as second-order sections (a copy of the
+    design cached per (order, band [Hz], sample rate [Hz]): a campaign's runs share one output
+    rate, and the design, ~2 ms, cost more than the filtering)."""
+    return _band_pass_design(order, low_hz, high_hz, rate_hz).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _band_pass_design(order: int, low_hz: float, high_hz: float, rate_hz: float) -> np.ndarray:
+    from scipy.signal import butter
+
+    return butter(order, (low_hz, high_hz), btype="bandpass", fs=rate_hz, output="sos")
 
 
 # --------------------------------------------------------------------------- judder kind
