@@ -66,6 +66,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clutch_judder import oscillation_kernel
 from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
 
@@ -318,12 +319,22 @@ def _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy=None) -> float:
 
 
 def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
-    """Bounded Nelder-Mead on (f, sigma), both scaled by the window duration."""
-    scale = float(y_perp @ y_perp)
+    """Bounded Nelder-Mead on (f, sigma), both scaled by the window duration.
 
-    def objective(x):
+    The search's comparisons are those of the numpy objective ``_projected_rss`` (scipy's
+    path bit for bit); most are decided by the compiled objective ``oscillation_kernel``
+    (``_GuardedObjective``)."""
+    scale = float(y_perp @ y_perp)
+    q = np.ascontiguousarray(q)
+    q_y = q.T @ y_perp
+
+    def exact(x):
         return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s,
                               scale) / scale
+
+    def fast(x):
+        return oscillation_kernel.projected_rss(u, q, y_perp, q_y, x[0] / duration_s,
+                                                x[1] / duration_s, scale) / scale
 
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
@@ -336,12 +347,62 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         simplex[1, 0] -= step_f
     if simplex[2, 1] == simplex[0, 1]:
         simplex[2, 1] -= step_s
-    best = _nelder_mead(objective, simplex, np.array(lower), np.array(upper),
-                        xatol=1e-5, fatol=1e-11, maxiter=400)
+    best = _nelder_mead(_GuardedObjective(fast, exact, GUARD_MARGIN), simplex,
+                        np.array(lower), np.array(upper), xatol=1e-5, fatol=1e-11, maxiter=400)
     return float(best[0] / duration_s), float(best[1] / duration_s)
 
 
-def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
+# Margin [objective units: RSS / y_perp.y_perp, at most 1] beyond which a difference of two
+# compiled objective values decides a comparison of the refine. The compiled and the numpy
+# objective differ by at most 1.4e-14 (measured over 5,634 evaluations of 40 big-campaign
+# runs; tests/unit/test_oscillation_kernel.py bounds it at 1e-13 on its windows), so a
+# difference of fast values beyond 1e-12 has the sign the numpy values' has: 35x the worst
+# measured sum of both errors. Closer comparisons go to the numpy objective.
+GUARD_MARGIN = 1e-12
+
+
+class _GuardedObjective:
+    """An objective whose values come from ``fast`` and whose comparisons are decided as
+    ``exact``'s values would decide them: by the fast values when they differ by more than
+    ``margin`` (more than both objectives' disagreement), else by ``exact`` (each point's
+    exact value computed once). Points are the search's coordinate lists."""
+
+    def __init__(self, fast, exact, margin: float):
+        self.fast, self._exact_of, self.margin = fast, exact, margin
+        self._exact: dict[tuple, float] = {}
+
+    def __call__(self, x) -> float:
+        return self.fast(x)
+
+    def exact(self, x) -> float:
+        """The exact objective at ``x`` (cached)."""
+        key = tuple(x)
+        if key not in self._exact:
+            self._exact[key] = self._exact_of(x)
+        return self._exact[key]
+
+    def less(self, x, fx: float, y, fy: float, or_equal: bool = False) -> bool:
+        """``f(x) < f(y)`` (``<=`` with ``or_equal``) of the exact objective; fx, fy fast."""
+        if not abs(fx - fy) > self.margin:
+            fx, fy = self.exact(x), self.exact(y)
+        return fx <= fy if or_equal else fx < fy
+
+    def within(self, x, fx: float, y, fy: float, tol: float) -> bool:
+        """``abs(f(x) - f(y)) <= tol`` of the exact objective; fx, fy fast."""
+        if abs(abs(fx - fy) - tol) > self.margin:
+            return abs(fx - fy) <= tol
+        return abs(self.exact(x) - self.exact(y)) <= tol
+
+    def order(self, points: list, values: list) -> list[int]:
+        """``np.argsort`` of the exact values (its tie order included)."""
+        close = any(not abs(a - b) > self.margin
+                    for i, a in enumerate(values) for b in values[i + 1:])
+        if close:
+            values = [self.exact(x) for x in points]
+        return np.argsort(values).tolist()
+
+
+def _nelder_mead(objective: _GuardedObjective, simplex, lower, upper, xatol, fatol, maxiter):
     """scipy's bounded Nelder-Mead (``minimize(method="Nelder-Mead", bounds=...,
     initial_simplex=...)``, non-adaptive, scipy 1.17) transcribed without its per-call
     wrappers: the same operations in the same order, so the same path and the same optimum
@@ -349,27 +410,29 @@ def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
 
     The vertices are lists of Python floats: each of scipy's array operations on them is
     the same IEEE operation per coordinate, without numpy's per-call cost on 2-element
-    arrays (~1 ms per fit); the ordering stays ``np.argsort`` (its tie order included)."""
+    arrays (~1 ms per fit); the ordering stays ``np.argsort`` (its tie order included).
+    Every comparison of objective values goes through ``objective`` (``_GuardedObjective``)."""
     sim = np.asarray(simplex, dtype=float).copy()
     sim = np.minimum(np.maximum(np.where(sim > upper, 2 * upper - sim, sim), lower), upper)
     bounds = list(zip(np.asarray(lower, dtype=float).tolist(),
                       np.asarray(upper, dtype=float).tolist()))
     vertices = sim.tolist()
     values = [objective(x) for x in vertices]
-    vertices, values = _sorted_simplex(vertices, values)
+    vertices, values = _sorted_simplex(objective, vertices, values)
     for _ in range(1, maxiter):
         best, best_value = vertices[0], values[0]
         if (max(abs(x[j] - best[j]) for x in vertices[1:] for j in range(len(best))) <= xatol
-                and max(abs(best_value - v) for v in values[1:]) <= fatol):
+                and all(objective.within(best, best_value, x, v, fatol)
+                        for x, v in zip(vertices[1:], values[1:]))):
             break
         _nelder_mead_step(objective, bounds, vertices, values)
-        vertices, values = _sorted_simplex(vertices, values)
+        vertices, values = _sorted_simplex(objective, vertices, values)
     return np.array(vertices[0])
 
 
-def _sorted_simplex(vertices: list, values: list) -> tuple[list, list]:
-    """The simplex in ``np.argsort`` order of its values (as scipy sorts it)."""
-    order = np.argsort(values).tolist()
+def _sorted_simplex(objective, vertices: list, values: list) -> tuple[list, list]:
+    """The simplex in ``np.argsort`` order of its exact values (as scipy sorts it)."""
+    order = objective.order(vertices, values)
     return [vertices[i] for i in order], [values[i] for i in order]
 
 
@@ -381,30 +444,30 @@ def _clip(x: list, bounds: list) -> list:
 def _nelder_mead_step(objective, bounds, sim, fsim):
     """One reflect / expand / contract / shrink step (rho 1, chi 2, psi 0.5, sigma 0.5) of
     scipy's Nelder-Mead on the sorted simplex ``sim`` (in place, with its values ``fsim``);
-    each expression is scipy's, coordinate by coordinate."""
-    n = len(sim[0])
+    each expression is scipy's, coordinate by coordinate, each comparison ``objective.less``."""
+    n, less = len(sim[0]), objective.less
     xbar = [_column_sum(sim[:-1], j) / n for j in range(n)]
     worst = sim[-1]
     xr = _clip([(1 + 1) * xb - 1 * w for xb, w in zip(xbar, worst)], bounds)
     fxr = objective(xr)
-    if fxr < fsim[0]:
+    if less(xr, fxr, sim[0], fsim[0]):
         xe = _clip([(1 + 1 * 2) * xb - 1 * 2 * w for xb, w in zip(xbar, worst)], bounds)
         fxe = objective(xe)
-        sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
+        sim[-1], fsim[-1] = (xe, fxe) if less(xe, fxe, xr, fxr) else (xr, fxr)
         return
-    if fxr < fsim[-2]:
+    if less(xr, fxr, sim[-2], fsim[-2]):
         sim[-1], fsim[-1] = xr, fxr
         return
-    if fxr < fsim[-1]:
+    if less(xr, fxr, sim[-1], fsim[-1]):
         xc = _clip([(1 + 0.5 * 1) * xb - 0.5 * 1 * w for xb, w in zip(xbar, worst)], bounds)
         fxc = objective(xc)
-        if fxc <= fxr:
+        if less(xc, fxc, xr, fxr, or_equal=True):
             sim[-1], fsim[-1] = xc, fxc
             return
     else:
         xcc = _clip([(1 - 0.5) * xb + 0.5 * w for xb, w in zip(xbar, worst)], bounds)
         fxcc = objective(xcc)
-        if fxcc < fsim[-1]:
+        if less(xcc, fxcc, sim[-1], fsim[-1]):
             sim[-1], fsim[-1] = xcc, fxcc
             return
     for j in range(1, len(sim)):

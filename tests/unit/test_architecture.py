@@ -24,7 +24,7 @@ STAGES: tuple[tuple[str, ...], ...] = (
     ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials",
      "clutch_judder.rigcsv", "clutch_judder.robustness"),
     ("clutch_judder.campaigns",),
-    ("clutch_judder.engagement", "clutch_judder.scoring"),
+    ("clutch_judder.engagement", "clutch_judder.scoring", "clutch_judder.oscillation_kernel"),
     ("clutch_judder.scores",),
     ("clutch_judder.archive", "clutch_judder.executor", "clutch_judder.locking"),
     ("clutch_judder.pipeline",),
