@@ -327,6 +327,8 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
     scale = float(y_perp @ y_perp)
     q = np.ascontiguousarray(q)
     q_y = q.T @ y_perp
+    sample_step_s = oscillation_kernel.recurrence_step_s(
+        u, 2.0 * np.pi * band_hz[1] + sigma_max_1_s)
 
     def exact(x):
         return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s,
@@ -334,7 +336,7 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
 
     def fast(x):
         return oscillation_kernel.projected_rss(u, q, y_perp, q_y, x[0] / duration_s,
-                                                x[1] / duration_s, scale) / scale
+                                                x[1] / duration_s, scale, sample_step_s) / scale
 
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]

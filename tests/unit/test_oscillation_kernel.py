@@ -47,14 +47,34 @@ def test_kernel_equals_the_numpy_objective_far_inside_the_guard_margin(n_samples
     u, q, y_perp, _ = _window(n_samples, uniform, hinge, seed)
     yy = float(y_perp @ y_perp)
     q_y = q.T @ y_perp
-    worst = 0.0
+    step_s = oscillation_kernel.recurrence_step_s(u, 2.0 * np.pi * 20.0 + 8.0)
+    assert (step_s > 0.0) == uniform          # the recurrence on uniform samples only
+    worst = {step_s: 0.0, 0.0: 0.0}
     for f_hz in np.linspace(5.0, 20.0, 31):
         for sigma_1_s in np.linspace(-8.0, 8.0, 9):
             exact = _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy)
-            fast = oscillation_kernel.projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy)
-            worst = max(worst, abs(fast - exact) / yy)
-    assert worst < 0.1 * GUARD_MARGIN          # the margin covers 10x the sum of both errors
-    assert worst > 0.0 or n_samples < 400      # (a test that cannot fail would say nothing)
+            for step in worst:
+                fast = oscillation_kernel.projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy,
+                                                        step)
+                worst[step] = max(worst[step], abs(fast - exact) / yy)
+    assert max(worst.values()) < 0.1 * GUARD_MARGIN   # 10x margin over both errors' sum
+    assert min(worst.values()) > 0.0          # another summation order: not the same bits
+
+
+def test_recurrence_follows_a_grid_with_rounding_offsets():
+    # Samples a last-bits jitter off the uniform grid (as times like 2.0 + i * 1e-3 are):
+    # the recurrence's first-order correction keeps the objective on the direct evaluation.
+    rng = np.random.default_rng(7)
+    u, q, y_perp, _ = _window(1500, True, False, 7)
+    u = u + rng.uniform(-1.0, 1.0, u.size) * 4e-15
+    yy, q_y = float(y_perp @ y_perp), q.T @ y_perp
+    step_s = oscillation_kernel.recurrence_step_s(u, 2.0 * np.pi * 20.0 + 8.0)
+    assert step_s > 0.0
+    for f_hz, sigma_1_s in [(5.0, -8.0), (12.3, 0.0), (20.0, 8.0)]:
+        direct = oscillation_kernel.projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy, 0.0)
+        rotated = oscillation_kernel.projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy,
+                                                   step_s)
+        assert abs(rotated - direct) < 0.1 * GUARD_MARGIN * yy
 
 
 def _scipy_refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
