@@ -106,3 +106,24 @@ def _reduced_rss(sums, q_c, q_s, q_y, yy):
     if not det > 0.0:
         return yy
     return yy - (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
+
+
+@njit(cache=True, error_model="numpy")
+def trig_table(freqs_hz, u, step_s):
+    """(cos, sin) of ``2 pi f u``, one row per frequency [Hz], one column per sample time u
+    [s] (``scoring._trig``'s table), each row by the block recurrence of ``projected_rss``
+    (``step_s`` > 0 from ``recurrence_step_s``): within ~1e-15 of libm's values, not the same
+    bits, which is why ``scoring._best_node`` checks the lead of the grid's best node."""
+    n_f, n = freqs_hz.size, u.size
+    cos_t, sin_t = np.empty((n_f, n)), np.empty((n_f, n))
+    for m in range(n_f):
+        omega = 2.0 * np.pi * freqs_hz[m]
+        rot_c, rot_s = math.cos(omega * step_s), math.sin(omega * step_s)
+        for i0 in range(0, n, BLOCK):
+            co, si = math.cos(omega * u[i0]), math.sin(omega * u[i0])
+            for i in range(i0, min(i0 + BLOCK, n)):
+                turn = omega * ((u[i] - u[i0]) - (i - i0) * step_s)   # grid offset [rad]
+                cos_t[m, i] = co - turn * si
+                sin_t[m, i] = si + turn * co
+                co, si = co * rot_c - si * rot_s, si * rot_c + co * rot_s
+    return cos_t, sin_t

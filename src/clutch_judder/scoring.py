@@ -219,7 +219,7 @@ def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_lo
 
 
 def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray,
-          sigmas_1_s: np.ndarray) -> np.ndarray:
+          sigmas_1_s: np.ndarray, exact_trig: bool = True) -> np.ndarray:
     """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
 
     ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
@@ -227,13 +227,14 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     window symmetric about its middle (uniform sampling) each sum over the samples is folded
     onto one half, cos being even and sin odd in u: half the products and the trig. Everything
     but the products with ``y_perp`` depends on the window alone and is kept for the next call
-    on the same window (the second signal of a take-up).
+    on the same window (the second signal of a take-up). ``exact_trig`` False takes the trig
+    table from ``oscillation_kernel.trig_table`` (values within ~1e-15, other last bits).
     """
     key = (u, q, freqs_hz, sigmas_1_s)
-    cached = _SCAN_CACHE.get("window")
+    cached = _SCAN_CACHE.get(exact_trig)
     if cached is None or not all(np.array_equal(a, b) for a, b in zip(cached[0], key)):
-        cached = (tuple(np.array(a) for a in key), _scan_window(*key))
-        _SCAN_CACHE["window"] = cached
+        cached = (tuple(np.array(a) for a in key), _scan_window(*key, exact_trig))
+        _SCAN_CACHE[exact_trig] = cached
     g11, g12, g22, env, cos_t, sin_t, fold = cached[1]
     ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
     b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
@@ -243,15 +244,39 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     return np.where(det > 0.0, reduction, -np.inf)
 
 
-# The last window's signal-independent part of ``_scan`` (one entry: a take-up's two signals).
+# The last window's signal-independent part of ``_scan`` (per ``exact_trig``: a take-up's
+# two signals share it).
 _SCAN_CACHE: dict = {}
 
+# Lead [relative to the best node's reduction] by which the best node of the scan with the
+# recurrence trig must beat every other node for its index to be taken as the exact scan's:
+# the two scans' values differ by at most 1.0e-14 of the best (measured over the 80 fits of
+# 40 big-campaign runs; tests/unit/test_scoring_scan.py bounds it at 1e-12), so 1e-9 leaves
+# five orders. The smallest lead measured there was 7.7e-5: the exact scan is rarely needed.
+SCAN_LEAD = 1e-9
 
-def _scan_window(u, q, freqs_hz, sigmas_1_s):
+
+def _best_node(u, q, y_perp, freqs_hz, sigmas_1_s) -> tuple[int, int]:
+    """(i_sigma, i_f) of the exact scan's largest reduction (``np.argmax``, first of ties),
+    found on the scan with the recurrence trig when its best node leads the next by more
+    than ``SCAN_LEAD``, else on the exact scan."""
+    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=False)
+    i = int(np.argmax(reduction))
+    best = float(reduction.flat[i])
+    others = np.delete(reduction.ravel(), i)
+    if not (math.isfinite(best) and (others.size == 0
+                                     or best - float(np.max(others)) > SCAN_LEAD * abs(best))):
+        reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=True)
+        i = int(np.argmax(reduction))
+    i_sigma, i_f = np.unravel_index(i, reduction.shape)
+    return int(i_sigma), int(i_f)
+
+
+def _scan_window(u, q, freqs_hz, sigmas_1_s, exact_trig: bool = True):
     """The part of ``_scan`` that depends on the window only: the projected Gram entries
     (g11, g12, g22) of every grid node, the envelopes, the (folded) trig and the fold."""
     fold = u.size - u.size // 2 if _symmetric(u) else None
-    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold])
+    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold], exact_trig)
     env = np.exp(sigmas_1_s[:, None] * u[None, :])
     env2_even, env2_odd = _fold(env * env, fold)
     g11 = env2_even @ (cos_t * cos_t).T
@@ -271,8 +296,15 @@ def _symmetric(u: np.ndarray) -> bool:
     return bool(np.max(np.abs(u + u[::-1])) <= 1e-12 * (u[-1] - u[0]))
 
 
-def _trig(freqs_hz: np.ndarray, u: np.ndarray):
-    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]."""
+def _trig(freqs_hz: np.ndarray, u: np.ndarray, exact: bool = True):
+    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]; by the
+    block recurrence (``oscillation_kernel.trig_table``) unless ``exact`` or the samples are
+    not uniform enough for it."""
+    step_s = 0.0 if exact else oscillation_kernel.recurrence_step_s(
+        u, 2.0 * np.pi * float(np.max(np.abs(freqs_hz))))
+    if step_s > 0.0:
+        return oscillation_kernel.trig_table(np.ascontiguousarray(freqs_hz, dtype=float),
+                                             np.ascontiguousarray(u), step_s)
     phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
     return np.cos(phase), np.sin(phase)
 
@@ -533,8 +565,7 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     freqs_hz = np.arange(band_hz[0], band_hz[1] + 1e-12,
                          1.0 / (FREQ_STEPS_PER_RESOLUTION * duration_s))
     sigmas_1_s = np.linspace(-sigma_max_1_s, sigma_max_1_s, SIGMA_GRID_POINTS)
-    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
-    i_sigma, i_f = np.unravel_index(int(np.argmax(reduction)), reduction.shape)
+    i_sigma, i_f = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
     f_hz, sigma_1_s = _refine(u, q, y_perp, freqs_hz[i_f], sigmas_1_s[i_sigma], band_hz,
                               sigma_max_1_s, duration_s)
     _, (a_cos, a_sin), residual = _linear_fit(u, trend, f_hz, sigma_1_s, y)

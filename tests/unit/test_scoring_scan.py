@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder import scoring
-from clutch_judder.scoring import _projected_rss, _scan, _symmetric, _trend_basis
+from clutch_judder import oscillation_kernel, scoring
+from clutch_judder.scoring import _best_node, _projected_rss, _scan, _symmetric, _trend_basis
 
 
 def _window(n_samples: int, uniform: bool):
@@ -61,3 +61,50 @@ def test_scan_of_a_second_signal_on_the_same_window_equals_a_fresh_scan():
     fresh2 = _scan(u2, q2, y2, freqs_hz, sigmas_1_s)
     _scan(u, q, other, freqs_hz, sigmas_1_s)
     assert np.array_equal(_scan(u2, q2, y2, freqs_hz, sigmas_1_s), fresh2)
+
+
+@pytest.mark.parametrize("n_samples, uniform", [(800, True), (801, True), (700, False)])
+def test_scan_with_the_recurrence_trig_is_the_exact_scan_to_rounding(n_samples, uniform):
+    u, q, y_perp = _window(n_samples, uniform)
+    freqs_hz = np.arange(5.0, 20.0 + 1e-12, 1.0 / (6 * (u[-1] - u[0])))
+    sigmas_1_s = np.linspace(-6.0, 6.0, 13)
+    scoring._SCAN_CACHE.clear()
+    exact = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=True)
+    fast = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=False)
+    assert np.array_equal(np.isfinite(fast), np.isfinite(exact))
+    finite = np.isfinite(exact)
+    deviation = np.max(np.abs(fast[finite] - exact[finite])) / np.max(exact)
+    assert deviation < 1e-3 * scoring.SCAN_LEAD         # the lead's margin holds 1000x over
+    assert (deviation > 0.0) == uniform      # non-uniform windows keep libm's trig
+    best = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
+    assert best == np.unravel_index(np.argmax(exact), exact.shape)
+
+
+def test_trig_table_follows_libm_on_a_jittered_grid():
+    rng = np.random.default_rng(3)
+    u = (np.arange(1001) - 500) * 1e-3 + rng.uniform(-1.0, 1.0, 1001) * 2e-15
+    freqs_hz = np.linspace(5.0, 20.0, 37)
+    step_s = oscillation_kernel.recurrence_step_s(u, 2.0 * np.pi * 20.0)
+    assert step_s > 0.0
+    cos_t, sin_t = oscillation_kernel.trig_table(freqs_hz, u, step_s)
+    phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
+    assert np.max(np.abs(cos_t - np.cos(phase))) < 1e-13
+    assert np.max(np.abs(sin_t - np.sin(phase))) < 1e-13
+
+
+def test_best_node_falls_back_to_the_exact_scan_on_a_close_lead(monkeypatch):
+    u, q, y_perp = _window(800, True)
+    freqs_hz, sigmas_1_s = np.linspace(5.0, 20.0, 41), np.linspace(-6.0, 6.0, 7)
+    calls = []
+    scan = scoring._scan
+
+    def spy(*args, exact_trig=True):
+        calls.append(exact_trig)
+        return scan(*args, exact_trig=exact_trig)
+
+    monkeypatch.setattr(scoring, "_scan", spy)
+    monkeypatch.setattr(scoring, "SCAN_LEAD", np.inf)       # every lead is too close
+    best = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
+    assert calls == [False, True]
+    exact = scan(u, q, y_perp, freqs_hz, sigmas_1_s)
+    assert best == np.unravel_index(np.argmax(exact), exact.shape)
