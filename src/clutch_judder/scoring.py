@@ -282,7 +282,8 @@ def _scan_window(u, q, freqs_hz, sigmas_1_s, exact_trig: bool = True):
     g11 = env2_even @ (cos_t * cos_t).T
     g12 = env2_odd @ (cos_t * sin_t).T
     g22 = env2_even @ (sin_t * sin_t).T
-    qe_even, qe_odd = _fold((q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
+    q_rows = np.ascontiguousarray(q.T)     # the same products, without strided reads
+    qe_even, qe_odd = _fold((q_rows[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
     pc = (qe_even @ cos_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
     ps = (qe_odd @ sin_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
     g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
@@ -428,12 +429,28 @@ class _GuardedObjective:
         return abs(self.exact(x) - self.exact(y)) <= tol
 
     def order(self, points: list, values: list) -> list[int]:
-        """``np.argsort`` of the exact values (its tie order included)."""
-        close = any(not abs(a - b) > self.margin
-                    for i, a in enumerate(values) for b in values[i + 1:])
-        if close:
-            values = [self.exact(x) for x in points]
-        return np.argsort(values).tolist()
+        """``np.argsort`` of the exact values (its tie order included). A pair of fast values
+        within the margin is ordered by its exact values, any other pair by its fast values
+        (the exact values' order too); a tie of exact values leaves the order to
+        ``np.argsort`` of all exact values."""
+        n, margin = len(values), self.margin
+        close = [(i, j) for i in range(n) for j in range(i + 1, n)
+                 if not abs(values[i] - values[j]) > margin]
+        if not close:
+            return sorted(range(n), key=values.__getitem__)
+        keys = list(values)
+        for i in {k for pair in close for k in pair}:
+            keys[i] = self.exact(points[i])
+        if any(not keys[i] != keys[j] for i, j in close):
+            return np.argsort([self.exact(x) for x in points]).tolist()
+        exact_pairs = set(close)
+
+        def before(i: int, j: int) -> int:
+            a, b = (keys[i], keys[j]) if (min(i, j), max(i, j)) in exact_pairs \
+                else (values[i], values[j])
+            return -1 if a < b else 1
+
+        return sorted(range(n), key=functools.cmp_to_key(before))
 
 
 def _nelder_mead(objective: _GuardedObjective, simplex, lower, upper, xatol, fatol, maxiter):
