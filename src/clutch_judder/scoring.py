@@ -218,6 +218,22 @@ def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_lo
     return keep, np.hstack(columns)
 
 
+def _window_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
+    """(kept-sample mask, trend design matrix, its orthonormal basis ``np.linalg.qr`` q) of
+    ``_trend_basis``, kept (read-only) for the next call on the same window: a take-up's two
+    fits and its contact transient share them. The window is compared exactly."""
+    key = (lockup_time_s, trend_degree, band_low_hz)
+    cached = _SCAN_CACHE.get("basis")
+    if cached is not None and cached[1] == key and np.array_equal(cached[0], t):
+        return cached[2]
+    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_low_hz)
+    q, _ = np.linalg.qr(trend)
+    for array in (keep, trend, q):
+        array.setflags(write=False)
+    _SCAN_CACHE["basis"] = (np.array(t), key, (keep, trend, q))
+    return keep, trend, q
+
+
 def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray,
           sigmas_1_s: np.ndarray, exact_trig: bool = True) -> np.ndarray:
     """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
@@ -244,8 +260,8 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     return np.where(det > 0.0, reduction, -np.inf)
 
 
-# The last window's signal-independent part of ``_scan`` (per ``exact_trig``: a take-up's
-# two signals share it).
+# The last window's signal-independent parts: of ``_scan`` (per ``exact_trig``) and its
+# trend basis (``_window_basis``, key "basis"); a take-up's two signals share them.
 _SCAN_CACHE: dict = {}
 
 # Lead [relative to the best node's reduction] by which the best node of the scan with the
@@ -565,7 +581,7 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     problem = _check_window(t, y, band_hz)
     if problem:
         return _failed(problem)
-    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    keep, trend, q = _window_basis(t, lockup_time_s, trend_degree, band_hz[0])
     t, y = t[keep], y[keep]
     problem = _check_window(t, y, band_hz)
     if problem:
@@ -573,7 +589,6 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     duration_s = t[-1] - t[0]
     t_mid_s = 0.5 * (t[0] + t[-1])
     u = t - t_mid_s
-    q, _ = np.linalg.qr(trend)
     y_perp = y - q @ (q.T @ y)
     if float(y_perp @ y_perp) <= 1e-24 * max(float(y @ y), 1e-300):
         return _fit_result(0.0, 0.0, 0.0, math.nan, 0.0, duration_s, t_mid_s, u,
@@ -635,7 +650,7 @@ def contact_transient_amplitude(time_s, signal, fit: OscillationFit, band_hz=(5.
         return math.nan
     t = np.asarray(time_s, dtype=float)
     y = np.asarray(signal, dtype=float)
-    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    keep, trend, _ = _window_basis(t, lockup_time_s, trend_degree, band_hz[0])
     t, y = t[keep], y[keep]
     duration_s = t[-1] - t[0]
     u = t - 0.5 * (t[0] + t[-1])
