@@ -15,7 +15,13 @@ of every score and every field of both fits over the set: relative, or absolute 
 reference value is below 1e-12 in magnitude. Exit code 1 if any change exceeds 1e-9 relative
 (1e-12 absolute). Timing is never a test: nothing here asserts a speed.
 
-    OPENBLAS_NUM_THREADS=1 python bench/bench_scoring.py [--repeats 5]
+``--set big`` takes 40 runs spread over ``big_campaign.py``'s 1,000 (every material and
+driver, clamp loads staggered) instead of the agreement set, and also prints the whole
+scoring stage of ``scores.score_take_up`` as the package has it: ``score_signals`` plus
+``band_peak_amplitude`` (the forced/mode split runs only for a vehicle with forcing on,
+which the campaign's is not).
+
+    OPENBLAS_NUM_THREADS=1 python bench/bench_scoring.py [--repeats 5] [--set big]
 """
 
 from __future__ import annotations
@@ -23,8 +29,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import tempfile
 import time
 from dataclasses import asdict, replace
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
@@ -34,8 +42,8 @@ from threadpoolctl import threadpool_limits
 import agreement
 from clutch_judder import scoring
 from clutch_judder.engagement import simulate
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scoring import (ENVELOPE_BASIS_MIN_CYCLES, FREQ_STEPS_PER_RESOLUTION,
+from clutch_judder.physics.vehicle import load_vehicle, load_vehicle_text
+from clutch_judder.scoring import (ENVELOPE_BASIS_MIN_CYCLES, band_peak_amplitude, FREQ_STEPS_PER_RESOLUTION,
                                    MIN_HINGE_SAMPLES, SIGMA_GRID_POINTS, OscillationFit,
                                    _check_window, _failed, _fit_result, auto_trend_degree,
                                    score_signals, takeup_window)
@@ -251,14 +259,33 @@ exec(compile(REFERENCE_FUNCTIONS, "bench_scoring_reference", "exec"))  # noqa: S
 # ---- end of the reference implementation ----
 
 
-def window_signals() -> list[tuple]:
+def big_campaign_specs(n_runs: int = 40) -> list:
+    """``n_runs`` specs spread over big_campaign.py's 1,000: run 25 i + (7 i mod 25), i.e.
+    every material and driver in turn, each at another clamp load."""
+    import big_campaign
+    from clutch_judder.campaigns import load_campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench-1000.toml"
+        path.write_text(big_campaign.campaign_text(1000), encoding="utf-8")
+        runs = load_campaign(path).runs
+    return [runs[25 * i + (7 * i) % 25] for i in range(n_runs)]
+
+
+def window_signals(which: str = "agreement") -> list[tuple]:
     """(run_id, time [s], vehicle accel [m/s^2], gearbox speed [rpm], window, band [Hz]) of
-    every run of the agreement set, simulated with the fast solver."""
+    every run of the agreement set (or of ``big_campaign_specs``), simulated with the fast
+    solver."""
     out = []
-    for spec in agreement.agreement_specs():
+    specs = agreement.agreement_specs() if which == "agreement" else big_campaign_specs()
+    for spec in specs:
         sim = replace(spec.simulation, solver="fast")
-        eng = simulate(load_vehicle(spec.vehicle_source, dict(spec.vehicle_overrides)),
-                       spec.material.curve(), spec.driver, sim)
+        if which == "agreement":
+            vehicle = load_vehicle(spec.vehicle_source, dict(spec.vehicle_overrides))
+        else:
+            vehicle = load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
+                                        dict(spec.vehicle_overrides))
+        eng = simulate(vehicle, spec.material.law(), spec.driver, sim)
         ts = eng.timeseries
         t = ts["time_s"].to_numpy()
         window = takeup_window(t, ts["friction_torque_nm"].to_numpy(), ts["stuck"].to_numpy())
@@ -313,14 +340,17 @@ def max_changes(runs) -> dict[str, tuple[float, str]]:
     return worst
 
 
-def per_run_ms(runs, repeats: int) -> float:
-    """Best over ``repeats`` passes of the mean ``score_signals`` time per run [ms]."""
+def per_run_ms(runs, repeats: int, stage: bool = False) -> float:
+    """Best over ``repeats`` passes of the mean ``score_signals`` time per run [ms]; with
+    ``stage`` also ``band_peak_amplitude`` on the whole record (the scoring stage)."""
     best = math.inf
     for _ in range(repeats):
         start = time.process_time()
         for _, t, accel, gearbox, window, band in runs:
             getattr(scoring, "_SCAN_CACHE", {}).clear()   # every run a new window, as in a campaign
             score_signals(t, accel, gearbox, window, band)
+            if stage:
+                band_peak_amplitude(t, accel, window, band)
         best = min(best, (time.process_time() - start) / len(runs))
     return best * 1e3
 
@@ -339,18 +369,24 @@ def timed_pair(runs, repeats: int) -> tuple[float, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--set", choices=("agreement", "big"), default="agreement",
+                        help="the agreement set (27 runs) or 40 runs of big_campaign.py")
     args = parser.parse_args(argv)
     with threadpool_limits(limits=1):
-        runs = window_signals()
+        runs = window_signals(args.set)
         per_run_ms(runs, 1)                      # compile / load the kernels' cache
         ref_ms, cur_ms = timed_pair(runs, args.repeats)
         stage = [r for r in runs if r[0] == STAGE_RUN][:1]
-        stage_ref, stage_cur = timed_pair(stage, 4 * args.repeats)
+        stage_ref, stage_cur = timed_pair(stage, 4 * args.repeats) if stage else (0.0, 0.0)
+        whole_ms = per_run_ms(runs, args.repeats, stage=True)
         worst = max_changes(runs)
-    print(f"scoring fits per run over the {len(runs)} agreement runs [ms]: reference "
+    print(f"scoring fits per run over the {len(runs)} {args.set} runs [ms]: reference "
           f"{ref_ms:.2f}  current {cur_ms:.2f}  speed-up {ref_ms / cur_ms:.2f}x")
-    print(f"stage-cost run {STAGE_RUN} [ms]: reference {stage_ref:.2f}  current "
-          f"{stage_cur:.2f}  speed-up {stage_ref / stage_cur:.2f}x")
+    if stage:
+        print(f"stage-cost run {STAGE_RUN} [ms]: reference {stage_ref:.2f}  current "
+              f"{stage_cur:.2f}  speed-up {stage_ref / stage_cur:.2f}x")
+    print(f"scoring stage as packaged (score_signals + band_peak_amplitude) [ms]: "
+          f"{whole_ms:.2f}")
     print(f"\nlargest change over the set (relative; absolute x {REL_TOL / ABS_TOL:g} where "
           f"|reference| < {ABS_TOL:g}):")
     for key, (c, run_id) in worst.items():

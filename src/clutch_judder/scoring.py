@@ -801,8 +801,6 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     """(the whole record band-passed, zero phase; the mask of ``window``'s samples), or None
     when the window is empty or the sampling cannot resolve the band
     (``band_peak_amplitude``)."""
-    from scipy.signal import sosfiltfilt
-
     start_s, end_s = window[0], window[1]
     t = np.asarray(time_s, dtype=float)
     x = np.asarray(signal, dtype=float)
@@ -811,25 +809,37 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     rate_hz = 1.0 / float(np.median(np.diff(t)))
     if not band_hz[1] < 0.5 * rate_hz:
         return None
-    sos = _band_pass_sos(order, float(band_hz[0]), float(band_hz[1]), rate_hz)
+    sos, zi = _band_pass_design(order, float(band_hz[0]), float(band_hz[1]), rate_hz)
     inside = (t >= start_s) & (t <= end_s)
     if inside.sum() < 2 or x.size <= 3 * (2 * sos.shape[0] + 1):
         return None
-    return sosfiltfilt(sos, x), inside
-
-
-def _band_pass_sos(order: int, low_hz: float, high_hz: float, rate_hz: float) -> np.ndarray:
-    """The Butterworth band-pass of ``band_passed`` as second-order sections (a copy of the
-    design cached per (order, band [Hz], sample rate [Hz]): a campaign's runs share one output
-    rate, and the design, ~2 ms, cost more than the filtering)."""
-    return _band_pass_design(order, low_hz, high_hz, rate_hz).copy()
+    return _sosfiltfilt(sos, zi, x), inside
 
 
 @functools.lru_cache(maxsize=16)
-def _band_pass_design(order: int, low_hz: float, high_hz: float, rate_hz: float) -> np.ndarray:
-    from scipy.signal import butter
+def _band_pass_design(order: int, low_hz: float, high_hz: float, rate_hz: float):
+    """The Butterworth band-pass of ``band_passed`` as second-order sections and its
+    step-response initial state ``sosfilt_zi``, designed once per (order, band [Hz], sample
+    rate [Hz]): a campaign's runs share one output rate, and the design (~2 ms) and the
+    initial state (~0.4 ms) cost more than the filtering. Not to be written to."""
+    from scipy.signal import butter, sosfilt_zi
 
-    return butter(order, (low_hz, high_hz), btype="bandpass", fs=rate_hz, output="sos")
+    sos = butter(order, (low_hz, high_hz), btype="bandpass", fs=rate_hz, output="sos")
+    return sos, sosfilt_zi(sos)
+
+
+def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x)`` of a 1-D record (odd extension by 3 x the taps,
+    forward then backward from the ends' steady states) with ``zi = sosfilt_zi(sos)`` given:
+    scipy's operations in scipy's order, the same bits (tests/unit/test_scoring.py)."""
+    from scipy.signal import sosfilt
+
+    n_taps = 2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    edge = 3 * n_taps
+    ext = np.concatenate((2 * x[0:1] - x[edge:0:-1], x, 2 * x[-1:] - x[-2:-(edge + 2):-1]))
+    y, _ = sosfilt(sos, ext, zi=zi * ext[0:1])
+    y, _ = sosfilt(sos, y[::-1], zi=zi * y[-1:])
+    return y[::-1][edge:-edge]
 
 
 # --------------------------------------------------------------------------- judder kind

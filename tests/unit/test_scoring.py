@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from clutch_judder import scoring
+
 from clutch_judder.scoring import (
     Thresholds,
     auto_trend_degree,
@@ -297,3 +299,18 @@ def test_band_peak_amplitude_is_nan_without_a_window_or_a_resolvable_band():
     assert math.isnan(band_peak_amplitude(t, np.sin(t), (math.nan, math.nan, False)))
     coarse = np.arange(0.0, 2.0, 0.04)                       # 25 Hz: Nyquist below 20 Hz
     assert math.isnan(band_peak_amplitude(coarse, np.sin(coarse), (0.5, 1.5, True)))
+
+
+@pytest.mark.parametrize("rate_hz, n_samples", [(1000.0, 9001), (250.0, 400), (2000.0, 5000)])
+def test_zero_phase_band_pass_is_scipys_sosfiltfilt_bit_for_bit(rate_hz, n_samples):
+    from scipy.signal import butter, sosfiltfilt
+
+    rng = np.random.default_rng(n_samples)
+    t = np.arange(n_samples) / rate_hz
+    x = np.sin(2 * np.pi * 8.0 * t) + 0.3 * t + 0.1 * rng.standard_normal(n_samples)
+    rate_hz = 1.0 / float(np.median(np.diff(t)))          # the rate band_passed designs for
+    sos, zi = scoring._band_pass_design(4, 5.0, 20.0, rate_hz)
+    expected = sosfiltfilt(butter(4, [5.0, 20.0], btype="bandpass", fs=rate_hz, output="sos"), x)
+    assert np.array_equal(scoring._sosfiltfilt(sos, zi, x), expected)
+    passed, inside = scoring.band_passed(t, x, (t[10], t[-10], True))
+    assert np.array_equal(passed, expected) and inside.sum() == n_samples - 19
