@@ -36,9 +36,13 @@ by least squares over the whole window (variable projection):
 * For each (f, sigma) the model is linear in the trend coefficients and the sin/cos amplitudes.
   The residual reduction of the sinusoid after projecting out the trend is evaluated on a grid
   (f over the band in steps of 1/(6T), sigma over +-``max_log_envelope_change``/T) with a handful
-  of matrix products, and the best node is refined by a bounded Nelder-Mead search. A 1 s window
-  at 1 kHz takes ~10 ms with single-threaded BLAS (multi-threaded OpenBLAS on a busy machine
-  can be several times slower: set OPENBLAS_NUM_THREADS=1 in worker processes).
+  of matrix products, and the best node is refined by a bounded Nelder-Mead search (scipy's,
+  transcribed). Both take their cheap compiled twin (``oscillation_kernel``: trig by a rotation
+  recurrence, sums in sample order) wherever its last-bit differences cannot change the
+  outcome, and the numpy computation where they could: the grid's best node and every
+  comparison of the search are the numpy computation's, bit for bit. A 1 s window at 1 kHz
+  takes ~5 ms with single-threaded BLAS (multi-threaded OpenBLAS on a busy machine can be
+  several times slower: set OPENBLAS_NUM_THREADS=1 in worker processes).
 
 Definitions of the reported quantities
 --------------------------------------
