@@ -1,21 +1,22 @@
-"""The compiled objective of ``scoring.fit_oscillation``'s refine (numba, compiled to disk).
+"""Compiled twins of the oscillation fit's inner loops (numba, compiled to disk).
 
 ``projected_rss`` is the residual sum of squares of ``scoring._projected_rss`` (the trend and
 the sinusoid ``exp(sigma u) (a cos(2 pi f u) + b sin(2 pi f u))`` fitted by least squares,
-the trend through its orthonormal basis ``q``) in one pass over the samples: the exp, cos and
-sin of each sample (libm's, the same bits as numpy's on x86-64 Linux, where numpy's float64
-exp/cos/sin call libm; ``tests/unit/test_oscillation_kernel.py`` checks it), the sums
+the trend through its orthonormal basis ``q``) in one pass over the samples: each sample's
+exp, cos and sin (by a rotation recurrence on uniform windows, libm's otherwise), the sums
 ``c.c``, ``c.s``, ``s.s``, ``c.y``, ``s.y`` and the trend products ``q^T c``, ``q^T s``, and
 then the projected 2x2 normal equations
 
     G = C^T C - (q^T C)^T (q^T C),   b = C^T y - (q^T C)^T (q^T y)
 
 (the same matrices as projecting the columns first, ``C - q q^T C``, for orthonormal q).
-The sums run in sample order, not in BLAS's order, so the value differs from the numpy
-objective's in the last bits (measured: at most 1.4e-14 of ``y.y`` over 5,634 evaluations of
-40 big-campaign runs). ``scoring._nelder_mead`` therefore uses it only to decide comparisons
-whose margin is far larger than that, and the numpy objective for the rest, so that the
-search takes scipy's path on the numpy objective bit for bit.
+The sums run in sample order, not in BLAS's order, and the trig is not libm's bit for bit,
+so the value differs from the numpy objective's in the last bits (measured: at most 1.4e-14
+of ``y.y`` over 5,634 evaluations of 40 big-campaign runs). ``scoring._nelder_mead``
+therefore uses it only to decide comparisons whose margin is far larger than that, and the
+numpy objective for the rest, so that the search takes scipy's path on the numpy objective
+bit for bit. ``trig_table`` is the grid scan's cos/sin table by the same recurrence; the
+scan's best node is taken from it only with a clear lead (``scoring._best_node``).
 """
 
 from __future__ import annotations
