@@ -36,9 +36,13 @@ by least squares over the whole window (variable projection):
 * For each (f, sigma) the model is linear in the trend coefficients and the sin/cos amplitudes.
   The residual reduction of the sinusoid after projecting out the trend is evaluated on a grid
   (f over the band in steps of 1/(6T), sigma over +-``max_log_envelope_change``/T) with a handful
-  of matrix products, and the best node is refined by a bounded Nelder-Mead search. A 1 s window
-  at 1 kHz takes ~10 ms with single-threaded BLAS (multi-threaded OpenBLAS on a busy machine
-  can be several times slower: set OPENBLAS_NUM_THREADS=1 in worker processes).
+  of matrix products, and the best node is refined by a bounded Nelder-Mead search (scipy's,
+  transcribed). Both take their cheap compiled twin (``oscillation_kernel``: trig by a rotation
+  recurrence, sums in sample order) wherever its last-bit differences cannot change the
+  outcome, and the numpy computation where they could: the grid's best node and every
+  comparison of the search are the numpy computation's, bit for bit. A 1 s window at 1 kHz
+  takes ~5 ms with single-threaded BLAS (multi-threaded OpenBLAS on a busy machine can be
+  several times slower: set OPENBLAS_NUM_THREADS=1 in worker processes).
 
 Definitions of the reported quantities
 --------------------------------------
@@ -60,11 +64,13 @@ Definitions of the reported quantities
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from clutch_judder import oscillation_kernel
 from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
 
@@ -216,8 +222,24 @@ def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_lo
     return keep, np.hstack(columns)
 
 
+def _window_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
+    """(kept-sample mask, trend design matrix, its orthonormal basis ``np.linalg.qr`` q) of
+    ``_trend_basis``, kept (read-only) for the next call on the same window: a take-up's two
+    fits and its contact transient share them. The window is compared exactly."""
+    key = (lockup_time_s, trend_degree, band_low_hz)
+    cached = _SCAN_CACHE.get("basis")
+    if cached is not None and cached[1] == key and np.array_equal(cached[0], t):
+        return cached[2]
+    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_low_hz)
+    q, _ = np.linalg.qr(trend)
+    for array in (keep, trend, q):
+        array.setflags(write=False)
+    _SCAN_CACHE["basis"] = (np.array(t), key, (keep, trend, q))
+    return keep, trend, q
+
+
 def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray,
-          sigmas_1_s: np.ndarray) -> np.ndarray:
+          sigmas_1_s: np.ndarray, exact_trig: bool = True) -> np.ndarray:
     """Residual-sum-of-squares reduction of the sinusoid on a (sigma, f) grid.
 
     ``q`` is an orthonormal basis of the trend, ``y_perp`` the signal with the trend projected
@@ -225,13 +247,14 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     window symmetric about its middle (uniform sampling) each sum over the samples is folded
     onto one half, cos being even and sin odd in u: half the products and the trig. Everything
     but the products with ``y_perp`` depends on the window alone and is kept for the next call
-    on the same window (the second signal of a take-up).
+    on the same window (the second signal of a take-up). ``exact_trig`` False takes the trig
+    table from ``oscillation_kernel.trig_table`` (values within ~1e-15, other last bits).
     """
     key = (u, q, freqs_hz, sigmas_1_s)
-    cached = _SCAN_CACHE.get("window")
+    cached = _SCAN_CACHE.get(exact_trig)
     if cached is None or not all(np.array_equal(a, b) for a, b in zip(cached[0], key)):
-        cached = (tuple(np.array(a) for a in key), _scan_window(*key))
-        _SCAN_CACHE["window"] = cached
+        cached = (tuple(np.array(a) for a in key), _scan_window(*key, exact_trig))
+        _SCAN_CACHE[exact_trig] = cached
     g11, g12, g22, env, cos_t, sin_t, fold = cached[1]
     ey_even, ey_odd = _fold(env * y_perp[None, :], fold)
     b1, b2 = ey_even @ cos_t.T, ey_odd @ sin_t.T
@@ -241,21 +264,46 @@ def _scan(u: np.ndarray, q: np.ndarray, y_perp: np.ndarray, freqs_hz: np.ndarray
     return np.where(det > 0.0, reduction, -np.inf)
 
 
-# The last window's signal-independent part of ``_scan`` (one entry: a take-up's two signals).
+# The last window's signal-independent parts: of ``_scan`` (per ``exact_trig``) and its
+# trend basis (``_window_basis``, key "basis"); a take-up's two signals share them.
 _SCAN_CACHE: dict = {}
 
+# Lead [relative to the best node's reduction] by which the best node of the scan with the
+# recurrence trig must beat every other node for its index to be taken as the exact scan's:
+# the two scans' values differ by at most 1.0e-14 of the best (measured over the 80 fits of
+# 40 big-campaign runs; tests/unit/test_scoring_scan.py bounds it at 1e-12), so 1e-9 leaves
+# five orders. The smallest lead measured there was 7.7e-5: the exact scan is rarely needed.
+SCAN_LEAD = 1e-9
 
-def _scan_window(u, q, freqs_hz, sigmas_1_s):
+
+def _best_node(u, q, y_perp, freqs_hz, sigmas_1_s) -> tuple[int, int]:
+    """(i_sigma, i_f) of the exact scan's largest reduction (``np.argmax``, first of ties),
+    found on the scan with the recurrence trig when its best node leads the next by more
+    than ``SCAN_LEAD``, else on the exact scan."""
+    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=False)
+    i = int(np.argmax(reduction))
+    best = float(reduction.flat[i])
+    others = np.delete(reduction.ravel(), i)
+    if not (math.isfinite(best) and (others.size == 0
+                                     or best - float(np.max(others)) > SCAN_LEAD * abs(best))):
+        reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=True)
+        i = int(np.argmax(reduction))
+    i_sigma, i_f = np.unravel_index(i, reduction.shape)
+    return int(i_sigma), int(i_f)
+
+
+def _scan_window(u, q, freqs_hz, sigmas_1_s, exact_trig: bool = True):
     """The part of ``_scan`` that depends on the window only: the projected Gram entries
     (g11, g12, g22) of every grid node, the envelopes, the (folded) trig and the fold."""
     fold = u.size - u.size // 2 if _symmetric(u) else None
-    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold])
+    cos_t, sin_t = _trig(freqs_hz, u if fold is None else u[:fold], exact_trig)
     env = np.exp(sigmas_1_s[:, None] * u[None, :])
     env2_even, env2_odd = _fold(env * env, fold)
     g11 = env2_even @ (cos_t * cos_t).T
     g12 = env2_odd @ (cos_t * sin_t).T
     g22 = env2_even @ (sin_t * sin_t).T
-    qe_even, qe_odd = _fold((q.T[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
+    q_rows = np.ascontiguousarray(q.T)     # the same products, without strided reads
+    qe_even, qe_odd = _fold((q_rows[:, None, :] * env[None, :, :]).reshape(-1, u.size), fold)
     pc = (qe_even @ cos_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
     ps = (qe_odd @ sin_t.T).reshape(q.shape[1], sigmas_1_s.size, freqs_hz.size)
     g11 = g11 - np.einsum("kij,kij->ij", pc, pc)
@@ -269,8 +317,15 @@ def _symmetric(u: np.ndarray) -> bool:
     return bool(np.max(np.abs(u + u[::-1])) <= 1e-12 * (u[-1] - u[0]))
 
 
-def _trig(freqs_hz: np.ndarray, u: np.ndarray):
-    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]."""
+def _trig(freqs_hz: np.ndarray, u: np.ndarray, exact: bool = True):
+    """(cos, sin) of 2 pi f u, one row per frequency [Hz], one column per time [s]; by the
+    block recurrence (``oscillation_kernel.trig_table``) unless ``exact`` or the samples are
+    not uniform enough for it."""
+    step_s = 0.0 if exact else oscillation_kernel.recurrence_step_s(
+        u, 2.0 * np.pi * float(np.max(np.abs(freqs_hz))))
+    if step_s > 0.0:
+        return oscillation_kernel.trig_table(np.ascontiguousarray(freqs_hz, dtype=float),
+                                             np.ascontiguousarray(u), step_s)
     phase = 2.0 * np.pi * freqs_hz[:, None] * u[None, :]
     return np.cos(phase), np.sin(phase)
 
@@ -317,12 +372,24 @@ def _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy=None) -> float:
 
 
 def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
-    """Bounded Nelder-Mead on (f, sigma), both scaled by the window duration."""
-    scale = float(y_perp @ y_perp)
+    """Bounded Nelder-Mead on (f, sigma), both scaled by the window duration.
 
-    def objective(x):
+    The search's comparisons are those of the numpy objective ``_projected_rss`` (scipy's
+    path bit for bit); most are decided by the compiled objective ``oscillation_kernel``
+    (``_GuardedObjective``)."""
+    scale = float(y_perp @ y_perp)
+    q = np.ascontiguousarray(q)
+    q_y = q.T @ y_perp
+    sample_step_s = oscillation_kernel.recurrence_step_s(
+        u, 2.0 * np.pi * band_hz[1] + sigma_max_1_s)
+
+    def exact(x):
         return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s,
                               scale) / scale
+
+    def fast(x):
+        return oscillation_kernel.projected_rss(u, q, y_perp, q_y, x[0] / duration_s,
+                                                x[1] / duration_s, scale, sample_step_s) / scale
 
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
@@ -335,12 +402,78 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         simplex[1, 0] -= step_f
     if simplex[2, 1] == simplex[0, 1]:
         simplex[2, 1] -= step_s
-    best = _nelder_mead(objective, simplex, np.array(lower), np.array(upper),
-                        xatol=1e-5, fatol=1e-11, maxiter=400)
+    best = _nelder_mead(_GuardedObjective(fast, exact, GUARD_MARGIN), simplex,
+                        np.array(lower), np.array(upper), xatol=1e-5, fatol=1e-11, maxiter=400)
     return float(best[0] / duration_s), float(best[1] / duration_s)
 
 
-def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
+# Margin [objective units: RSS / y_perp.y_perp, at most 1] beyond which a difference of two
+# compiled objective values decides a comparison of the refine. The compiled and the numpy
+# objective differ by at most 1.4e-14 (measured over 5,634 evaluations of 40 big-campaign
+# runs; tests/unit/test_oscillation_kernel.py bounds it at 1e-13 on its windows), so a
+# difference of fast values beyond 1e-12 has the sign the numpy values' has: 35x the worst
+# measured sum of both errors. Closer comparisons go to the numpy objective.
+GUARD_MARGIN = 1e-12
+
+
+class _GuardedObjective:
+    """An objective whose values come from ``fast`` and whose comparisons are decided as
+    ``exact``'s values would decide them: by the fast values when they differ by more than
+    ``margin`` (more than both objectives' disagreement), else by ``exact`` (each point's
+    exact value computed once). Points are the search's coordinate lists."""
+
+    def __init__(self, fast, exact, margin: float):
+        self.fast, self._exact_of, self.margin = fast, exact, margin
+        self._exact: dict[tuple, float] = {}
+
+    def __call__(self, x) -> float:
+        return self.fast(x)
+
+    def exact(self, x) -> float:
+        """The exact objective at ``x`` (cached)."""
+        key = tuple(x)
+        if key not in self._exact:
+            self._exact[key] = self._exact_of(x)
+        return self._exact[key]
+
+    def less(self, x, fx: float, y, fy: float, or_equal: bool = False) -> bool:
+        """``f(x) < f(y)`` (``<=`` with ``or_equal``) of the exact objective; fx, fy fast."""
+        if not abs(fx - fy) > self.margin:
+            fx, fy = self.exact(x), self.exact(y)
+        return fx <= fy if or_equal else fx < fy
+
+    def within(self, x, fx: float, y, fy: float, tol: float) -> bool:
+        """``abs(f(x) - f(y)) <= tol`` of the exact objective; fx, fy fast."""
+        if abs(abs(fx - fy) - tol) > self.margin:
+            return abs(fx - fy) <= tol
+        return abs(self.exact(x) - self.exact(y)) <= tol
+
+    def order(self, points: list, values: list) -> list[int]:
+        """``np.argsort`` of the exact values (its tie order included). A pair of fast values
+        within the margin is ordered by its exact values, any other pair by its fast values
+        (the exact values' order too); a tie of exact values leaves the order to
+        ``np.argsort`` of all exact values."""
+        n, margin = len(values), self.margin
+        close = [(i, j) for i in range(n) for j in range(i + 1, n)
+                 if not abs(values[i] - values[j]) > margin]
+        if not close:
+            return sorted(range(n), key=values.__getitem__)
+        keys = list(values)
+        for i in {k for pair in close for k in pair}:
+            keys[i] = self.exact(points[i])
+        if any(not keys[i] != keys[j] for i, j in close):
+            return np.argsort([self.exact(x) for x in points]).tolist()
+        exact_pairs = set(close)
+
+        def before(i: int, j: int) -> int:
+            a, b = (keys[i], keys[j]) if (min(i, j), max(i, j)) in exact_pairs \
+                else (values[i], values[j])
+            return -1 if a < b else 1
+
+        return sorted(range(n), key=functools.cmp_to_key(before))
+
+
+def _nelder_mead(objective: _GuardedObjective, simplex, lower, upper, xatol, fatol, maxiter):
     """scipy's bounded Nelder-Mead (``minimize(method="Nelder-Mead", bounds=...,
     initial_simplex=...)``, non-adaptive, scipy 1.17) transcribed without its per-call
     wrappers: the same operations in the same order, so the same path and the same optimum
@@ -348,27 +481,29 @@ def _nelder_mead(objective, simplex, lower, upper, xatol, fatol, maxiter):
 
     The vertices are lists of Python floats: each of scipy's array operations on them is
     the same IEEE operation per coordinate, without numpy's per-call cost on 2-element
-    arrays (~1 ms per fit); the ordering stays ``np.argsort`` (its tie order included)."""
+    arrays (~1 ms per fit); the ordering stays ``np.argsort`` (its tie order included).
+    Every comparison of objective values goes through ``objective`` (``_GuardedObjective``)."""
     sim = np.asarray(simplex, dtype=float).copy()
     sim = np.minimum(np.maximum(np.where(sim > upper, 2 * upper - sim, sim), lower), upper)
     bounds = list(zip(np.asarray(lower, dtype=float).tolist(),
                       np.asarray(upper, dtype=float).tolist()))
     vertices = sim.tolist()
     values = [objective(x) for x in vertices]
-    vertices, values = _sorted_simplex(vertices, values)
+    vertices, values = _sorted_simplex(objective, vertices, values)
     for _ in range(1, maxiter):
         best, best_value = vertices[0], values[0]
         if (max(abs(x[j] - best[j]) for x in vertices[1:] for j in range(len(best))) <= xatol
-                and max(abs(best_value - v) for v in values[1:]) <= fatol):
+                and all(objective.within(best, best_value, x, v, fatol)
+                        for x, v in zip(vertices[1:], values[1:]))):
             break
         _nelder_mead_step(objective, bounds, vertices, values)
-        vertices, values = _sorted_simplex(vertices, values)
+        vertices, values = _sorted_simplex(objective, vertices, values)
     return np.array(vertices[0])
 
 
-def _sorted_simplex(vertices: list, values: list) -> tuple[list, list]:
-    """The simplex in ``np.argsort`` order of its values (as scipy sorts it)."""
-    order = np.argsort(values).tolist()
+def _sorted_simplex(objective, vertices: list, values: list) -> tuple[list, list]:
+    """The simplex in ``np.argsort`` order of its exact values (as scipy sorts it)."""
+    order = objective.order(vertices, values)
     return [vertices[i] for i in order], [values[i] for i in order]
 
 
@@ -380,30 +515,30 @@ def _clip(x: list, bounds: list) -> list:
 def _nelder_mead_step(objective, bounds, sim, fsim):
     """One reflect / expand / contract / shrink step (rho 1, chi 2, psi 0.5, sigma 0.5) of
     scipy's Nelder-Mead on the sorted simplex ``sim`` (in place, with its values ``fsim``);
-    each expression is scipy's, coordinate by coordinate."""
-    n = len(sim[0])
+    each expression is scipy's, coordinate by coordinate, each comparison ``objective.less``."""
+    n, less = len(sim[0]), objective.less
     xbar = [_column_sum(sim[:-1], j) / n for j in range(n)]
     worst = sim[-1]
     xr = _clip([(1 + 1) * xb - 1 * w for xb, w in zip(xbar, worst)], bounds)
     fxr = objective(xr)
-    if fxr < fsim[0]:
+    if less(xr, fxr, sim[0], fsim[0]):
         xe = _clip([(1 + 1 * 2) * xb - 1 * 2 * w for xb, w in zip(xbar, worst)], bounds)
         fxe = objective(xe)
-        sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
+        sim[-1], fsim[-1] = (xe, fxe) if less(xe, fxe, xr, fxr) else (xr, fxr)
         return
-    if fxr < fsim[-2]:
+    if less(xr, fxr, sim[-2], fsim[-2]):
         sim[-1], fsim[-1] = xr, fxr
         return
-    if fxr < fsim[-1]:
+    if less(xr, fxr, sim[-1], fsim[-1]):
         xc = _clip([(1 + 0.5 * 1) * xb - 0.5 * 1 * w for xb, w in zip(xbar, worst)], bounds)
         fxc = objective(xc)
-        if fxc <= fxr:
+        if less(xc, fxc, xr, fxr, or_equal=True):
             sim[-1], fsim[-1] = xc, fxc
             return
     else:
         xcc = _clip([(1 - 0.5) * xb + 0.5 * w for xb, w in zip(xbar, worst)], bounds)
         fxcc = objective(xcc)
-        if fxcc < fsim[-1]:
+        if less(xcc, fxcc, sim[-1], fsim[-1]):
             sim[-1], fsim[-1] = xcc, fxcc
             return
     for j in range(1, len(sim)):
@@ -450,7 +585,7 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     problem = _check_window(t, y, band_hz)
     if problem:
         return _failed(problem)
-    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    keep, trend, q = _window_basis(t, lockup_time_s, trend_degree, band_hz[0])
     t, y = t[keep], y[keep]
     problem = _check_window(t, y, band_hz)
     if problem:
@@ -458,7 +593,6 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     duration_s = t[-1] - t[0]
     t_mid_s = 0.5 * (t[0] + t[-1])
     u = t - t_mid_s
-    q, _ = np.linalg.qr(trend)
     y_perp = y - q @ (q.T @ y)
     if float(y_perp @ y_perp) <= 1e-24 * max(float(y @ y), 1e-300):
         return _fit_result(0.0, 0.0, 0.0, math.nan, 0.0, duration_s, t_mid_s, u,
@@ -467,8 +601,7 @@ def fit_oscillation(time_s, signal, band_hz=(5.0, 20.0), lockup_time_s=None,
     freqs_hz = np.arange(band_hz[0], band_hz[1] + 1e-12,
                          1.0 / (FREQ_STEPS_PER_RESOLUTION * duration_s))
     sigmas_1_s = np.linspace(-sigma_max_1_s, sigma_max_1_s, SIGMA_GRID_POINTS)
-    reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
-    i_sigma, i_f = np.unravel_index(int(np.argmax(reduction)), reduction.shape)
+    i_sigma, i_f = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
     f_hz, sigma_1_s = _refine(u, q, y_perp, freqs_hz[i_f], sigmas_1_s[i_sigma], band_hz,
                               sigma_max_1_s, duration_s)
     _, (a_cos, a_sin), residual = _linear_fit(u, trend, f_hz, sigma_1_s, y)
@@ -521,7 +654,7 @@ def contact_transient_amplitude(time_s, signal, fit: OscillationFit, band_hz=(5.
         return math.nan
     t = np.asarray(time_s, dtype=float)
     y = np.asarray(signal, dtype=float)
-    keep, trend = _trend_basis(t, lockup_time_s, trend_degree, band_hz[0])
+    keep, trend, _ = _window_basis(t, lockup_time_s, trend_degree, band_hz[0])
     t, y = t[keep], y[keep]
     duration_s = t[-1] - t[0]
     u = t - 0.5 * (t[0] + t[-1])
@@ -672,8 +805,6 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     """(the whole record band-passed, zero phase; the mask of ``window``'s samples), or None
     when the window is empty or the sampling cannot resolve the band
     (``band_peak_amplitude``)."""
-    from scipy.signal import butter, sosfiltfilt
-
     start_s, end_s = window[0], window[1]
     t = np.asarray(time_s, dtype=float)
     x = np.asarray(signal, dtype=float)
@@ -682,11 +813,37 @@ def band_passed(time_s, signal, window, band_hz=(5.0, 20.0), order: int = BAND_P
     rate_hz = 1.0 / float(np.median(np.diff(t)))
     if not band_hz[1] < 0.5 * rate_hz:
         return None
-    sos = butter(order, band_hz, btype="bandpass", fs=rate_hz, output="sos")
+    sos, zi = _band_pass_design(order, float(band_hz[0]), float(band_hz[1]), rate_hz)
     inside = (t >= start_s) & (t <= end_s)
     if inside.sum() < 2 or x.size <= 3 * (2 * sos.shape[0] + 1):
         return None
-    return sosfiltfilt(sos, x), inside
+    return _sosfiltfilt(sos, zi, x), inside
+
+
+@functools.lru_cache(maxsize=16)
+def _band_pass_design(order: int, low_hz: float, high_hz: float, rate_hz: float):
+    """The Butterworth band-pass of ``band_passed`` as second-order sections and its
+    step-response initial state ``sosfilt_zi``, designed once per (order, band [Hz], sample
+    rate [Hz]): a campaign's runs share one output rate, and the design (~2 ms) and the
+    initial state (~0.4 ms) cost more than the filtering. Not to be written to."""
+    from scipy.signal import butter, sosfilt_zi
+
+    sos = butter(order, (low_hz, high_hz), btype="bandpass", fs=rate_hz, output="sos")
+    return sos, sosfilt_zi(sos)
+
+
+def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x)`` of a 1-D record (odd extension by 3 x the taps,
+    forward then backward from the ends' steady states) with ``zi = sosfilt_zi(sos)`` given:
+    scipy's operations in scipy's order, the same bits (tests/unit/test_scoring.py)."""
+    from scipy.signal import sosfilt
+
+    n_taps = 2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    edge = 3 * n_taps
+    ext = np.concatenate((2 * x[0:1] - x[edge:0:-1], x, 2 * x[-1:] - x[-2:-(edge + 2):-1]))
+    y, _ = sosfilt(sos, ext, zi=zi * ext[0:1])
+    y, _ = sosfilt(sos, y[::-1], zi=zi * y[-1:])
+    return y[::-1][edge:-edge]
 
 
 # --------------------------------------------------------------------------- judder kind
