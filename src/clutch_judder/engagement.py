@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -42,7 +42,8 @@ class Engagement:
     """The result of one take-up simulation.
 
     Attributes:
-        timeseries: the ``COLUMNS`` at the output rate.
+        signals: the ``COLUMNS`` at the output rate, by name (numpy arrays; ``stuck`` int8):
+            what the scores read.
         takeup_start_s: first instant of transmitted torque (NaN if never).
         final_lock_s: instant of the last lock switch that no break followed, as located
             by the solver (NaN if the run ends slipping). Not the score's lock-up time
@@ -53,9 +54,12 @@ class Engagement:
         wall_time_s: wall-clock time of the integration [s] (not deterministic).
         final_temperatures_c: the thermal nodes at the end [degC]
             (``thermal.NODE_NAMES`` order): where the next launch of a series starts.
+
+    ``timeseries`` is the same signals as a pandas DataFrame, built on first use: most runs
+    of a campaign never keep their histories, and the frame costs ~1 ms to build.
     """
 
-    timeseries: pd.DataFrame
+    signals: dict
     takeup_start_s: float
     final_lock_s: float
     switches: list
@@ -63,6 +67,14 @@ class Engagement:
     energy_j: dict
     wall_time_s: float
     final_temperatures_c: tuple = ()
+    _frame: pd.DataFrame | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        """The ``COLUMNS`` at the output rate as a DataFrame (built once, on first use)."""
+        if self._frame is None:
+            self._frame = pd.DataFrame(self.signals, columns=list(COLUMNS))
+        return self._frame
 
 
 def initial_state(model: dv.Model, driver: DriverProfile,
@@ -95,7 +107,7 @@ def simulate(vehicle, curve: FrictionCurve | FrictionSurface, driver: DriverProf
     if driver.release_end_s > settings.duration_s:
         raise SimulationError(
             f"duration {settings.duration_s} s ends before the pedal release ({driver.release_end_s} s)")
-    model = dv.build_model(vehicle, curve)
+    model = dv.model_for(vehicle, curve)  # built parts memoised per process
     try:
         y0 = initial_state(model, driver, initial_temperatures_c)
     except ValueError as exc:
@@ -105,9 +117,10 @@ def simulate(vehicle, curve: FrictionCurve | FrictionSurface, driver: DriverProf
     start = time.perf_counter()
     traj = _integrate(settings, model, driver, y0, t_out)
     wall = time.perf_counter() - start
-    ts = _timeseries(traj, model, driver)
+    signals = signal_columns(traj, model, driver)
     return Engagement(
-        timeseries=ts, takeup_start_s=_first(ts, ts["clamp_load_n"] > 0.0),
+        signals=signals,
+        takeup_start_s=_first(signals["time_s"], signals["clamp_load_n"] > 0.0),
         final_lock_s=_final_lockup(traj.switches), switches=traj.switches,
         solver_stats=traj.stats, energy_j=energy_balance(traj, model, y0), wall_time_s=wall,
         final_temperatures_c=tuple(float(v) for v in
@@ -192,8 +205,8 @@ def sampled_signals(traj: Trajectory, model: dv.Model, driver: DriverProfile) ->
     return dict(zip(dv.SIGNAL_NAMES, sig.T))
 
 
-def _timeseries(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> pd.DataFrame:
-    """The ``COLUMNS`` from the sampled states and signals."""
+def signal_columns(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> dict:
+    """The ``COLUMNS`` from the sampled states and signals, by name (``COLUMNS`` order)."""
     dl = model.driveline
     sig = sampled_signals(traj, model, driver)
     w = traj.y[:, dv.W:dv.W + 7]
@@ -220,12 +233,14 @@ def _timeseries(traj: Trajectory, model: dv.Model, driver: DriverProfile) -> pd.
         "interface_temperature_c": thermal.interface_temperature_c(
             model.thermal, traj.y[:, dv.TEMP:dv.TEMP + thermal.N_NODES].T),
     }
-    return pd.DataFrame(data, columns=list(COLUMNS))
+    # contiguous, as a DataFrame's column is (the scores' sums see the same memory layout)
+    return {name: np.ascontiguousarray(data[name]) for name in COLUMNS}
 
 
-def _first(ts: pd.DataFrame, mask) -> float:
+def _first(t: np.ndarray, mask) -> float:
+    """The first ``t`` [s] where ``mask`` holds (NaN if nowhere)."""
     idx = np.flatnonzero(np.asarray(mask))
-    return float(ts["time_s"].iloc[idx[0]]) if idx.size else float("nan")
+    return float(t[idx[0]]) if idx.size else float("nan")
 
 
 def _final_lockup(switches) -> float:

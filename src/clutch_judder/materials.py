@@ -30,6 +30,7 @@ from clutch_judder.inputs.fields import Document, Spec, optional, type_name
 from clutch_judder.inputs.files import read_toml
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.friction_surface import INTERPOLATION, FrictionSurface
+from clutch_judder.physics.memo import Memo, exact_key
 from clutch_judder.physics.smoothing import (DEFAULT_SPAN, METHOD_EXACT, METHOD_LOCAL,
                                              SmoothedCurve, smooth_curve)
 from clutch_judder.rigcsv import RigCurve, condition_values, read_rig_csv
@@ -81,6 +82,11 @@ ONE_LINE_FIELDS = ("id", "name", "supplier", "grade", "revision", "source")
 NON_EMPTY_FIELDS = ("name", "revision", "source")
 
 
+# The mu(v) curves built in this process, by their exact (speeds, mu, mu_static): a curve is
+# immutable, so equal tables may share one (physics/memo.py).
+CURVES = Memo(64)
+
+
 @dataclass(frozen=True)
 class Material:
     """One friction lining: its mu-v curve and where it comes from.
@@ -128,8 +134,11 @@ class Material:
     def curve(self) -> FrictionCurve:
         """The PCHIP mu(v) curve of this material (speeds in m/s): the model's curve for a
         mu(v) material; for a surface its mu(v) view, the node at the lowest temperature and
-        pressure (what list, show, materials.parquet and curve-gradient criteria read)."""
-        return FrictionCurve(self.speed_m_s, self.mu, self.mu_static)
+        pressure (what list, show, materials.parquet and curve-gradient criteria read).
+        Built once per process for each exact table (``CURVES``): a campaign's worker runs
+        each material many times, and the PCHIP costs ~0.3 ms."""
+        table = (self.speed_m_s, self.mu, self.mu_static)
+        return CURVES.get(exact_key(table), lambda: FrictionCurve(*table))
 
     def law(self) -> FrictionCurve | FrictionSurface:
         """The friction law the model runs: the mu(v, T, p) surface, else the curve."""

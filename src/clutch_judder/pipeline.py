@@ -57,12 +57,16 @@ def base_fields(spec: RunSpec, launch: int = 1) -> dict:
     }
 
 
-def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
+Keep = Callable[[dict], bool]
+
+
+def execute_run(spec: RunSpec, keep: Keep | None = None) -> tuple[dict, pd.DataFrame | None]:
     """Simulate and score one run; a failure is returned as a failed record.
 
     Reads no file: the vehicle is built from the text the spec carries, so the run can go
     to a worker on another machine. BLAS is held to one thread so that a run gives the same
-    bits in any process.
+    bits in any process. ``keep(record)`` False: the run's time histories will not be kept
+    (``archive.TimeseriesGate.wants``), so their DataFrame is not built (None instead).
     """
     start = time.perf_counter()
     with one_blas_thread():
@@ -76,22 +80,28 @@ def execute_run(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
             return archive.failed_record(spec.run_id, base_fields(spec), error), None
     record = {**base_fields(spec), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
-    return record, eng.timeseries
+    return record, _histories(record, eng, keep)
+
+
+def _histories(record: dict, eng: Engagement, keep: Keep | None) -> pd.DataFrame | None:
+    """The run's time histories, or None (never built) when ``keep`` says they are not kept."""
+    return eng.timeseries if keep is None or keep(record) else None
 
 
 Pair = tuple[dict, pd.DataFrame | None]
 
 
-def execute_task(spec: RunSpec) -> list[Pair]:
+def execute_task(spec: RunSpec, keep: Keep | None = None) -> list[Pair]:
     """Every row of one spec: ``[execute_run(spec)]``, or a launch series in order.
 
     A series (``spec.series.launches > 1``) is sequential: launch k starts from the thermal
     nodes launch k-1 ended with, cooled over ``rest_s`` at rest (``thermal.after_rest``), and
     from the driver's initial mechanical state. A launch that fails is a failed row; the
     launches after it are failed rows "not run: launch k failed"; completed ones are kept.
+    ``keep`` as for ``execute_run``, asked for every row.
     """
     if spec.series.launches == 1:
-        return [execute_run(spec)]
+        return [execute_run(spec, keep)]
     with one_blas_thread():
         try:
             vehicle = _vehicle_of(spec)
@@ -100,7 +110,7 @@ def execute_task(spec: RunSpec) -> list[Pair]:
             return _failed_launches(spec, 1, f"{type(exc).__name__}: {exc}")
         temps, pairs = None, []
         for launch in range(1, spec.series.launches + 1):
-            record, ts, final = _launch(spec, launch, vehicle, temps)
+            record, ts, final = _launch(spec, launch, vehicle, temps, keep)
             pairs.append((record, ts))
             if final is None:
                 return pairs + _failed_launches(spec, launch + 1,
@@ -109,7 +119,7 @@ def execute_task(spec: RunSpec) -> list[Pair]:
     return pairs
 
 
-def _launch(spec: RunSpec, launch: int, vehicle, temps_c):
+def _launch(spec: RunSpec, launch: int, vehicle, temps_c, keep: Keep | None = None):
     """One launch of a series: (record, timeseries, final node temperatures or None)."""
     start = time.perf_counter()
     try:
@@ -123,7 +133,7 @@ def _launch(spec: RunSpec, launch: int, vehicle, temps_c):
                                      f"{type(exc).__name__}: {exc}"), None, None
     record = {**base_fields(spec, launch), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
-    return record, eng.timeseries, eng.final_temperatures_c
+    return record, _histories(record, eng, keep), eng.final_temperatures_c
 
 
 def _failed_launches(spec: RunSpec, first: int, error: str) -> list[Pair]:
@@ -349,10 +359,15 @@ def run_gated(execute: ExecuteFn, task: tuple[RunSpec, archive.TimeseriesGate]):
     (``archive.TimeseriesGate``): most runs of a "worst" archive send back their scores only.
     The outcome keeps its shape: one (record, timeseries) pair or a list of pairs."""
     spec, gate = task
-    outcome = execute(spec)
+    # the package's own tasks skip building the frames the gate would drop
+    outcome = execute(spec, gate.wants) if execute in KEEP_AWARE else execute(spec)
     if isinstance(outcome, list):
         return [_gated(pair, gate) for pair in outcome]
     return _gated(outcome, gate)
+
+
+# Task functions that take ``keep`` (the gate's ``wants``) as their second argument.
+KEEP_AWARE = (execute_task, execute_run)
 
 
 def _gated(pair, gate: archive.TimeseriesGate):

@@ -200,17 +200,15 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurfa
     of the peak clamp load); ``scoring`` gives the judder band [Hz], ``thresholds`` the
     verdict's limits.
     """
-    ts = eng.timeseries
-    t = ts["time_s"].to_numpy()
-    start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"].to_numpy(),
-                                           ts["stuck"].to_numpy())
-    signals = score_signals(t, ts["vehicle_accel_m_s2"].to_numpy(),
-                            ts["gearbox_speed_rpm"].to_numpy(), (start_s, end_s, locked),
-                            scoring.band_hz)
+    ts = eng.signals  # the time histories by name (arrays), not the DataFrame
+    t = ts["time_s"]
+    start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"], ts["stuck"])
+    signals = score_signals(t, ts["vehicle_accel_m_s2"], ts["gearbox_speed_rpm"],
+                            (start_s, end_s, locked), scoring.band_hz)
     inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
-    slip = np.abs(ts["slip_speed_m_s"].to_numpy()[inside])
-    clamp = ts["clamp_load_n"].to_numpy()[inside]
-    torque = np.abs(ts["friction_torque_nm"].to_numpy()[inside])
+    slip = np.abs(ts["slip_speed_m_s"][inside])
+    clamp = ts["clamp_load_n"][inside]
+    torque = np.abs(ts["friction_torque_nm"][inside])
     v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
     v_hi = float(slip.max()) if slip.size else math.nan
     peak_clamp = float(clamp.max()) if clamp.size else math.nan
@@ -220,7 +218,7 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurfa
     gradient, gradient_min = _reached_gradients(conditions["slice"], v_lo, v_hi)
     linear = assess_judder(driveline, gradient, peak_clamp,
                            float(torque.mean()) if torque.size else 0.0)
-    peak = band_peak_amplitude(t, ts["vehicle_accel_m_s2"].to_numpy(), (start_s, end_s, locked),
+    peak = band_peak_amplitude(t, ts["vehicle_accel_m_s2"], (start_s, end_s, locked),
                                scoring.band_hz)
     return {
         "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
@@ -236,7 +234,7 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurfa
         **kind_scores(ts, vehicle, (start_s, end_s, locked), peak, linear, scoring, thresholds),
         "temperature_beyond_data_c": conditions["temperature_beyond_data_c"],
         "pressure_beyond_data_mpa": conditions["pressure_beyond_data_mpa"],
-        "interface_temperature_max_c": float(ts["interface_temperature_c"].max()),
+        "interface_temperature_max_c": _skipna_max(ts["interface_temperature_c"]),
         "verdict": verdict(signals["amplitude_m_s2"], linear.damping_ratio, thresholds),
         **solver_counts(eng),
     }
@@ -252,7 +250,7 @@ def kind_scores(ts, vehicle, window, peak_amplitude_m_s2: float, linear, scoring
                 thresholds: Thresholds) -> dict:
     """``judder_kind`` and ``forced_amplitude_m_s2`` of one take-up (``scoring.judder_kind``).
 
-    The tracks are the vehicle's active forcing sources (``physics.forcing``): the slip
+    ``ts``: the time histories by name (``Engagement.signals``). The tracks are the vehicle's active forcing sources (``physics.forcing``): the slip
     angle and the engine-order angles, integrated from the engine and disc speeds of the
     time histories; the mode frequency is the linear judder mode's (``linear``, an
     ``assess_judder`` result).
@@ -262,11 +260,11 @@ def kind_scores(ts, vehicle, window, peak_amplitude_m_s2: float, linear, scoring
         kind = judder_kind(peak_amplitude_m_s2, linear.damping_ratio, None,
                            thresholds.judder_floor_m_s2)
         return {"judder_kind": kind, "forced_amplitude_m_s2": math.nan}
-    t = ts["time_s"].to_numpy()
-    w_e = ts["engine_speed_rpm"].to_numpy() * RAD_S_PER_RPM
-    w_s = w_e - ts["disc_speed_rpm"].to_numpy() * RAD_S_PER_RPM
+    t = ts["time_s"]
+    w_e = ts["engine_speed_rpm"] * RAD_S_PER_RPM
+    w_s = w_e - ts["disc_speed_rpm"] * RAD_S_PER_RPM
     tracks = track_angles_rad(forcing, _integral(t, w_s), _integral(t, w_e))
-    split = forced_split(t, ts["vehicle_accel_m_s2"].to_numpy(), window, tracks,
+    split = forced_split(t, ts["vehicle_accel_m_s2"], window, tracks,
                          linear.frequency_hz, scoring.band_hz)
     return {"judder_kind": judder_kind(peak_amplitude_m_s2, linear.damping_ratio, split,
                                        thresholds.judder_floor_m_s2),
@@ -278,6 +276,13 @@ def _integral(t: np.ndarray, rate: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))))
 
 
+def _skipna_max(values: np.ndarray) -> float:
+    """The largest value, NaN skipped (as pandas' ``Series.max``); NaN if none is left."""
+    if np.isnan(values).any():
+        values = values[~np.isnan(values)]
+    return float(values.max()) if values.size else math.nan
+
+
 def solver_counts(eng: Engagement) -> dict:
     """The ``solver`` columns: steps, right-hand-side calls and located events."""
     stats = eng.solver_stats
@@ -287,7 +292,7 @@ def solver_counts(eng: Engagement) -> dict:
 def _window_temperatures(ts, inside, clamp, vehicle) -> tuple[float, float, float]:
     """Interface temperature [degC] at the slip window's peak clamp load, and its minimum
     and maximum over the window (the vehicle's initial temperature when it is empty)."""
-    temps = ts["interface_temperature_c"].to_numpy()[inside]
+    temps = ts["interface_temperature_c"][inside]
     start = vehicle["thermal.initial_temperature"]
     if not temps.size:
         return start, start, start

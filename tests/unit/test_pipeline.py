@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import inspect
+
+import pandas as pd
 from clutch_judder import archive
 from clutch_judder.campaigns import load_campaign
 from clutch_judder.pipeline import campaign_provenance, run_campaign
@@ -92,3 +94,34 @@ def _pair(ts):
 
 def _pairs(ts):
     return [_pair(ts)]
+
+
+def test_a_run_whose_histories_are_not_kept_never_builds_their_frame(tmp_path, monkeypatch):
+    # The gate is asked in the worker before the DataFrame exists: a run it refuses returns
+    # its scores only, the same scores (and a kept run the same frame) as without a gate.
+    from clutch_judder import engagement, pipeline
+
+    spec = load_campaign(_quick_copy(tmp_path)).runs[0]
+    kept_record, frame = pipeline.execute_run(spec)
+    assert kept_record["status"] == "ok"
+    built = []
+    original = engagement.Engagement.timeseries
+    monkeypatch.setattr(engagement.Engagement, "timeseries",
+                        property(lambda eng: built.append(1) or original.fget(eng)))
+    none = archive.TimeseriesGate("none", spec.run_id, 0)
+    record, ts = pipeline.run_gated(pipeline.execute_task, (spec, none))[0]
+    assert ts is None and not built
+    drop = {"wall_time_s"}
+    assert {k: v for k, v in record.items() if k not in drop} \
+        == {k: v for k, v in kept_record.items() if k not in drop}
+    every = archive.TimeseriesGate("all", spec.run_id, 0)
+    _, again = pipeline.run_gated(pipeline.execute_task, (spec, every))[0]
+    assert built == [1]
+    pd.testing.assert_frame_equal(again, frame)
+    assert list(frame.columns) == list(engagement.COLUMNS) and frame["stuck"].dtype == "int8"
+
+
+def _quick_copy(folder):
+    text = QUICK.read_text(encoding="utf-8").replace("../../materials", str(MATERIALS))
+    (folder / "quick.toml").write_text(text)
+    return folder / "quick.toml"

@@ -45,6 +45,7 @@ from clutch_judder.physics.forcing import (NO_FORCING, ClampForcing, build_forci
                                            cushion_arguments)
 from clutch_judder.physics.friction import FrictionCurve, mean_friction_radius
 from clutch_judder.physics.friction_surface import FrictionSurface, SurfaceTable
+from clutch_judder.physics.memo import Memo, exact_key
 from clutch_judder.physics.thermal import N_NODES, NODE_NAMES, ThermalNetwork, build_network
 from clutch_judder.physics.thermal import derivatives as thermal_derivatives
 from clutch_judder.physics.thermal import interface_temperature_c as _contact_temperature_c
@@ -172,12 +173,42 @@ def build_driveline(v) -> Driveline:
 def build_model(vehicle, law: FrictionCurve | FrictionSurface) -> Model:
     """Compile a vehicle and a friction law (a mu(v) curve or a mu(v, T, p) surface) into
     the model the solver integrates."""
+    return Model(law=law, **_vehicle_parts(vehicle), **_law_parts(law))
+
+
+def _vehicle_parts(vehicle) -> dict:
+    """The model's fields that the vehicle alone determines (read through ``vehicle[key]``
+    and its ``si``-derived properties)."""
+    return {"driveline": build_driveline(vehicle), "chain": build_axial_chain(vehicle),
+            "engine": build_engine(vehicle), "thermal": build_network(vehicle),
+            "forcing": build_forcing(vehicle)}
+
+
+def _law_parts(law: FrictionCurve | FrictionSurface) -> dict:
+    """The model's fields that the friction law alone determines."""
     from_surface = isinstance(law, FrictionSurface) and law.mu_static is None
-    return Model(driveline=build_driveline(vehicle), chain=build_axial_chain(vehicle),
-                 engine=build_engine(vehicle), law=law, mu=SurfaceTable.of(law),
-                 mu_static=math.nan if from_surface else law.static_mu_at(),
-                 static_from_surface=from_surface, thermal=build_network(vehicle),
-                 forcing=build_forcing(vehicle))
+    return {"mu": SurfaceTable.of(law),
+            "mu_static": math.nan if from_surface else law.static_mu_at(),
+            "static_from_surface": from_surface}
+
+
+# Built parts kept per process (physics/memo.py): a campaign's runs share a few vehicles (one
+# per clamp-load variant, say) and a few laws; ~1.2 ms of building a run otherwise.
+VEHICLE_PARTS = Memo(32)
+LAW_PARTS = Memo(32)
+
+
+def model_for(vehicle, law: FrictionCurve | FrictionSurface) -> Model:
+    """``build_model(vehicle, law)``, its parts memoised per process on the exact content of
+    the vehicle's SI values and of the law (``memo.exact_key``): the same model content.
+
+    The parts are shared between the models of equal inputs and must not be changed (none
+    of the model's users does). ``model.law`` is the ``law`` given.
+    """
+    si = getattr(vehicle, "si", None)
+    vehicle_key = exact_key((type(vehicle).__qualname__, si)) if isinstance(si, dict) else None
+    parts = VEHICLE_PARTS.get(vehicle_key, lambda: _vehicle_parts(vehicle))
+    return Model(law=law, **parts, **LAW_PARTS.get(exact_key(law), lambda: _law_parts(law)))
 
 
 PA_PER_MPA = 1e6
