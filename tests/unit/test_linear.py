@@ -190,3 +190,30 @@ def test_no_clamp_load_gives_no_assessment(driveline, clamp_n):
     assert math.isnan(result.critical_dmu_dv_s_m) and math.isnan(result.margin_s_m)
     if not clamp_n > 0.0 and not math.isnan(clamp_n):
         assert math.isnan(lin.critical_gradient(driveline, 1000.0, clamp_n))
+
+
+@pytest.mark.parametrize("gradient", [-0.5, -0.02, -0.004, 0.0, 0.008, 0.3])
+def test_the_judder_mode_is_the_general_modes_best_mac_to_the_bit(driveline, k_drive,
+                                                                  gradient):
+    # judder_mode's shortcut (one state matrix filled once, no Mode per candidate) must pick
+    # and give exactly what modes() and the MAC against the first elastic mode give.
+    M, K, C = lin.slipping_matrices(driveline, k_drive, CLAMP_N, gradient)
+    w2, vecs = np.linalg.eig(np.linalg.solve(M, K))
+    elastic = [i for i in np.argsort(w2.real) if w2[i].real > lin.RIGID_BODY_RAD_S**2]
+    reference = vecs[:, elastic[0]].real
+    expected = max(lin.modes(M, K, C), key=lambda m: lin._mac(reference, m.shape))
+    got = lin.judder_mode(driveline, k_drive, CLAMP_N, gradient)
+    assert (got.frequency_hz, got.damping_ratio, got.eigenvalue) \
+        == (expected.frequency_hz, expected.damping_ratio, expected.eigenvalue)
+    assert got.shape.tobytes() == expected.shape.tobytes()
+
+
+def test_the_critical_gradient_search_evaluates_each_gradient_once(driveline, k_drive,
+                                                                   monkeypatch):
+    seen = []
+    at = lin._JudderModes.at
+    monkeypatch.setattr(lin._JudderModes, "at", lambda self, g: seen.append(g) or at(self, g))
+    critical = lin.critical_gradient(driveline, k_drive, CLAMP_N)
+    assert len(seen) == len(set(seen)) > 2
+    assert lin.judder_mode(driveline, k_drive, CLAMP_N, critical).damping_ratio \
+        == pytest.approx(0.0, abs=1e-9)

@@ -131,21 +131,44 @@ class _JudderModes:
         M, K, self._c0 = mass_stiffness_damping(dl, damper_stiffness, locked=False)
         self._dl, self._clamp_load_n = dl, clamp_load_n
         self._neg_minv = -np.linalg.inv(M)
-        self._neg_minv_k = self._neg_minv @ K
+        n = M.shape[0]
+        # the state matrix of _modes_of without its damping block, filled in once
+        self._state = np.zeros((2 * n, 2 * n))
+        self._state[np.arange(n), n + np.arange(n)] = 1.0
+        self._state[n:, :n] = self._neg_minv @ K
         w2, vecs = np.linalg.eig(np.linalg.solve(M, K))
         order = np.argsort(w2.real)
         elastic = [i for i in order if w2[i].real > RIGID_BODY_RAD_S**2]
         self._reference = vecs[:, elastic[0]].real if elastic else None
+        if self._reference is not None:
+            self._reference_norm = np.vdot(self._reference, self._reference).real
 
     def at(self, dmu_dv_s_m: float) -> Mode:
-        """The judder mode with the friction damping of ``dmu_dv_s_m`` [s/m]."""
-        C = _with_friction_damping(self._c0, self._dl, self._clamp_load_n, dmu_dv_s_m)
-        found = _modes_of(self._neg_minv_k, self._neg_minv @ C)
-        if not found:
+        """The judder mode with the friction damping of ``dmu_dv_s_m`` [s/m].
+
+        ``_modes_of`` and the MAC choice of ``judder_mode`` with the same operations on the
+        same values, without building a ``Mode`` for each candidate: the mode most like the
+        reference shape, the first of the candidates in order of |eigenvalue| on a tie.
+        """
+        n = self._state.shape[0] // 2
+        A = self._state.copy()
+        A[n:, n:] = self._neg_minv @ _with_friction_damping(self._c0, self._dl,
+                                                            self._clamp_load_n, dmu_dv_s_m)
+        lam, vec = np.linalg.eig(A)
+        found = np.flatnonzero((lam.imag > 0.0) & (np.abs(lam) > RIGID_BODY_RAD_S))
+        if not found.size:
             raise ValueError("the slipping driveline has no oscillatory mode")
         if self._reference is None:
             raise IndexError("the slipping driveline has no elastic mode")
-        return max(found, key=lambda m: _mac(self._reference, m.shape))
+        ordered = sorted(found, key=lambda i: abs(complex(lam[i])))
+        best = max(ordered, key=lambda i: self._mac(vec[:n, i]))
+        wn = abs(lam[best])
+        return Mode(wn / (2 * np.pi), -lam[best].real / wn, complex(lam[best]), vec[:n, best])
+
+    def _mac(self, shape: np.ndarray) -> float:
+        """``_mac(reference, shape)``, the reference's own product computed once."""
+        return float(abs(np.vdot(self._reference, shape)) ** 2
+                     / (self._reference_norm * np.vdot(shape, shape).real))
 
 
 def _mac(a: np.ndarray, b: np.ndarray) -> float:
@@ -171,8 +194,14 @@ def critical_gradient(dl: Driveline, damper_stiffness: float, clamp_load_n: floa
 
 def _critical_gradient(judder: _JudderModes) -> float:
     """``critical_gradient`` on the judder modes of one operating point."""
+    ratios: dict[str, float] = {}
+
     def zeta(g):
-        return judder.at(g).damping_ratio
+        # brentq evaluates the bracket's ends again, which the walk has just evaluated
+        key = float(g).hex()
+        if key not in ratios:
+            ratios[key] = judder.at(g).damping_ratio
+        return ratios[key]
 
     z0 = zeta(0.0)
     limit = CRITICAL_SEARCH_S_M[0] if z0 > 0 else CRITICAL_SEARCH_S_M[1]
