@@ -163,9 +163,10 @@ def one_blas_thread():
 def _vehicle_of(spec: RunSpec):
     """The spec's vehicle, parsed once per worker for each (text, source, overrides).
 
-    Parsing and checking the vehicle file cost ~15 ms, more than the fast solver's whole
-    engagement; a campaign's runs share a handful of vehicles. ``load_vehicle_text`` is a pure
-    function of these three, so the cached vehicle is the one it would build again.
+    Parsing and checking the vehicle file cost ~5 ms (``vehicle.PARSED`` keeps the parsed
+    file per text; the overrides and checks, ~0.4 ms, run per vehicle); a campaign's runs
+    share a handful of vehicles. ``load_vehicle_text`` is a pure function of these three, so
+    the cached vehicle is the one it would build again.
     """
     key = (spec.vehicle_text, str(spec.vehicle_source), spec.vehicle_overrides)
     try:

@@ -101,3 +101,22 @@ def test_a_scaled_material_keeps_its_file_hash_but_gets_its_own_curve():
     assert scaled.sha256 == material.sha256
     assert scaled.curve().mu_at(0.0) == pytest.approx(1.1 * material.curve().mu_at(0.0))
     assert material.curve() is material.curve()    # built once per exact table
+
+
+def test_a_vehicle_text_parsed_once_loads_as_it_would_parsed_again():
+    from clutch_judder.errors import InputError
+    from clutch_judder.physics import vehicle as vh
+
+    text = vh.read_vehicle_text("reference")
+    overrides = {"actuation.clamp_load_nominal_n": 4400.0, "vehicle.mass": 1900.0}
+    vh.PARSED.clear()
+    fresh = vh.load_vehicle_text(text, "reference", overrides)
+    again = vh.load_vehicle_text(text, "reference", overrides)   # from the parsed entries
+    assert again == fresh and again.sources == fresh.sources and again.sha256 == fresh.sha256
+    assert vh.load_vehicle_text(text, "reference") == load_vehicle("reference")
+    # an override changes its own load only, not the memoised entries
+    assert vh.load_vehicle_text(text, "reference")["vehicle.mass"] != 1900.0
+    broken = text.replace('[vehicle]', '[vehicle]\nmass_typo = 1', 1)
+    for _ in range(2):  # a faulty file fails every time, naming its line
+        with pytest.raises(InputError, match="mass_typo"):
+            vh.load_vehicle_text(broken, "reference")

@@ -18,6 +18,7 @@ from pathlib import Path
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, optional, unknown_key_reason
 from clutch_judder.inputs.files import decode_text, parse_toml, read_limited
+from clutch_judder.physics.memo import Memo, exact_key
 
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
 # 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
@@ -165,9 +166,10 @@ def load_vehicle_text(text: str, source: str | Path = "reference",
     the result equals ``load_vehicle(source, overrides)`` for that file's text.
     """
     path = vehicle_path(source)
-    raw_bytes, parsed = text.encode("utf-8"), parse_toml(text, path)
     doc = Document(path, text)
-    entries = _entries(doc, parsed)
+    name, parsed_entries = PARSED.get(exact_key((text, str(path))),
+                                      lambda: _parsed_entries(doc, path, text))
+    entries = dict(parsed_entries)  # the overrides replace entries of this copy
     applied = []
     for key, value in sorted((overrides or {}).items(), key=lambda item: str(item[0])):
         canonical = _OVERRIDE_ALIASES.get(key, key)
@@ -178,10 +180,22 @@ def load_vehicle_text(text: str, source: str | Path = "reference",
                               entries[canonical][1], f"override ({key} = {value!r})")
         applied.append((canonical, value))
     si = _checked_si(doc, entries, {key for key, _value in applied})
-    digest = hashlib.sha256(raw_bytes + repr(applied).encode()).hexdigest()
-    return Vehicle(name=parsed.get("name", path.stem), si=si,
+    digest = hashlib.sha256(text.encode("utf-8") + repr(applied).encode()).hexdigest()
+    return Vehicle(name=name, si=si,
                    sources={k: s for k, (_v, _u, s) in entries.items()},
                    path=str(path), sha256=digest, overrides=tuple(applied))
+
+
+# A vehicle file's checked entries per (text, path), parsed once per process: a campaign's
+# clamp-load variants are one text with other overrides, and parsing and checking it is
+# ~90 % of a load (~5 ms). The overrides and the SI checks still run for every load.
+PARSED = Memo(8)
+
+
+def _parsed_entries(doc: Document, path: Path, text: str) -> tuple[str, dict]:
+    """(the vehicle's name, its checked entries {key: (value, unit, source)}) of a file."""
+    parsed = parse_toml(text, path)
+    return parsed.get("name", path.stem), _entries(doc, parsed)
 
 
 ENTRY_SPECS = (Spec("value", description="the number (or list of numbers) in `unit`"),
