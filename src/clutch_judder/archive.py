@@ -37,6 +37,7 @@ import json
 import math
 import os
 import re
+import stat
 import subprocess
 import time
 import tomllib
@@ -290,6 +291,26 @@ def timeseries_file(directory: str | Path, run_id: str) -> Path:
     """``<directory>/timeseries/<run_id>.parquet``: one run's stored time histories, checked."""
     folder = safe_child(directory, TIMESERIES_DIR)
     return safe_child(folder, f"{validate_run_id(run_id)}.parquet")
+
+
+def _plain_child(root: Path, folder: str, name: str) -> Path:
+    """``safe_child(safe_child(root, folder), name)`` for a resolved ``root`` and a checked
+    file name (``validate_run_id``: no separator, no leading dot), with two ``lstat`` calls
+    instead of resolving four paths (~0.2 ms, per run): when neither the folder nor the file
+    is a symbolic link, the file is ``root/folder/name``, inside ``root``; anything else
+    (a link, a missing folder) takes the full check."""
+    parent = root / folder
+    target = parent / name
+    try:
+        if stat.S_ISDIR(os.lstat(parent).st_mode):
+            try:
+                if not stat.S_ISLNK(os.lstat(target).st_mode):
+                    return target
+            except FileNotFoundError:
+                return target
+    except OSError:
+        pass
+    return safe_child(safe_child(root, folder), name)
 
 
 def _coerce(column: str, value: Any) -> Any:
@@ -617,6 +638,7 @@ class ArchiveWriter:
 
     def _attach(self, directory: Path, ids: list[str], prov: dict[str, Any]) -> None:
         self.directory = directory
+        self._root = directory.resolve()
         self.planned_run_ids = list(ids)
         self.provenance = prov
         self.keep = keep_settings(prov)
@@ -690,9 +712,9 @@ class ArchiveWriter:
         provenance = run_provenance(self.provenance, row["material"])
         if timeseries is not None and run_id in kept:
             table = timeseries_table(run_id, timeseries)
-            atomic_write_parquet(table, timeseries_file(self.directory, run_id), provenance)
+            atomic_write_parquet(table, self._file(TIMESERIES_DIR, run_id, ""), provenance)
             self._stored.add(run_id)
-        write_run_marker(run_file(self.directory, run_id, "result"), row, provenance)
+        write_run_marker(self._file(RUNS_DIR, run_id, ".result"), row, provenance)
         previous = self._rows.get(run_id)
         self._n_failed += (row["status"] == "failed") - (
             previous is not None and previous["status"] == "failed")
@@ -703,6 +725,12 @@ class ArchiveWriter:
             self._write_results()
             self._results_at = time.monotonic()
 
+
+    def _file(self, folder: str, run_id: str, kind: str) -> Path:
+        """``run_file`` (folder ``runs``, kind ".result") or ``timeseries_file`` (folder
+        ``timeseries``, kind ""), checked the same way, without resolving every path."""
+        name = f"{validate_run_id(run_id)}{kind}.parquet"
+        return _plain_child(self._root, folder, name)
 
     def _kept_with(self, row: dict[str, Any]) -> set[str]:
         """The runs that keep their histories once ``row`` is added.
@@ -720,7 +748,7 @@ class ArchiveWriter:
     def _prune(self, kept: set[str]) -> None:
         """Remove the time-series files of runs that are not (or no longer) kept."""
         for run_id in sorted(self._stored - kept):
-            timeseries_file(self.directory, run_id).unlink(missing_ok=True)
+            self._file(TIMESERIES_DIR, run_id, "").unlink(missing_ok=True)
             self._stored.discard(run_id)
 
     def add_materials(self, frame: pd.DataFrame) -> None:

@@ -31,6 +31,7 @@ from clutch_judder.executor import make_executor
 from clutch_judder.inputs.fields import Document
 from clutch_judder.locking import archive_lock
 from clutch_judder.physics import thermal
+from clutch_judder.physics.memo import Memo, exact_key
 from clutch_judder.physics.friction import FrictionCurve
 from clutch_judder.physics.vehicle import load_vehicle_text
 from clutch_judder.scores import result_column, score_take_up
@@ -166,20 +167,16 @@ def _vehicle_of(spec: RunSpec):
     Parsing and checking the vehicle file cost ~5 ms (``vehicle.PARSED`` keeps the parsed
     file per text; the overrides and checks, ~0.4 ms, run per vehicle); a campaign's runs
     share a handful of vehicles. ``load_vehicle_text`` is a pure function of these three, so
-    the cached vehicle is the one it would build again.
+    the memoised vehicle is the one it would build again. The key is exact
+    (``memo.exact_key``: an override of -0.0 is not one of 0.0); an override that cannot be
+    keyed so (a table) is loaded every time.
     """
-    key = (spec.vehicle_text, str(spec.vehicle_source), spec.vehicle_overrides)
-    try:
-        return _load_vehicle_cached(key)
-    except TypeError:  # an unhashable override value (a table): parse it every time
-        return load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
-                                 dict(spec.vehicle_overrides))
+    key = exact_key((spec.vehicle_text, str(spec.vehicle_source), spec.vehicle_overrides))
+    return VEHICLES.get(key, lambda: load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
+                                                       dict(spec.vehicle_overrides)))
 
 
-@functools.lru_cache(maxsize=64)
-def _load_vehicle_cached(key: tuple):
-    text, source, overrides = key
-    return load_vehicle_text(text, source, dict(overrides))
+VEHICLES = Memo(64)
 
 
 def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
