@@ -29,7 +29,7 @@ def test_exact_key_tells_apart_what_equality_would_not():
 
 
 def test_exact_key_refuses_what_it_cannot_key_exactly():
-    assert exact_key(np.linspace(0.0, 1.0, 2000)) is None          # repr rounds, abbreviates
+    assert exact_key(np.linspace(0.0, 1.0, 2000)) is None          # may change in place
     assert exact_key((1.0, object())) is None
     assert exact_key({"table": [1.0, 2.0]}) is None                # a list may change
 

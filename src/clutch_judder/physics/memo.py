@@ -7,18 +7,19 @@ the last ``size`` built values of this process (least recently used dropped firs
 worker forked from the fork server starts with the server's memos, which are empty: the
 server runs nothing.
 
-Keys are ``exact_key`` of the inputs: the ``repr`` of plain values (floats, ints, text,
-None, tuples, dicts and frozen dataclasses of them), which round-trips every float (-0.0
-and NaN are told apart), so two inputs share an entry only if every number is the same bit
-for bit and every other field is equal. An input that cannot be keyed exactly (a numpy array
-prints rounded and abbreviated, any other object by identity) gets ``None``: it is built
-every time, never memoised. Never a file hash or an object id (a material scaled by a
+Keys are ``exact_key`` of the inputs: the pickle of plain values (floats, ints, text,
+None, tuples, dicts and frozen dataclasses of them), which holds every float bit for bit
+(-0.0 and NaN are told apart), so two inputs share an entry only if every number is the same
+bit for bit and every other field is equal. An input that cannot be keyed exactly (an array,
+which may be changed in place, or any other object) gets ``None``: it is built every time,
+never memoised. Never a file hash or an object id (a material scaled by a
 robustness sample keeps its file's sha256).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import pickle
 import threading
 from collections import OrderedDict
 from typing import Any, Callable, TypeVar
@@ -30,11 +31,16 @@ T = TypeVar("T")
 _SCALARS = (float, int, str, bool, type(None), np.floating, np.integer, np.bool_)
 
 
-def exact_key(value: Any) -> str | None:
-    """A text that equals another value's only if both hold the same content exactly (the
-    module docstring), or None if ``value`` holds anything that cannot be keyed so."""
+def exact_key(value: Any) -> bytes | None:
+    """Bytes that equal another value's only if both hold the same content exactly (the
+    module docstring), or None if ``value`` holds anything that cannot be keyed so.
+
+    The bytes are the pickle of the value's plain form: a float is stored as its 8 bytes
+    (bit for bit, as ``repr`` would round-trip it, ~10x faster for a vehicle's ~130 numbers),
+    and equal pickles unpickle to the same content.
+    """
     try:
-        return repr(_plain(value))
+        return pickle.dumps(_plain(value), protocol=pickle.HIGHEST_PROTOCOL)
     except _NotExact:
         return None
 
@@ -44,7 +50,7 @@ class _NotExact(Exception):
 
 
 class _Tag:
-    """A marker in a key whose repr (unquoted) no plain value's repr can be."""
+    """A marker in a key that no plain value can be (an instance of this class)."""
 
     def __init__(self, name: str):
         self.name = name
@@ -58,12 +64,17 @@ _DICT, _DATACLASS = _Tag("dict"), _Tag("dataclass")
 
 def _plain(value: Any) -> Any:
     """``value`` as nested tuples of scalars (a dataclass tagged with its type and fields)."""
-    if isinstance(value, _SCALARS):
+    kind = type(value)
+    if kind is float or kind is str or isinstance(value, _SCALARS):
         return value
     if isinstance(value, tuple):
+        if kind is tuple and all(type(v) is float for v in value):
+            return value  # a table of numbers, the usual case: as it is
         return tuple(_plain(v) for v in value)
     if isinstance(value, dict):
-        return (_DICT, tuple((_plain(k), _plain(v)) for k, v in value.items()))
+        return (_DICT, tuple((k if type(k) is str else _plain(k),
+                              v if type(v) is float else _plain(v))
+                             for k, v in value.items()))
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         fields = tuple((f.name, _plain(getattr(value, f.name)))
                        for f in dataclasses.fields(value))
@@ -78,10 +89,10 @@ class Memo:
         if size < 1:
             raise ValueError(f"a memo holds at least one value, got size {size}")
         self.size = size
-        self._values: OrderedDict[str, Any] = OrderedDict()
+        self._values: OrderedDict[bytes, Any] = OrderedDict()
         self._lock = threading.Lock()
 
-    def get(self, key: str | None, build: Callable[[], T]) -> T:
+    def get(self, key: bytes | None, build: Callable[[], T]) -> T:
         """The value memoised under ``key``, else ``build()`` (memoised unless key is None).
 
         An exception from ``build`` propagates and memoises nothing.
