@@ -229,15 +229,24 @@ def _with_metadata(table: pa.Table, metadata: Mapping[str, Any] | None) -> pa.Ta
 
 
 def atomic_write_parquet(table_or_df: pa.Table | pd.DataFrame, path: str | Path,
-                         metadata: Mapping[str, Any] | None = None) -> Path:
+                         metadata: Mapping[str, Any] | None = None,
+                         dictionary: bool | list[str] = True) -> Path:
     """Write a table (or DataFrame, index dropped) to ``path`` atomically.
 
-    ``metadata`` (plain JSON data) is stored as the ``clutch_judder`` key-value metadata.
+    ``metadata`` (plain JSON data) is stored as the ``clutch_judder`` key-value metadata;
+    ``dictionary``: the columns Parquet may dictionary-encode (True: all; an encoding, the
+    values read back the same).
     """
     table = _with_metadata(_as_table(table_or_df), metadata)
     with atomic_file(path) as handle:
-        pq.write_table(table, handle, compression=PARQUET_COMPRESSION)
+        pq.write_table(table, handle, compression=PARQUET_COMPRESSION, use_dictionary=dictionary)
     return Path(path)
+
+
+# A run's time histories are dictionary-encoded in their run_id column only: the signals
+# are ~9,000 distinct floats each, whose dictionary pages Parquet builds and then abandons;
+# without them a 9 s run writes in ~3 ms instead of ~7.5 ms and takes ~30 % less space.
+TIMESERIES_DICTIONARY = ["run_id"]
 
 
 # A run's commit marker (``runs/<id>.result.parquet``): its one row and its provenance,
@@ -374,12 +383,26 @@ def _results_table(rows: list[dict[str, Any]]) -> pa.Table:
 
 
 def timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
-    """One run's time histories as stored (``STORED_TIMESERIES_SCHEMA``), columns checked."""
-    table = _timeseries_table(run_id, frame)
-    return table.cast(STORED_TIMESERIES_SCHEMA)
+    """One run's time histories as stored (``STORED_TIMESERIES_SCHEMA``), columns checked.
+
+    Each signal is converted to its declared type and then to its stored one (float32) in
+    numpy, the same round-to-nearest as Arrow's cast (overflow to inf included); the run id
+    column is one repeated value (~2 ms less than building and casting the table in Arrow).
+    """
+    _check_timeseries_frame(run_id, frame)
+    arrays = []
+    with np.errstate(over="ignore"):  # as Arrow's float64 -> float32 cast: inf, no warning
+        for field, (typ, _, _) in zip(STORED_TIMESERIES_SCHEMA, TIMESERIES_COLUMNS.values()):
+            if field.name == "run_id":
+                arrays.append(pa.repeat(pa.scalar(run_id, _STR), len(frame)))
+                continue
+            declared = np.asarray(frame[field.name]).astype(typ.to_pandas_dtype())
+            arrays.append(pa.array(declared.astype(field.type.to_pandas_dtype(), copy=False),
+                                   field.type))
+    return pa.Table.from_arrays(arrays, schema=STORED_TIMESERIES_SCHEMA)
 
 
-def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
+def _check_timeseries_frame(run_id: str, frame: pd.DataFrame) -> None:
     expected = [c for c in TIMESERIES_COLUMNS if c != "run_id"]
     missing = [c for c in expected if c not in frame.columns]
     unknown = [c for c in frame.columns if c not in TIMESERIES_COLUMNS or c == "run_id"]
@@ -389,10 +412,6 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
     stuck = np.asarray(frame["stuck"])
     if not np.isin(stuck, (0, 1)).all():
         raise ArchiveError(f"time series of {run_id}: 'stuck' holds values other than 0/1")
-    arrays = [pa.array([run_id] * len(frame), _STR) if name == "run_id" else
-              pa.array(np.asarray(frame[name]).astype(typ.to_pandas_dtype()), typ)
-              for name, (typ, _, _) in TIMESERIES_COLUMNS.items()]
-    return pa.Table.from_arrays(arrays, schema=TIMESERIES_SCHEMA)
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -712,7 +731,8 @@ class ArchiveWriter:
         provenance = run_provenance(self.provenance, row["material"])
         if timeseries is not None and run_id in kept:
             table = timeseries_table(run_id, timeseries)
-            atomic_write_parquet(table, self._file(TIMESERIES_DIR, run_id, ""), provenance)
+            atomic_write_parquet(table, self._file(TIMESERIES_DIR, run_id, ""), provenance,
+                                 dictionary=TIMESERIES_DICTIONARY)
             self._stored.add(run_id)
         write_run_marker(self._file(RUNS_DIR, run_id, ".result"), row, provenance)
         previous = self._rows.get(run_id)

@@ -419,3 +419,29 @@ def test_reading_a_file_as_an_archive_says_it_is_not_a_directory(tmp_path):
         arc.read_archive(path)
     with pytest.raises(ArchiveError, match="archive directory not found"):
         arc.read_archive(tmp_path / "absent")
+
+
+def test_stored_time_histories_are_arrows_cast_of_the_frame_bit_for_bit(tmp_path):
+    # timeseries_table converts in numpy; Arrow's own float64 -> float32 cast is the oracle
+    # (round to nearest, NaN, -0.0, overflow to inf), and the file reads back as the table.
+    frame = _timeseries(RUN_IDS[0], n=400)
+    frame["clamp_load_n"] = np.linspace(-1e39, 1e39, 400)          # beyond float32: +-inf
+    frame["throttle"] = np.where(np.arange(400) % 7 == 0, np.nan, -0.0)
+    frame["plate_lift_mm"] = np.arange(400) * 123456789            # integers, rounded
+    table = arc.timeseries_table(RUN_IDS[0], frame)
+    assert table.schema.equals(arc.STORED_TIMESERIES_SCHEMA, check_metadata=True)
+    for field in arc.STORED_TIMESERIES_SCHEMA:
+        if field.name == "run_id":
+            assert table.column("run_id").to_pylist() == [RUN_IDS[0]] * 400
+            continue
+        declared = arc.TIMESERIES_SCHEMA.field(field.name).type
+        oracle = pa.array(np.asarray(frame[field.name]).astype(declared.to_pandas_dtype()),
+                          declared).cast(field.type)
+        assert table.column(field.name).to_numpy().tobytes() == oracle.to_numpy().tobytes()
+    path = arc.atomic_write_parquet(table, tmp_path / "ts.parquet", PROVENANCE,
+                                    dictionary=arc.TIMESERIES_DICTIONARY)
+    back = pq.read_table(path)
+    assert back.schema.remove_metadata().equals(table.schema.remove_metadata())
+    assert back.column("run_id").to_pylist() == table.column("run_id").to_pylist()
+    for name in table.column_names[1:]:
+        assert back.column(name).to_numpy().tobytes() == table.column(name).to_numpy().tobytes()
