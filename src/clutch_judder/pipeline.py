@@ -31,8 +31,8 @@ from clutch_judder.executor import make_executor
 from clutch_judder.inputs.fields import Document
 from clutch_judder.locking import archive_lock
 from clutch_judder.physics import thermal
-from clutch_judder.physics.memo import Memo, exact_key
 from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.physics.memo import Memo, exact_key
 from clutch_judder.physics.vehicle import load_vehicle_text
 from clutch_judder.scores import result_column, score_take_up
 

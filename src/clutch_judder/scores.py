@@ -250,10 +250,11 @@ def kind_scores(ts, vehicle, window, peak_amplitude_m_s2: float, linear, scoring
                 thresholds: Thresholds) -> dict:
     """``judder_kind`` and ``forced_amplitude_m_s2`` of one take-up (``scoring.judder_kind``).
 
-    ``ts``: the time histories by name (``Engagement.signals``). The tracks are the vehicle's active forcing sources (``physics.forcing``): the slip
-    angle and the engine-order angles, integrated from the engine and disc speeds of the
-    time histories; the mode frequency is the linear judder mode's (``linear``, an
-    ``assess_judder`` result).
+    ``ts``: the time histories by name (``Engagement.signals``). The tracks are the
+    vehicle's active forcing sources (``physics.forcing``): the slip angle and the
+    engine-order angles, integrated from the engine and disc speeds of the time histories;
+    the mode frequency is the linear judder mode's (``linear``, an ``assess_judder``
+    result).
     """
     forcing = build_forcing(vehicle)
     if not forcing.active:
