@@ -102,6 +102,22 @@ def test_compiled_rhs_and_signals_equal_the_python_model(model, shape):
     assert (python[:, dv.N_STATES + 3] == 0.0).any() and (python[:, dv.N_STATES + 3] > 0.0).any()
 
 
+@pytest.mark.parametrize("forcing", [False, True], ids=["plain", "forced"])
+def test_signals_alone_are_evaluates_signals_bit_for_bit(model, forcing):
+    """``cm.signals`` (an output sample's signals without dy/dt) is the same arithmetic as
+    ``cm.evaluate``'s: the output grid's signals must not move by a bit."""
+    if forcing:
+        model = dv.build_model(load_vehicle(overrides=FORCED), CURVE)
+    for shape in SHAPES:
+        packed = pack_model(model, DRIVERS[shape])
+        dydt, sig, alone = (np.empty(dv.N_STATES), np.empty(cm.N_OUTPUT_SIGNALS),
+                            np.full(cm.N_OUTPUT_SIGNALS, np.nan))
+        for t, y, mode, offset, direction in _draws(model, shape):
+            cm.evaluate(t, y, packed, mode, offset, direction, dydt, sig)
+            cm.signals(t, y, packed, mode, offset, direction, alone)
+            assert alone[:cm.N_SIGNALS].tobytes() == sig[:cm.N_SIGNALS].tobytes()
+
+
 @pytest.mark.parametrize("mode", [dv.SLIP, dv.STUCK])
 def test_compiled_switching_function_equals_the_hybrid_definition(model, mode):
     driver = DRIVERS["linear"]

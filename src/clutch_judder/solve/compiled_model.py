@@ -355,34 +355,47 @@ def interface_temperature_c(p, y):
     return 0.5 * (face_fw + face_pp)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _loads(t, y, p, mode, offset, direction):
+    """What ``evaluate`` and ``signals`` share: the disc's angle and speed (the engine's while
+    stuck), the engine, damper and road torques [N m], the damper's hysteresis torque [N m]
+    and relative speed [rad/s], the clamp load [N] and the clutch coupling (torque, the
+    engine's and the disc's accelerations, friction power), the vehicle's acceleration."""
+    th_e, w_e, th_d, w_d = y[0], y[7], y[1], y[8]
+    if mode == STUCK:
+        th_d, w_d = th_e + offset, w_e
+    t_eng = engine_torque(p, w_e, y[UF], th_e)
+    rel_w = w_d - y[9]
+    t_hys = p[P.hysteresis_nm] * math.tanh(rel_w / p[P.hysteresis_w])
+    t_dmp = damper_torque(p, th_d - y[2]) + t_hys
+    t4 = p[P.k4] * (y[5] - y[6]) + p[P.c4] * (y[12] - y[13])
+    t_road = road_load_nm(p, y[13])
+    x_p, v_p = cushion_arguments(p, y[XP], y[VP], th_e - th_d, w_e - w_d, th_e, w_e)
+    clamp = clamp_load(p, x_p, v_p)
+    coupling = _clutch(p, mode, direction, w_e, w_d, clamp, t_eng, t_dmp,
+                       interface_temperature_c(p, y))
+    dw_v = (t4 - t_road) / p[P.j_v]
+    return th_d, w_d, t_eng, t_dmp, t_hys, rel_w, t4, t_road, clamp, coupling, dw_v
+
+
 @njit(cache=True, error_model="numpy")
 def evaluate(t, y, p, mode, offset, direction, dydt, sig):
     """dy/dt into ``dydt`` and the ``driveline.Signals`` into ``sig[:N_SIGNALS]``.
 
     ``p``: the vector of ``packed.pack_model``.
     """
-    th_e, th_d, th_h, th_g, th_f, th_w, th_v = y[0], y[1], y[2], y[3], y[4], y[5], y[6]
-    w_e, w_d, w_h, w_g, w_f, w_w, w_v = y[7], y[8], y[9], y[10], y[11], y[12], y[13]
-    if mode == STUCK:
-        th_d, w_d = th_e + offset, w_e
+    th_e, th_h, th_g, th_f, th_w = y[0], y[2], y[3], y[4], y[5]
+    w_e, w_h, w_g, w_f, w_w, w_v = y[7], y[9], y[10], y[11], y[12], y[13]
+    _, w_d, t_eng, t_dmp, t_hys, rel_w, t4, t_road, clamp, coupling, dw_v = \
+        _loads(t, y, p, mode, offset, direction)
+    t_clutch, dw_e, dw_d, p_fric = coupling
     fuel = y[UF]
-    t_eng = engine_torque(p, w_e, fuel, th_e)
     dfuel = (fuel_command(p, w_e, throttle_at(p, t)) - fuel) / p[P.tau_s]
-    rel_w = w_d - w_h
-    t_hys = p[P.hysteresis_nm] * math.tanh(rel_w / p[P.hysteresis_w])
-    t_dmp = damper_torque(p, th_d - th_h) + t_hys
     d1, d2, d3, d4 = w_h - w_g, w_g - w_f, w_f - w_w, w_w - w_v
     c1, c2, c3, c4 = p[P.c1], p[P.c2], p[P.c3], p[P.c4]
     t1 = p[P.k1] * (th_h - th_g) + c1 * d1
     t2 = p[P.k2] * (th_g - th_f) + c2 * d2
     t3 = p[P.k3] * (th_f - th_w) + c3 * d3
-    t4 = p[P.k4] * (th_w - th_v) + c4 * d4
-    t_road = road_load_nm(p, w_v)
-    x_p, v_p = cushion_arguments(p, y[XP], y[VP], th_e - th_d, w_e - w_d, th_e, w_e)
-    clamp = clamp_load(p, x_p, v_p)
-    t_clutch, dw_e, dw_d, p_fric = _clutch(p, mode, direction, w_e, w_d, clamp, t_eng, t_dmp,
-                                           interface_temperature_c(p, y))
-    dw_v = (t4 - t_road) / p[P.j_v]
     stroke = p[P.stroke_m]
     a_b, a_p, a_c = chain_accelerations(p, pedal_travel(p, t) * stroke,
                                         pedal_rate(p, t) * stroke, y, clamp, t_clutch)
@@ -400,6 +413,16 @@ def evaluate(t, y, p, mode, offset, direction, dydt, sig):
     dydt[24], dydt[25] = t_hys * rel_w, t_road * w_v
     thermal_rows(p, y, p_fric, dydt)
     sig[0], sig[1], sig[2], sig[3], sig[4], sig[5] = t_eng, t_clutch, t_dmp, clamp, t_road, dw_v
+
+
+@njit(cache=True, error_model="numpy")
+def signals(t, y, p, mode, offset, direction, sig):
+    """The ``driveline.Signals`` of ``evaluate`` into ``sig[:N_SIGNALS]``, without the
+    derivatives (the same arithmetic, so the same bits: an output sample needs no dy/dt)."""
+    _, _, t_eng, t_dmp, _, _, _, t_road, clamp, coupling, dw_v = \
+        _loads(t, y, p, mode, offset, direction)
+    sig[0], sig[1], sig[2], sig[3], sig[4], sig[5] = t_eng, coupling[0], t_dmp, clamp, \
+        t_road, dw_v
 
 
 @njit(cache=True, error_model="numpy")

@@ -47,9 +47,18 @@ INTEGRALS = np.array(list(range(N_IMPLICIT, N_CORE)) + [dv.E_AMB])
 DRIVELINE = np.arange(N_IMPLICIT)                          # the blocks factorised
 NODES = np.arange(TEMP, TEMP + N_NODES)
 JOINT = np.concatenate((DRIVELINE, NODES))
-# The pivot arrays' slot of the first energy integral (no row there is ever pivoted) records
-# which factorisation the arrays hold: 1 the joint block, 0 the two blocks apart.
-JOINT_FLAG = dv.E_ENG
+# A factorisation's index array (N, FACTOR_WIDTH), one row per state: the row it was swapped
+# with (PIVOT), then the non-zero entries its substitutions use, as column lists: N_L of L
+# from slot L_AT, N_U of U from U_AT.
+PIVOT, N_L, N_U = range(3)
+L_AT, U_AT = 3, 3 + N
+FACTOR_WIDTH = 3 + 2 * N
+FACTOR_INDEX = np.int16    # small: the index arrays stay in the L1 cache with the factors
+# The Jacobian's coupling array (N + 1, N + 1), set with each Jacobian: row i holds the count
+# and the list of the columns j with J[i, j] != 0 that the substitutions of the thermal rows
+# (their driveline columns, blocks apart) and the energy rows (driveline and thermal
+# columns) use; entry [JOINT_FLAG] is 1 when the joint block is factorised, 0 otherwise.
+JOINT_FLAG = (N, 0)
 S6 = 6.0 ** 0.5
 C = np.array([(4.0 - S6) / 10.0, (4.0 + S6) / 10.0, 1.0])
 E = np.array([-13.0 - 7.0 * S6, -13.0 + 7.0 * S6, -1.0]) / 3.0
@@ -74,6 +83,12 @@ MAX_EVENT_ITERATIONS = 200
 DONE, EVENT, STEP_TOO_SMALL, DIVERGED, BAD_SWITCH, TOO_MANY_STEPS = 0, 1, -1, -2, -3, -4
 # slots of the counts array
 N_STEPS, N_RHS, N_JAC, N_LU, N_RHS_JAC = 0, 1, 2, 3, 4
+# slots of the scratch tuple (``new_scratch``): Newton's transformed increments, stage
+# derivatives and increment change (3, N), the predicted stages (3, N), rows (N_ROWS, N),
+# the complex right-hand side, signals; and the rows' slots
+W3, F3, DW3, Z03, R, FC, SIG = range(7)
+YI, FR, ZE, ERR, SCALE_NEWTON, SCALE_ERROR, YBUF, DYDT, YP, F1 = range(10)
+N_ROWS = 10
 
 
 @njit(cache=True, inline="always")
@@ -85,7 +100,13 @@ def _magnitude(v):
 @njit(cache=True)
 def _lu_factor(a, piv, idx):
     """In-place LU with partial pivoting of the block of ``a`` on rows and columns ``idx``
-    (increasing state indices); ``piv[k]`` is the state index row k was swapped with."""
+    (increasing state indices); ``piv[k, PIVOT]`` is the state index row k was swapped with,
+    and the non-zero entries of each factor row are recorded in ``piv`` for the solves.
+
+    Each elimination subtracts the pivot row's non-zero entries only: a zero entry would
+    subtract an exact zero, so the factors are those of the dense elimination, value for
+    value (``tests/unit/test_radau_blocks.py`` checks it bit for bit).
+    """
     n = idx.size
     for kk in range(n):
         k = idx[kk]
@@ -93,42 +114,35 @@ def _lu_factor(a, piv, idx):
         for ii in range(kk + 1, n):
             if _magnitude(a[idx[ii], k]) > big:
                 p, big = ii, _magnitude(a[idx[ii], k])
-        piv[k] = idx[p]
+        piv[k, PIVOT] = idx[p]
         if p != kk:
             for jj in range(n):
                 j = idx[jj]
                 a[k, j], a[idx[p], j] = a[idx[p], j], a[k, j]
+        n_u = 0
+        for jj in range(kk + 1, n):
+            if a[k, idx[jj]] != 0.0:
+                piv[k, U_AT + n_u] = idx[jj]
+                n_u += 1
+        piv[k, N_U] = n_u
         if a[k, k] == 0.0:
             continue
         inv = 1.0 / a[k, k]
         for ii in range(kk + 1, n):
             i = idx[ii]
-            a[i, k] *= inv
-            f = a[i, k]
-            if f != 0.0:
-                for jj in range(kk + 1, n):
-                    a[i, idx[jj]] -= f * a[k, idx[jj]]
-
-
-@njit(cache=True)
-def _lu_solve(lu, piv, idx, b):
-    """Solve with the factors of ``_lu_factor(lu, piv, idx)``, the entries ``b[idx]`` in place."""
-    n = idx.size
-    for kk in range(n):
-        k, p = idx[kk], piv[idx[kk]]
-        if p != k:
-            b[k], b[p] = b[p], b[k]
+            if a[i, k] != 0.0:
+                a[i, k] *= inv
+                f = a[i, k]
+                for q in range(U_AT, U_AT + n_u):
+                    a[i, piv[k, q]] -= f * a[k, piv[k, q]]
     for ii in range(n):
-        s = b[idx[ii]]
-        for jj in range(ii):
-            s -= lu[idx[ii], idx[jj]] * b[idx[jj]]
-        b[idx[ii]] = s
-    for ii in range(n - 1, -1, -1):
         i = idx[ii]
-        s = b[i]
-        for jj in range(ii + 1, n):
-            s -= lu[i, idx[jj]] * b[idx[jj]]
-        b[i] = s / lu[i, i]
+        n_l = 0
+        for jj in range(ii):
+            if a[i, idx[jj]] != 0.0:
+                piv[i, L_AT + n_l] = idx[jj]
+                n_l += 1
+        piv[i, N_L] = n_l
 
 
 @njit(cache=True)
@@ -139,37 +153,79 @@ def _lu_factor_range(a, piv, lo, n):
         for i in range(k + 1, n):
             if _magnitude(a[i, k]) > big:
                 p, big = i, _magnitude(a[i, k])
-        piv[k] = p
+        piv[k, PIVOT] = p
         if p != k:
             for j in range(lo, n):
                 a[k, j], a[p, j] = a[p, j], a[k, j]
+        n_u = 0
+        for j in range(k + 1, n):      # branch-free: the pattern is unpredictable
+            piv[k, U_AT + n_u] = j
+            n_u += a[k, j] != 0.0
+        piv[k, N_U] = n_u
         if a[k, k] == 0.0:
             continue
+        n_rows = 0                     # the rows below with a non-zero in column k, kept in
+        for i in range(k + 1, n):      # row k's L slots (its L columns are recorded last)
+            piv[k, L_AT + n_rows] = i
+            n_rows += a[i, k] != 0.0
         inv = 1.0 / a[k, k]
-        for i in range(k + 1, n):
+        for r in range(L_AT, L_AT + n_rows):
+            i = piv[k, r]
             a[i, k] *= inv
             f = a[i, k]
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    a[i, j] -= f * a[k, j]
+            for q in range(U_AT, U_AT + n_u):
+                a[i, piv[k, q]] -= f * a[k, piv[k, q]]
+    for i in range(lo, n):
+        n_l = 0
+        for j in range(lo, i):
+            piv[i, L_AT + n_l] = j
+            n_l += a[i, j] != 0.0
+        piv[i, N_L] = n_l
+
+
+@njit(cache=True)
+def _lu_solve(lu, piv, idx, b):
+    """Solve with the factors of ``_lu_factor(lu, piv, idx)``, the entries ``b[idx]`` in place.
+
+    The substitutions run over each row's recorded non-zero entries, in the dense order: a
+    zero entry's term is an exact zero, so the result is the dense substitution's.
+    """
+    n = idx.size
+    for kk in range(n):
+        k = idx[kk]
+        p = piv[k, PIVOT]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for ii in range(n):
+        i = idx[ii]
+        s = b[i]
+        for q in range(L_AT, L_AT + piv[i, N_L]):
+            s -= lu[i, piv[i, q]] * b[piv[i, q]]
+        b[i] = s
+    for ii in range(n - 1, -1, -1):
+        i = idx[ii]
+        s = b[i]
+        for q in range(U_AT, U_AT + piv[i, N_U]):
+            s -= lu[i, piv[i, q]] * b[piv[i, q]]
+        b[i] = s / lu[i, i]
 
 
 @njit(cache=True)
 def _lu_solve_range(lu, piv, lo, n, b):
     """``_lu_solve`` on the contiguous block lo..n-1."""
     for k in range(lo, n):
-        p = piv[k]
+        p = piv[k, PIVOT]
         if p != k:
             b[k], b[p] = b[p], b[k]
     for i in range(lo, n):
         s = b[i]
-        for j in range(lo, i):
-            s -= lu[i, j] * b[j]
+        for q in range(L_AT, L_AT + piv[i, N_L]):
+            s -= lu[i, piv[i, q]] * b[piv[i, q]]
         b[i] = s
     for i in range(n - 1, lo - 1, -1):
         s = b[i]
-        for j in range(i + 1, n):
-            s -= lu[i, j] * b[j]
+        for q in range(U_AT, U_AT + piv[i, N_U]):
+            s -= lu[i, piv[i, q]] * b[piv[i, q]]
         b[i] = s / lu[i, i]
 
 
@@ -184,59 +240,89 @@ def _coupled(jac):
 
 
 @njit(cache=True)
-def _block_solve(lu, piv, jac, mu_h, b):
+def _record_coupling(jac, coupling, row, lo, hi):
+    """Append the non-zero entries jac[row, lo:hi] to the row's coupling columns."""
+    q = 1 + coupling[row, 0]
+    for j in range(lo, hi):
+        coupling[row, q] = j
+        q += jac[row, j] != 0.0
+    coupling[row, 0] = q - 1
+
+
+@njit(cache=True)
+def _record_couplings(jac, coupling):
+    """The Jacobian's coupling array (``JOINT_FLAG``'s comment) for ``jac``."""
+    joint = _coupled(jac)
+    coupling[JOINT_FLAG] = 1 if joint else 0
+    for i in NODES:
+        coupling[i, 0] = 0
+        if not joint:
+            _record_coupling(jac, coupling, i, 0, N_IMPLICIT)
+    for e in INTEGRALS:
+        coupling[e, 0] = 0
+        _record_coupling(jac, coupling, e, 0, N_IMPLICIT)
+        _record_coupling(jac, coupling, e, TEMP, TEMP + N_NODES)
+
+
+@njit(cache=True)
+def _add_coupling(jac, coupling, i, b):
+    """b[i] + the sum of jac[i, j] b[j] over the row's coupling columns, in order: the
+    dense sum's value (a zero entry adds an exact zero)."""
+    s = b[i]
+    for q in range(1, 1 + coupling[i, 0]):
+        s += jac[i, coupling[i, q]] * b[coupling[i, q]]
+    return s
+
+
+@njit(cache=True)
+def _block_solve(lu, piv, jac, coupling, mu_h, b):
     """Solve ((mu/h) I - J) x = b in place: the driveline block, then the thermal block
     (or both at once when coupled), then the energies by substitution (module doc)."""
-    n, end = N_IMPLICIT, TEMP + N_NODES
-    if piv[JOINT_FLAG] == 1:
+    if coupling[JOINT_FLAG] == 1:
         _lu_solve(lu, piv, JOINT, b)
     else:
-        _lu_solve_range(lu, piv, 0, n, b)
-        for i in range(TEMP, end):
-            s = b[i]
-            for j in range(n):
-                s += jac[i, j] * b[j]
-            b[i] = s
-        _lu_solve_range(lu, piv, TEMP, end, b)
+        _lu_solve_range(lu, piv, 0, N_IMPLICIT, b)
+        for i in range(TEMP, TEMP + N_NODES):
+            b[i] = _add_coupling(jac, coupling, i, b)
+        _lu_solve_range(lu, piv, TEMP, TEMP + N_NODES, b)
     for e in INTEGRALS:
-        s = b[e]
-        for j in range(n):
-            s += jac[e, j] * b[j]
-        for j in range(TEMP, end):
-            if jac[e, j] != 0.0:
-                s += jac[e, j] * b[j]
-        b[e] = s / mu_h
+        b[e] = _add_coupling(jac, coupling, e, b) / mu_h
 
 
 @njit(cache=True)
 def _factor_block(jac, mr, mc, idx, lu_r, piv_r, lu_c, piv_c):
     """Factors of (mr I - J) and (mc I - J) on the block ``idx`` (contiguous: direct)."""
-    for i in idx:
-        for j in idx:
+    lo, hi = idx[0], idx[-1] + 1
+    if hi - lo != idx.size:
+        for i in idx:
+            for j in idx:
+                lu_r[i, j] = -jac[i, j]
+                lu_c[i, j] = -jac[i, j]
+            lu_r[i, i] += mr
+            lu_c[i, i] += mc
+        _lu_factor(lu_r, piv_r, idx)
+        _lu_factor(lu_c, piv_c, idx)
+        return
+    for i in range(lo, hi):
+        for j in range(lo, hi):
             lu_r[i, j] = -jac[i, j]
             lu_c[i, j] = -jac[i, j]
         lu_r[i, i] += mr
         lu_c[i, i] += mc
-    if idx[-1] - idx[0] + 1 == idx.size:
-        _lu_factor_range(lu_r, piv_r, idx[0], idx[-1] + 1)
-        _lu_factor_range(lu_c, piv_c, idx[0], idx[-1] + 1)
-    else:
-        _lu_factor(lu_r, piv_r, idx)
-        _lu_factor(lu_c, piv_c, idx)
+    _lu_factor_range(lu_r, piv_r, lo, hi)
+    _lu_factor_range(lu_c, piv_c, lo, hi)
 
 
 @njit(cache=True)
-def _factorise(jac, h, lu_r, piv_r, lu_c, piv_c):
+def _factorise(jac, coupling, h, lu_r, piv_r, lu_c, piv_c):
     """LU factors of (MU_REAL/h) I - J and (MU_COMPLEX/h) I - J: the driveline and thermal
-    blocks apart, or (a driveline row depends on a node) the joint block of both."""
+    blocks apart, or (a driveline row depends on a node: ``coupling``) the joint block."""
     mr, mc = MU_REAL / h, MU_COMPLEX / h
-    joint = _coupled(jac)
-    piv_r[JOINT_FLAG] = piv_c[JOINT_FLAG] = 1 if joint else 0
-    if joint:
+    if coupling[JOINT_FLAG] == 1:
         _factor_block(jac, mr, mc, JOINT, lu_r, piv_r, lu_c, piv_c)
-        return
-    _factor_block(jac, mr, mc, DRIVELINE, lu_r, piv_r, lu_c, piv_c)
-    _factor_block(jac, mr, mc, NODES, lu_r, piv_r, lu_c, piv_c)
+    else:
+        _factor_block(jac, mr, mc, DRIVELINE, lu_r, piv_r, lu_c, piv_c)
+        _factor_block(jac, mr, mc, NODES, lu_r, piv_r, lu_c, piv_c)
 
 
 @njit(cache=True)
@@ -271,6 +357,15 @@ def _mix(a, b, out):
 
 
 @njit(cache=True)
+def _all_finite(x):
+    """Whether every entry of x (any shape) is finite (``np.all(np.isfinite(x))``)."""
+    for v in x.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _rms(x):
     s = 0.0
     for v in x.flat:
@@ -279,12 +374,13 @@ def _rms(x):
 
 
 @njit(cache=True)
-def _jacobian(t, y, f0, m, disc, scale, jac, counts):
-    """Forward-difference Jacobian of the implicit states' columns (energy columns zero)."""
+def _jacobian(t, y, f0, m, disc, scale, jac, counts, scratch, coupling):
+    """Forward-difference Jacobian of the implicit states' columns (energy columns zero),
+    and its ``coupling`` array."""
     mode, offset, direction = disc
-    yp = y.copy()
-    f1 = np.empty(N)
-    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    rows, sig = scratch[R], scratch[SIG]
+    yp, f1 = rows[YP], rows[F1]
+    yp[:] = y
     jac[:, :] = 0.0
     for k in range(N_IMPLICIT + N_NODES):
         j = k if k < N_IMPLICIT else TEMP + k - N_IMPLICIT
@@ -295,29 +391,26 @@ def _jacobian(t, y, f0, m, disc, scale, jac, counts):
         yp[j] = y[j]
         for i in range(N):
             jac[i, j] = (f1[i] - f0[i]) / step
+    _record_couplings(jac, coupling)
     counts[N_JAC] += 1
     counts[N_RHS_JAC] += N_IMPLICIT + N_NODES
 
 
 @njit(cache=True)
-def _newton(t, y, h, z0, scale, tol, m, disc, fac, z):
+def _newton(t, y, h, z0, scale, tol, m, disc, fac, z, scratch):
     """Simplified Newton on the collocation system (scipy's ``solve_collocation_system``).
 
-    ``fac`` = (jac, lu_r, piv_r, lu_c, piv_c). Writes the stage increments into ``z``
+    ``fac`` = (jac, coupling, lu_r, piv_r, lu_c, piv_c). Writes the stage increments into ``z``
     (3, N); returns (converged, iterations, last contraction rate or NaN, RHS calls).
     """
-    jac, lu_r, piv_r, lu_c, piv_c = fac
+    jac, coupling, lu_r, piv_r, lu_c, piv_c = fac
     mode, offset, direction = disc
     mr, mc = MU_REAL / h, MU_COMPLEX / h
-    w = np.empty((3, N))
+    w, f, dw, rows, fc, sig = (scratch[W3], scratch[F3], scratch[DW3], scratch[R],
+                               scratch[FC], scratch[SIG])
+    yi, fr = rows[YI], rows[FR]
     _mix(TI, z0, w)
     z[:, :] = z0
-    f = np.empty((3, N))
-    yi = np.empty(N)
-    sig = np.empty(cm.N_OUTPUT_SIGNALS)
-    dw = np.empty((3, N))
-    fr = np.empty(N)
-    fc = np.empty(N, dtype=np.complex128)
     dw_norm_old, rate, n_rhs = -1.0, math.nan, 0
     for k in range(NEWTON_MAXITER):
         for i in range(3):
@@ -325,14 +418,14 @@ def _newton(t, y, h, z0, scale, tol, m, disc, fac, z):
                 yi[j] = y[j] + z[i, j]
             cm.evaluate(t + h * C[i], yi, m, mode, offset, direction, f[i], sig)
         n_rhs += 3
-        if not np.all(np.isfinite(f)):
+        if not _all_finite(f):
             return False, k + 1, rate, n_rhs
         for j in range(N):
             fr[j] = f[0, j] * TI[0, 0] + f[1, j] * TI[0, 1] + f[2, j] * TI[0, 2] - mr * w[0, j]
             fc[j] = (f[0, j] * (TI[1, 0] + 1j * TI[2, 0]) + f[1, j] * (TI[1, 1] + 1j * TI[2, 1])
                      + f[2, j] * (TI[1, 2] + 1j * TI[2, 2])) - mc * (w[1, j] + 1j * w[2, j])
-        _block_solve(lu_r, piv_r, jac, mr, fr)
-        _block_solve(lu_c, piv_c, jac, mc, fc)
+        _block_solve(lu_r, piv_r, jac, coupling, mr, fr)
+        _block_solve(lu_c, piv_c, jac, coupling, mc, fc)
         for j in range(N):
             dw[0, j], dw[1, j], dw[2, j] = fr[j], fc[j].real, fc[j].imag
         dw_norm = _scaled_rms(dw, scale)
@@ -404,25 +497,30 @@ def _trial(t, y, h, m, disc, rtol, atol, newton_tol, work, counts):
 
     Returns (converged, iterations, rate); the stage increments are in work's z.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
-    z0 = np.zeros((3, N))
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
+    z0, rows = scratch[Z03], scratch[R]
+    ybuf, scale = rows[YBUF], rows[SCALE_NEWTON]
     if sc[HAVE_DENSE] != 0.0:
-        ybuf = np.empty(N)
         for i in range(3):
             dense_value((sc[T_OLD], sc[H_DENSE], y_old, q), t + h * C[i], ybuf)
-            z0[i] = ybuf - y
-    scale = atol + np.abs(y) * rtol
+            for j in range(N):
+                z0[i, j] = ybuf[j] - y[j]
+    else:
+        z0[:, :] = 0.0
+    for j in range(N):
+        scale[j] = atol[j] + abs(y[j]) * rtol
     while True:
         if sc[HAVE_LU] == 0.0:
-            _factorise(jac, h, lu_r, piv_r, lu_c, piv_c)
+            _factorise(jac, coupling, h, lu_r, piv_r, lu_c, piv_c)
             counts[N_LU] += 2
             sc[HAVE_LU] = 1.0
         ok, n_iter, rate, n_rhs = _newton(t, y, h, z0, scale, newton_tol, m, disc,
-                                          (jac, lu_r, piv_r, lu_c, piv_c), z)
+                                          (jac, coupling, lu_r, piv_r, lu_c, piv_c), z,
+                                          scratch)
         counts[N_RHS] += n_rhs
         if ok or sc[CURRENT_JAC] != 0.0:
             return ok, n_iter, rate
-        _jacobian(t, y, f, m, disc, STATE_SCALE, jac, counts)
+        _jacobian(t, y, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
         sc[CURRENT_JAC], sc[HAVE_LU] = 1.0, 0.0
 
 
@@ -432,7 +530,9 @@ def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
 
     Returns NaN if the step size fell below the resolution of t.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
+    rows = scratch[R]
+    ze, error, scale = rows[ZE], rows[ERR], rows[SCALE_ERROR]
     min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
     h_abs, h_abs_old, err_old = sc[H_ABS], sc[H_ABS_OLD], sc[ERR_OLD]
     if h_abs < min_step:
@@ -449,22 +549,23 @@ def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
             h_abs *= 0.5
             sc[HAVE_LU] = 0.0
             continue
-        y_new[:] = y + z[2]
-        ze = np.empty(N)
         for j in range(N):
+            y_new[j] = y[j] + z[2, j]
             ze[j] = (z[0, j] * E[0] + z[1, j] * E[1] + z[2, j] * E[2]) / h
-        error = f + ze
-        _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
-        scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+            error[j] = f[j] + ze[j]
+            scale[j] = atol[j] + np.maximum(abs(y[j]), abs(y_new[j])) * rtol
+        _block_solve(lu_r, piv_r, jac, coupling, MU_REAL / h, error)
         error_norm = _scaled_rms(error, scale)
         safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
         if rejected and error_norm > 1.0:
-            f_err = np.empty(N)
-            sig = np.empty(cm.N_OUTPUT_SIGNALS)
-            cm.evaluate(t, y + error, m, disc[0], disc[1], disc[2], f_err, sig)
+            y_err, f_err = rows[YBUF], rows[DYDT]
+            for j in range(N):
+                y_err[j] = y[j] + error[j]
+            cm.evaluate(t, y_err, m, disc[0], disc[1], disc[2], f_err, scratch[SIG])
             counts[N_RHS] += 1
-            error = f_err + ze
-            _block_solve(lu_r, piv_r, jac, MU_REAL / h, error)
+            for j in range(N):
+                error[j] = f_err[j] + ze[j]
+            _block_solve(lu_r, piv_r, jac, coupling, MU_REAL / h, error)
             error_norm = _scaled_rms(error, scale)
         if error_norm <= 1.0:
             break
@@ -483,7 +584,7 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
 
     ``ctl`` = (h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety) of the step.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z = work
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
     h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety = ctl
     recompute_jac = n_iter > 2 and rate > 1e-3
     factor = _predict_factor(h_abs, h_abs_old, error_norm, err_old)
@@ -492,12 +593,11 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
         factor = 1.0
     else:
         sc[HAVE_LU] = 0.0
-    sig = np.empty(cm.N_OUTPUT_SIGNALS)
     y_old[:] = y
-    cm.evaluate(t_new, y_new, m, disc[0], disc[1], disc[2], f, sig)
+    cm.evaluate(t_new, y_new, m, disc[0], disc[1], disc[2], f, scratch[SIG])
     counts[N_RHS] += 1
     if recompute_jac:
-        _jacobian(t_new, y_new, f, m, disc, STATE_SCALE, jac, counts)
+        _jacobian(t_new, y_new, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
         sc[CURRENT_JAC] = 1.0
     else:
         sc[CURRENT_JAC] = 0.0
@@ -516,17 +616,17 @@ def sample(tq, y, m, disc, out_y, out_sig):
     if mode == cm.STUCK:
         out_y[dv.TH + 1] = out_y[dv.TH] + offset
         out_y[dv.W + 1] = out_y[dv.W]
-    dydt = np.empty(N)
-    cm.evaluate(tq, out_y, m, mode, offset, direction, dydt, out_sig)
+    cm.signals(tq, out_y, m, mode, offset, direction, out_sig)
     out_sig[cm.PEDAL] = cm.pedal_travel(m, tq)
     out_sig[cm.THROTTLE] = cm.throttle_at(m, tq)
 
 
 @njit(cache=True)
-def _emit(dense, upto, inclusive, m, disc, out, k):
-    """Fill the output samples before ``upto`` (and at it if ``inclusive``); return next k."""
+def _emit(dense, upto, inclusive, m, disc, out, k, ybuf):
+    """Fill the output samples before ``upto`` (and at it if ``inclusive``); return next k.
+
+    ``ybuf``: an (N,) scratch row for the polynomial's value."""
     t_out, out_y, out_sig = out
-    ybuf = np.empty(N)
     while k < t_out.size and (t_out[k] < upto or (inclusive and t_out[k] == upto)):
         dense_value(dense, t_out[k], ybuf)
         sample(t_out[k], ybuf, m, disc, out_y[k], out_sig[k])
@@ -566,21 +666,32 @@ def _locate(lo, g_lo, hi, g_hi, dense, m, disc):
 
 @njit(cache=True)
 def new_work():
-    """The stepper's arrays: scalars, Jacobian, LU factors, dense output, last f, stages."""
-    return (np.zeros(8), np.zeros((N, N)), np.zeros((N, N)), np.zeros(N, dtype=np.int64),
-            np.zeros((N, N), dtype=np.complex128), np.zeros(N, dtype=np.int64),
-            np.zeros((N, 3)), np.zeros(N), np.zeros(N), np.zeros((3, N)))
+    """The stepper's arrays: scalars, Jacobian, LU factors, dense output, last f, stages,
+    the scratch arrays its steps reuse (``new_scratch``), the Jacobian's coupling array."""
+    return (np.zeros(8), np.zeros((N, N)), np.zeros((N, N)),
+            np.zeros((N, FACTOR_WIDTH), dtype=FACTOR_INDEX),
+            np.zeros((N, N), dtype=np.complex128), np.zeros((N, FACTOR_WIDTH), dtype=FACTOR_INDEX),
+            np.zeros((N, 3)), np.zeros(N), np.zeros(N), np.zeros((3, N)), new_scratch(),
+            np.zeros((N + 1, N + 1), dtype=FACTOR_INDEX))
+
+
+@njit(cache=True)
+def new_scratch():
+    """Work arrays written and read within one call (slots W3 ... SIG): allocated once per
+    segment instead of in every Newton iteration, step and output sample."""
+    return (np.zeros((3, N)), np.zeros((3, N)), np.zeros((3, N)), np.zeros((3, N)),
+            np.zeros((N_ROWS, N)), np.zeros(N, dtype=np.complex128),
+            np.zeros(cm.N_OUTPUT_SIGNALS))
 
 
 @njit(cache=True)
 def _start(t0, y0, t_end, m, disc, rtol, atol, counts):
     """A fresh stepper at (t0, y0): f, Jacobian, first step size (scipy's ``Radau.__init__``)."""
     work = new_work()
-    sc, jac, f = work[0], work[1], work[8]
-    sig = np.empty(cm.N_OUTPUT_SIGNALS)
-    cm.evaluate(t0, y0, m, disc[0], disc[1], disc[2], f, sig)
+    sc, jac, f, scratch, coupling = work[0], work[1], work[8], work[10], work[11]
+    cm.evaluate(t0, y0, m, disc[0], disc[1], disc[2], f, scratch[SIG])
     counts[N_RHS] += 1
-    _jacobian(t0, y0, f, m, disc, STATE_SCALE, jac, counts)
+    _jacobian(t0, y0, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
     sc[H_ABS] = _initial_step(t0, y0, f, t_end, m, disc, rtol, atol, counts)
     sc[H_ABS_OLD], sc[ERR_OLD], sc[CURRENT_JAC] = math.nan, math.nan, 1.0
     return work
@@ -597,8 +708,8 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
     rtol, atol = tol
     newton_tol = max(10.0 * EPS / rtol, min(0.03, rtol ** 0.5))
     work = _start(t0, y0, t_end, m, disc, rtol, atol, counts)
-    ybuf, dydt = np.empty(N), np.empty(N)
-    sig = np.empty(cm.N_OUTPUT_SIGNALS)
+    rows, sig = work[10][R], work[10][SIG]
+    ybuf, dydt = rows[YBUF], rows[DYDT]
     t, y, y_new = t0, y0.copy(), np.empty(N)
     g_old = cm.switching_value(t, y, m, disc[0], disc[1], disc[2], dydt, sig)
     while t < t_end:
@@ -609,7 +720,7 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
             return STEP_TOO_SMALL, t, k
         if counts[N_STEPS] > max_steps:
             return TOO_MANY_STEPS, t_new, k
-        if not np.all(np.isfinite(y_new)):
+        if not _all_finite(y_new):
             return DIVERGED, t_new, k
         g_new = cm.switching_value(t_new, y_new, m, disc[0], disc[1], disc[2], dydt, sig)
         if g_old == 0.0 and g_new < 0.0:
@@ -617,10 +728,10 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
         dense = (t, t_new - t, work[7], work[6])
         if g_old > 0.0 and g_new <= 0.0:
             t_ev = t_new if g_new == 0.0 else _locate(t, g_old, t_new, g_new, dense, m, disc)
-            k = _emit(dense, t_ev, False, m, disc, out, k)
+            k = _emit(dense, t_ev, False, m, disc, out, k, ybuf)
             dense_value(dense, t_ev, y_end)
             return EVENT, t_ev, k
-        k = _emit(dense, t_new, True, m, disc, out, k)
+        k = _emit(dense, t_new, True, m, disc, out, k, ybuf)
         t, g_old = t_new, g_new
         y[:] = y_new
     y_end[:] = y
