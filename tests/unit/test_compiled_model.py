@@ -122,12 +122,12 @@ def test_signals_alone_are_evaluates_signals_bit_for_bit(model, forcing):
 def test_compiled_switching_function_equals_the_hybrid_definition(model, mode):
     driver = DRIVERS["linear"]
     packed = pack_model(model, driver)
-    dydt, sig = np.empty(dv.N_STATES), np.empty(cm.N_OUTPUT_SIGNALS)
+    sig = np.empty(cm.N_OUTPUT_SIGNALS)
     for t, y, _, offset, direction in _draws(model, "linear"):
         phase = hybrid.Phase()
         phase.mode, phase.offset, phase.direction = mode, offset, direction
         expected = hybrid.switching_function(model, driver, phase)(t, y)
-        got = cm.switching_value(t, y, packed, mode, offset, direction, dydt, sig)
+        got = cm.switching_value(t, y, packed, mode, offset, direction, sig)
         assert got == pytest.approx(expected, rel=REL, abs=1e-9)
 
 

@@ -426,11 +426,12 @@ def signals(t, y, p, mode, offset, direction, sig):
 
 
 @njit(cache=True, error_model="numpy")
-def switching_value(t, y, p, mode, offset, direction, dydt, sig):
-    """g of the mode (``hybrid.slip_switching_value`` / ``stuck_switching_value``)."""
+def switching_value(t, y, p, mode, offset, direction, sig):
+    """g of the mode (``hybrid.slip_switching_value`` / ``stuck_switching_value``); ``sig``
+    receives the signals when stuck."""
     if mode == SLIP:
         return direction * (y[W] - y[W + 1])
-    evaluate(t, y, p, mode, offset, direction, dydt, sig)
+    signals(t, y, p, mode, offset, direction, sig)    # evaluate's signals, without dy/dt
     capacity = p[P.faces] * static_mu(p, interface_temperature_c(p, y), sig[3]) * sig[3] \
         * p[P.radius_m]
     return capacity - abs(sig[1])

@@ -389,11 +389,25 @@ def _jacobian(t, y, f0, m, disc, scale, jac, counts, scratch, coupling):
         yp[j] = y[j] + step
         cm.evaluate(t, yp, m, mode, offset, direction, f1, sig)
         yp[j] = y[j]
-        for i in range(N):
-            jac[i, j] = (f1[i] - f0[i]) / step
+        for i in range(N):     # an unchanged row gives +0.0, as the difference would
+            jac[i, j] = (f1[i] - f0[i]) / step if f1[i] != f0[i] else 0.0
     _record_couplings(jac, coupling)
     counts[N_JAC] += 1
     counts[N_RHS_JAC] += N_IMPLICIT + N_NODES
+
+
+@njit(cache=True)
+def _newton_rhs(f, w, mr, mc, fr, fc):
+    """Newton's right-hand sides in the transformed variables: fr = (TI f)_0 - mr w_0 and
+    fc = (TI f)_1 + i (TI f)_2 - mc (w_1 + i w_2), with the complex products written out
+    (a real times a complex number is two real products; the complex arithmetic's extra
+    terms are products with an exact zero, which leave the values alone)."""
+    for j in range(N):
+        f0, f1, f2, w1, w2 = f[0, j], f[1, j], f[2, j], w[1, j], w[2, j]
+        fr[j] = f0 * TI[0, 0] + f1 * TI[0, 1] + f2 * TI[0, 2] - mr * w[0, j]
+        re = f0 * TI[1, 0] + f1 * TI[1, 1] + f2 * TI[1, 2]
+        im = f0 * TI[2, 0] + f1 * TI[2, 1] + f2 * TI[2, 2]
+        fc[j] = complex(re - (mc.real * w1 - mc.imag * w2), im - (mc.real * w2 + mc.imag * w1))
 
 
 @njit(cache=True)
@@ -420,10 +434,7 @@ def _newton(t, y, h, z0, scale, tol, m, disc, fac, z, scratch):
         n_rhs += 3
         if not _all_finite(f):
             return False, k + 1, rate, n_rhs
-        for j in range(N):
-            fr[j] = f[0, j] * TI[0, 0] + f[1, j] * TI[0, 1] + f[2, j] * TI[0, 2] - mr * w[0, j]
-            fc[j] = (f[0, j] * (TI[1, 0] + 1j * TI[2, 0]) + f[1, j] * (TI[1, 1] + 1j * TI[2, 1])
-                     + f[2, j] * (TI[1, 2] + 1j * TI[2, 2])) - mc * (w[1, j] + 1j * w[2, j])
+        _newton_rhs(f, w, mr, mc, fr, fc)
         _block_solve(lu_r, piv_r, jac, coupling, mr, fr)
         _block_solve(lu_c, piv_c, jac, coupling, mc, fc)
         for j in range(N):
@@ -611,8 +622,14 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
 @njit(cache=True)
 def sample(tq, y, m, disc, out_y, out_sig):
     """One output sample: the state (disc slots written while stuck), signals and inputs."""
-    mode, offset, direction = disc
     out_y[:] = y
+    _complete_sample(tq, m, disc, out_y, out_sig)
+
+
+@njit(cache=True)
+def _complete_sample(tq, m, disc, out_y, out_sig):
+    """``sample`` on a state already in ``out_y``."""
+    mode, offset, direction = disc
     if mode == cm.STUCK:
         out_y[dv.TH + 1] = out_y[dv.TH] + offset
         out_y[dv.W + 1] = out_y[dv.W]
@@ -622,14 +639,12 @@ def sample(tq, y, m, disc, out_y, out_sig):
 
 
 @njit(cache=True)
-def _emit(dense, upto, inclusive, m, disc, out, k, ybuf):
-    """Fill the output samples before ``upto`` (and at it if ``inclusive``); return next k.
-
-    ``ybuf``: an (N,) scratch row for the polynomial's value."""
+def _emit(dense, upto, inclusive, m, disc, out, k):
+    """Fill the output samples before ``upto`` (and at it if ``inclusive``); return next k."""
     t_out, out_y, out_sig = out
     while k < t_out.size and (t_out[k] < upto or (inclusive and t_out[k] == upto)):
-        dense_value(dense, t_out[k], ybuf)
-        sample(t_out[k], ybuf, m, disc, out_y[k], out_sig[k])
+        dense_value(dense, t_out[k], out_y[k])
+        _complete_sample(t_out[k], m, disc, out_y[k], out_sig[k])
         k += 1
     return k
 
@@ -640,7 +655,7 @@ def _locate(lo, g_lo, hi, g_hi, dense, m, disc):
 
     Returns the bracket's non-positive end once the bracket is below ``EVENT_XTOL_S``.
     """
-    ybuf, dydt = np.empty(N), np.empty(N)
+    ybuf = np.empty(N)
     sig = np.empty(cm.N_OUTPUT_SIGNALS)
     side = 0
     for _ in range(MAX_EVENT_ITERATIONS):
@@ -650,7 +665,7 @@ def _locate(lo, g_lo, hi, g_hi, dense, m, disc):
         if not lo < c < hi:
             c = 0.5 * (lo + hi)
         dense_value(dense, c, ybuf)
-        g_c = cm.switching_value(c, ybuf, m, disc[0], disc[1], disc[2], dydt, sig)
+        g_c = cm.switching_value(c, ybuf, m, disc[0], disc[1], disc[2], sig)
         if g_c > 0.0:
             lo, g_lo = c, g_c
             if side == 1:
@@ -708,10 +723,9 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
     rtol, atol = tol
     newton_tol = max(10.0 * EPS / rtol, min(0.03, rtol ** 0.5))
     work = _start(t0, y0, t_end, m, disc, rtol, atol, counts)
-    rows, sig = work[10][R], work[10][SIG]
-    ybuf, dydt = rows[YBUF], rows[DYDT]
+    sig = work[10][SIG]
     t, y, y_new = t0, y0.copy(), np.empty(N)
-    g_old = cm.switching_value(t, y, m, disc[0], disc[1], disc[2], dydt, sig)
+    g_old = cm.switching_value(t, y, m, disc[0], disc[1], disc[2], sig)
     while t < t_end:
         t_new = _step(t, y, t_end, m, disc, rtol, atol, newton_tol, work, counts, y_new)
         counts[N_STEPS] += 1
@@ -722,16 +736,16 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
             return TOO_MANY_STEPS, t_new, k
         if not _all_finite(y_new):
             return DIVERGED, t_new, k
-        g_new = cm.switching_value(t_new, y_new, m, disc[0], disc[1], disc[2], dydt, sig)
+        g_new = cm.switching_value(t_new, y_new, m, disc[0], disc[1], disc[2], sig)
         if g_old == 0.0 and g_new < 0.0:
             return BAD_SWITCH, t, k
         dense = (t, t_new - t, work[7], work[6])
         if g_old > 0.0 and g_new <= 0.0:
             t_ev = t_new if g_new == 0.0 else _locate(t, g_old, t_new, g_new, dense, m, disc)
-            k = _emit(dense, t_ev, False, m, disc, out, k, ybuf)
+            k = _emit(dense, t_ev, False, m, disc, out, k)
             dense_value(dense, t_ev, y_end)
             return EVENT, t_ev, k
-        k = _emit(dense, t_new, True, m, disc, out, k, ybuf)
+        k = _emit(dense, t_new, True, m, disc, out, k)
         t, g_old = t_new, g_new
         y[:] = y_new
     y_end[:] = y
