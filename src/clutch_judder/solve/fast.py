@@ -15,6 +15,8 @@ reference's ``STATE_SCALE``. The agreement targets (1 % amplitude, 0.05 Hz, 1 ms
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from clutch_judder.errors import SimulationError
@@ -59,6 +61,12 @@ class _Output:
         self.k = k_new
 
 
+@functools.lru_cache(maxsize=None)
+def _jacobian_plan(forced: bool, heated: bool):
+    """The grouped Jacobian differencing for the model's sparsity (``jacobian_sparsity``)."""
+    return radau.jacobian_plan(dv.jacobian_sparsity(forced, heated))
+
+
 def _disc(phase: hybrid.Phase) -> tuple[int, float, float]:
     return int(phase.mode), float(phase.offset), float(phase.direction)
 
@@ -79,6 +87,7 @@ def integrate(model: dv.Model, driver, y0, t_end_s: float, t_out: np.ndarray,
     """
     rtol = RTOL if rtol is None else rtol
     m = pack_model(model, driver)
+    plan = _jacobian_plan(model.forcing.active, dv.reads_temperature(model))
     phase, stats, switches, out = hybrid.Phase(), SolverStats(), [], _Output(t_out)
     tol = (float(rtol), rtol * ATOL_PER_RTOL * STATE_SCALE)
     counts = np.zeros(5, dtype=np.int64)
@@ -88,7 +97,7 @@ def integrate(model: dv.Model, driver, y0, t_end_s: float, t_out: np.ndarray,
         while t < t_corner:
             status, t, k = radau.integrate_segment(m, _disc(phase), t, y, t_corner, tol,
                                                    out.arrays(), out.k, counts, MAX_STEPS,
-                                                   y_end)
+                                                   y_end, plan)
             out.mark(k, phase)
             stats.n_restarts += 1
             if status < 0:

@@ -37,7 +37,7 @@ from numba import njit
 from clutch_judder.physics import driveline as dv
 from clutch_judder.solve import compiled_model as cm
 from clutch_judder.solve.hybrid import EVENT_XTOL_S
-from clutch_judder.solve.reference import STATE_SCALE
+from clutch_judder.solve.reference import STATE_SCALE, column_groups
 
 N = dv.N_STATES
 N_IMPLICIT = dv.E_ENG                 # the states before the energy integrals
@@ -87,8 +87,8 @@ N_STEPS, N_RHS, N_JAC, N_LU, N_RHS_JAC = 0, 1, 2, 3, 4
 # derivatives and increment change (3, N), the predicted stages (3, N), rows (N_ROWS, N),
 # the complex right-hand side, signals; and the rows' slots
 W3, F3, DW3, Z03, R, FC, SIG = range(7)
-YI, FR, ZE, ERR, SCALE_NEWTON, SCALE_ERROR, YBUF, DYDT, YP, F1 = range(10)
-N_ROWS = 10
+YI, FR, ZE, ERR, SCALE_NEWTON, SCALE_ERROR, YBUF, DYDT, YP, F1, STEPS = range(11)
+N_ROWS = 11
 
 
 @njit(cache=True, inline="always")
@@ -373,27 +373,57 @@ def _rms(x):
     return math.sqrt(s / x.size)
 
 
+def jacobian_plan(pattern: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The grouped differencing of ``_jacobian`` for a sparsity pattern (N, N) bool.
+
+    Returns (groups, rows), int arrays: ``groups[g]`` = [count, columns...] of group g (the
+    greedy colouring ``reference.column_groups``: no two columns of a group share a row of
+    the pattern), ``rows[j]`` = [count, rows...] of column j's pattern entries.
+    """
+    colour = column_groups(pattern)
+    groups = np.zeros((int(colour.max()) + 1, N + 1), dtype=FACTOR_INDEX)
+    rows = np.zeros((N, N + 1), dtype=FACTOR_INDEX)
+    for j in np.flatnonzero(colour >= 0):
+        g = colour[j]
+        groups[g, 0] += 1
+        groups[g, groups[g, 0]] = j
+        entries = np.flatnonzero(pattern[:, j])
+        rows[j, 0], rows[j, 1:1 + entries.size] = entries.size, entries
+    return groups, rows
+
+
 @njit(cache=True)
-def _jacobian(t, y, f0, m, disc, scale, jac, counts, scratch, coupling):
+def _jacobian(t, y, f0, m, disc, scale, jac, counts, scratch, coupling, plan):
     """Forward-difference Jacobian of the implicit states' columns (energy columns zero),
-    and its ``coupling`` array."""
+    and its ``coupling`` array.
+
+    ``plan`` = (groups, rows) of ``jacobian_plan``: the columns of a group are perturbed
+    together (their pattern rows are disjoint and hold everything they can change), so one
+    evaluation differences the whole group; column j is read on its pattern rows, the rest
+    of it is zero. Column j's step is ``JAC_REL_STEP * max(|y_j|, scale_j)``, representable.
+    """
     mode, offset, direction = disc
     rows, sig = scratch[R], scratch[SIG]
-    yp, f1 = rows[YP], rows[F1]
+    yp, f1, steps = rows[YP], rows[F1], rows[STEPS]
+    groups, col_rows = plan
     yp[:] = y
     jac[:, :] = 0.0
-    for k in range(N_IMPLICIT + N_NODES):
-        j = k if k < N_IMPLICIT else TEMP + k - N_IMPLICIT
-        step = JAC_REL_STEP * max(abs(y[j]), scale[j])
-        step = (y[j] + step) - y[j]
-        yp[j] = y[j] + step
+    for g in range(groups.shape[0]):
+        for q in range(1, 1 + groups[g, 0]):
+            j = groups[g, q]
+            step = JAC_REL_STEP * max(abs(y[j]), scale[j])
+            steps[j] = (y[j] + step) - y[j]
+            yp[j] = y[j] + steps[j]
         cm.evaluate(t, yp, m, mode, offset, direction, f1, sig)
-        yp[j] = y[j]
-        for i in range(N):     # an unchanged row gives +0.0, as the difference would
-            jac[i, j] = (f1[i] - f0[i]) / step if f1[i] != f0[i] else 0.0
+        for q in range(1, 1 + groups[g, 0]):
+            j = groups[g, q]
+            yp[j] = y[j]
+            for r in range(1, 1 + col_rows[j, 0]):
+                i = col_rows[j, r]        # an unchanged row gives +0.0, as the difference
+                jac[i, j] = (f1[i] - f0[i]) / steps[j] if f1[i] != f0[i] else 0.0
     _record_couplings(jac, coupling)
     counts[N_JAC] += 1
-    counts[N_RHS_JAC] += N_IMPLICIT + N_NODES
+    counts[N_RHS_JAC] += groups.shape[0]
 
 
 @njit(cache=True)
@@ -508,7 +538,7 @@ def _trial(t, y, h, m, disc, rtol, atol, newton_tol, work, counts):
 
     Returns (converged, iterations, rate); the stage increments are in work's z.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling, plan = work
     z0, rows = scratch[Z03], scratch[R]
     ybuf, scale = rows[YBUF], rows[SCALE_NEWTON]
     if sc[HAVE_DENSE] != 0.0:
@@ -531,7 +561,7 @@ def _trial(t, y, h, m, disc, rtol, atol, newton_tol, work, counts):
         counts[N_RHS] += n_rhs
         if ok or sc[CURRENT_JAC] != 0.0:
             return ok, n_iter, rate
-        _jacobian(t, y, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
+        _jacobian(t, y, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling, plan)
         sc[CURRENT_JAC], sc[HAVE_LU] = 1.0, 0.0
 
 
@@ -541,7 +571,7 @@ def _step(t, y, t_bound, m, disc, rtol, atol, newton_tol, work, counts, y_new):
 
     Returns NaN if the step size fell below the resolution of t.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling, plan = work
     rows = scratch[R]
     ze, error, scale = rows[ZE], rows[ERR], rows[SCALE_ERROR]
     min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -595,7 +625,7 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
 
     ``ctl`` = (h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety) of the step.
     """
-    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling = work
+    sc, jac, lu_r, piv_r, lu_c, piv_c, q, y_old, f, z, scratch, coupling, plan = work
     h_abs, h_abs_old, err_old, h, n_iter, rate, error_norm, safety = ctl
     recompute_jac = n_iter > 2 and rate > 1e-3
     factor = _predict_factor(h_abs, h_abs_old, error_norm, err_old)
@@ -608,7 +638,8 @@ def _accept(t, y, t_new, ctl, m, disc, work, counts, y_new):
     cm.evaluate(t_new, y_new, m, disc[0], disc[1], disc[2], f, scratch[SIG])
     counts[N_RHS] += 1
     if recompute_jac:
-        _jacobian(t_new, y_new, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
+        _jacobian(t_new, y_new, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling,
+                  plan)
         sc[CURRENT_JAC] = 1.0
     else:
         sc[CURRENT_JAC] = 0.0
@@ -680,14 +711,15 @@ def _locate(lo, g_lo, hi, g_hi, dense, m, disc):
 
 
 @njit(cache=True)
-def new_work():
+def new_work(plan):
     """The stepper's arrays: scalars, Jacobian, LU factors, dense output, last f, stages,
-    the scratch arrays its steps reuse (``new_scratch``), the Jacobian's coupling array."""
+    the scratch arrays its steps reuse (``new_scratch``), the Jacobian's coupling array;
+    and the Jacobian's ``plan`` (``jacobian_plan``)."""
     return (np.zeros(8), np.zeros((N, N)), np.zeros((N, N)),
             np.zeros((N, FACTOR_WIDTH), dtype=FACTOR_INDEX),
             np.zeros((N, N), dtype=np.complex128), np.zeros((N, FACTOR_WIDTH), dtype=FACTOR_INDEX),
             np.zeros((N, 3)), np.zeros(N), np.zeros(N), np.zeros((3, N)), new_scratch(),
-            np.zeros((N + 1, N + 1), dtype=FACTOR_INDEX))
+            np.zeros((N + 1, N + 1), dtype=FACTOR_INDEX), plan)
 
 
 @njit(cache=True)
@@ -700,29 +732,30 @@ def new_scratch():
 
 
 @njit(cache=True)
-def _start(t0, y0, t_end, m, disc, rtol, atol, counts):
+def _start(t0, y0, t_end, m, disc, rtol, atol, counts, plan):
     """A fresh stepper at (t0, y0): f, Jacobian, first step size (scipy's ``Radau.__init__``)."""
-    work = new_work()
+    work = new_work(plan)
     sc, jac, f, scratch, coupling = work[0], work[1], work[8], work[10], work[11]
     cm.evaluate(t0, y0, m, disc[0], disc[1], disc[2], f, scratch[SIG])
     counts[N_RHS] += 1
-    _jacobian(t0, y0, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling)
+    _jacobian(t0, y0, f, m, disc, STATE_SCALE, jac, counts, scratch, coupling, plan)
     sc[H_ABS] = _initial_step(t0, y0, f, t_end, m, disc, rtol, atol, counts)
     sc[H_ABS_OLD], sc[ERR_OLD], sc[CURRENT_JAC] = math.nan, math.nan, 1.0
     return work
 
 
 @njit(cache=True)
-def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_end):
+def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_end, plan):
     """Integrate from (t0, y0) to t_end or the first switch, filling output samples.
 
     Args: m: a ``PackedModel``; disc: (mode, offset, direction); tol: (rtol, atol vector);
     out: (t_out, out_y, out_sig); k: the next output sample; counts: int64 counters
-    (N_STEPS...); y_end: receives the final state. Returns (status, t [s], next k).
+    (N_STEPS...); y_end: receives the final state; plan: the model's ``jacobian_plan``.
+    Returns (status, t [s], next k).
     """
     rtol, atol = tol
     newton_tol = max(10.0 * EPS / rtol, min(0.03, rtol ** 0.5))
-    work = _start(t0, y0, t_end, m, disc, rtol, atol, counts)
+    work = _start(t0, y0, t_end, m, disc, rtol, atol, counts, plan)
     sig = work[10][SIG]
     t, y, y_new = t0, y0.copy(), np.empty(N)
     g_old = cm.switching_value(t, y, m, disc[0], disc[1], disc[2], sig)
