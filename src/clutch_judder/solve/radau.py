@@ -105,7 +105,7 @@ def _lu_factor(a, piv, idx):
 
     Each elimination subtracts the pivot row's non-zero entries only: a zero entry would
     subtract an exact zero, so the factors are those of the dense elimination, value for
-    value (``tests/unit/test_radau_blocks.py`` checks it bit for bit).
+    value (``tests/unit/test_radau_blocks.py`` checks the solves exactly).
     """
     n = idx.size
     for kk in range(n):
