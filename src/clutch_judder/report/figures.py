@@ -4,6 +4,11 @@ Every function takes plain DataFrames / arrays and returns the PNG as base64 tex
 ``<img src="data:image/png;base64,...">``. Figures are built on ``matplotlib.figure.Figure``
 directly (no pyplot state), drawn with matplotlib's default style regardless of the user's
 matplotlibrc, and saved without a ``Software`` tag, so the same input gives the same bytes.
+
+matplotlib is imported when the first figure is drawn (~0.4 s), not with this module: a
+command that draws nothing (``--help``, ``run --dry-run``, the workers of a campaign) does
+not pay for it. The per-run figures (``time_history``, ``spectrum``) reuse one figure per
+process (``_reused``): creating its axes and ticks cost more than drawing it.
 """
 
 from __future__ import annotations
@@ -11,12 +16,13 @@ from __future__ import annotations
 import base64
 import functools
 import io
+from typing import TYPE_CHECKING
 
-import matplotlib.style
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 DPI = 100
 _WIDE_IN = (8.0, 3.2)
@@ -29,11 +35,20 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 _MARGIN_IN = {"left": 0.95, "right": 0.2, "bottom": 0.55, "top": 0.4}
 
 
+def agg_figure(size_in: tuple[float, float], **kwargs) -> Figure:
+    """A ``Figure`` of ``size_in`` [in] at ``DPI`` on an Agg canvas (``kwargs`` to Figure)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size_in, dpi=DPI, **kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def _new_figure(size_in: tuple[float, float], nrows: int = 1,
                 sharex: bool = False) -> tuple[Figure, np.ndarray]:
     """A figure with ``nrows`` stacked axes, sized in inches, on an Agg canvas."""
-    fig = Figure(figsize=size_in, dpi=DPI)
-    FigureCanvasAgg(fig)
+    fig = agg_figure(size_in)
     width_in, height_in = size_in
     fig.subplots_adjust(left=_MARGIN_IN["left"] / width_in,
                         right=1.0 - _MARGIN_IN["right"] / width_in,
@@ -50,6 +65,8 @@ def _default_style(plot):
 
     @functools.wraps(plot)
     def wrapper(*args, **kwargs):
+        import matplotlib.style
+
         with matplotlib.style.context("default"):
             return plot(*args, **kwargs)
 
@@ -57,22 +74,66 @@ def _default_style(plot):
 
 
 def to_png_base64(fig: Figure) -> str:
-    """Render ``fig`` to PNG, release it, and return the PNG as base64 ASCII text."""
+    """Render ``fig`` to PNG and return it as base64 ASCII text.
+
+    The pixels are Agg's, as ``savefig(format="png", dpi=DPI)`` writes them (the same draw),
+    stored as RGB when every pixel is opaque (the default white figure: the same picture in
+    3/4 of the data, ~25 % less zlib time and ~9 % fewer bytes), else as RGBA; the PNG keeps
+    the DPI and has no text chunks (no ``Software`` tag), so equal figures give equal bytes.
+    """
+    from PIL import Image
+
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    opaque = bool((rgba[..., 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba,
+                            "RGB" if opaque else "RGBA")
     buffer = io.BytesIO()
-    try:
-        fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
-    finally:
-        fig.clear()
+    image.save(buffer, format="png", dpi=(DPI, DPI))
     return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
-def _mark_takeup(ax, takeup_start_s: float, lockup_time_s: float, end_s: float) -> None:
-    """Shade the take-up window and mark lock-up with a dashed line (if there is one)."""
+# One figure per kind and process for the per-run figures, made on first use.
+_REUSED: dict[str, tuple] = {}
+
+
+def _reused(kind: str, make):
+    """The figure parts ``make()`` returns, made once per process for ``kind`` and reused.
+
+    A reused figure is reset by its caller (data, marks, title, legend, limits) so that it
+    draws the same pixels as a new one (tests/unit/test_report.py compares the two).
+    """
+    if kind not in _REUSED:
+        _REUSED[kind] = make()
+    return _REUSED[kind]
+
+
+def _replace_marks(parts: dict, marks: list) -> None:
+    """Remove the run-specific artists of the previous figure, remember ``marks`` instead."""
+    for artist in parts["marks"]:
+        artist.remove()
+    parts["marks"] = marks
+
+
+def _rescale(axes) -> None:
+    """Data limits from the artists now present, then the view (every axes before any view:
+    shared axes scale on each other's limits)."""
+    for ax in axes:
+        ax.relim()
+    for ax in axes:
+        ax.autoscale_view()
+
+
+def _mark_takeup(ax, takeup_start_s: float, lockup_time_s: float, end_s: float) -> list:
+    """Shade the take-up window and mark lock-up with a dashed line (if there is one); the
+    artists added."""
+    added = []
     if np.isfinite(takeup_start_s):
         window_end_s = lockup_time_s if np.isfinite(lockup_time_s) else end_s
-        ax.axvspan(takeup_start_s, window_end_s, **_SHADE)
+        added.append(ax.axvspan(takeup_start_s, window_end_s, **_SHADE))
     if np.isfinite(lockup_time_s):
-        ax.axvline(lockup_time_s, color="k", ls="--", lw=0.8)
+        added.append(ax.axvline(lockup_time_s, color="k", ls="--", lw=0.8))
+    return added
 
 
 @_default_style
@@ -86,26 +147,39 @@ def time_history(ts_one_run: pd.DataFrame, takeup_start_s: float, lockup_time_s:
     ``lockup_time_s`` (or the end of the run if it never locks up, NaN) is shaded; lock-up is
     a dashed line.
     """
+    parts = _reused("time_history", _history_parts)
     t_s = ts_one_run["time_s"].to_numpy(float)
     engine_rpm = ts_one_run["engine_speed_rpm"].to_numpy(float)
+    columns = (engine_rpm, engine_rpm, ts_one_run["disc_speed_rpm"].to_numpy(float),
+               ts_one_run["clamp_load_n"].to_numpy(float),
+               ts_one_run["vehicle_accel_m_s2"].to_numpy(float))
+    for line, values in zip(parts["lines"], columns):
+        line.set_data(t_s, values)
+    end_s = float(t_s[-1]) if t_s.size else float("nan")
+    _replace_marks(parts, [mark for ax in parts["axes"]
+                           for mark in _mark_takeup(ax, takeup_start_s, lockup_time_s, end_s)])
+    _rescale(parts["axes"])
+    parts["axes"][0].set_title(title, fontsize="medium")
+    return to_png_base64(parts["figure"])
+
+
+def _history_parts() -> dict:
+    """The time-history figure without data: axes, labels, legend, and its five lines
+    (flywheel; flywheel faint and disc; clamp load; vehicle acceleration)."""
     fig, axes = _new_figure(_TALL_IN, nrows=4, sharex=True)
     ax_engine, ax_disc, ax_clamp, ax_accel = axes
-    ax_engine.plot(t_s, engine_rpm, lw=1.0)
+    lines = [ax_engine.plot([], [], lw=1.0)[0],
+             ax_disc.plot([], [], lw=0.8, color="0.7", label="flywheel")[0],
+             ax_disc.plot([], [], lw=1.0, color="tab:purple", label="disc")[0],
+             ax_clamp.plot([], [], lw=1.0, color="tab:green")[0],
+             ax_accel.plot([], [], lw=0.8, color="tab:red")[0]]
     ax_engine.set_ylabel("flywheel [rpm]")
-    ax_disc.plot(t_s, engine_rpm, lw=0.8, color="0.7", label="flywheel")
-    ax_disc.plot(t_s, ts_one_run["disc_speed_rpm"], lw=1.0, color="tab:purple", label="disc")
     ax_disc.set_ylabel("disc [rpm]")
     ax_disc.legend(loc="lower right", fontsize="small")  # "best" scans every point: slow
-    ax_clamp.plot(t_s, ts_one_run["clamp_load_n"], lw=1.0, color="tab:green")
     ax_clamp.set_ylabel("clamp load [N]")
-    ax_accel.plot(t_s, ts_one_run["vehicle_accel_m_s2"], lw=0.8, color="tab:red")
     ax_accel.set_ylabel("accel. [m/s$^2$]")
     ax_accel.set_xlabel("time [s]")
-    end_s = float(t_s[-1]) if t_s.size else float("nan")
-    for ax in axes:
-        _mark_takeup(ax, takeup_start_s, lockup_time_s, end_s)
-    ax_engine.set_title(title, fontsize="medium")
-    return to_png_base64(fig)
+    return {"figure": fig, "axes": list(axes), "lines": lines, "marks": []}
 
 
 @_default_style
@@ -116,19 +190,31 @@ def spectrum(freq_hz, amp, band_hz: tuple[float, float], dominant_hz: float, tit
     """
     freq_hz = np.asarray(freq_hz, float)
     amp = np.asarray(amp, float)
-    fig, (ax,) = _new_figure(_WIDE_IN)
-    ax.plot(freq_hz, amp, lw=1.0)
-    ax.axvspan(band_hz[0], band_hz[1], **_SHADE, label=f"band {band_hz[0]:g}-{band_hz[1]:g} Hz")
+    parts = _reused("spectrum", _spectrum_parts)
+    (ax,) = parts["axes"]
+    parts["lines"][0].set_data(freq_hz, amp)
+    marks = [ax.axvspan(band_hz[0], band_hz[1], **_SHADE,
+                        label=f"band {band_hz[0]:g}-{band_hz[1]:g} Hz")]
     if np.isfinite(dominant_hz) and freq_hz.size:
         peak = amp[int(np.argmin(np.abs(freq_hz - dominant_hz)))]
-        ax.plot([dominant_hz], [peak], "o", color="tab:red", label=f"dominant {dominant_hz:.2f} Hz")
+        marks += ax.plot([dominant_hz], [peak], "o", color="tab:red",
+                         label=f"dominant {dominant_hz:.2f} Hz")
+    _replace_marks(parts, marks)
     upper_hz = min(float(freq_hz.max()), 3.0 * band_hz[1]) if freq_hz.size else band_hz[1]
     ax.set_xlim(0.0, upper_hz)
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("amplitude [m/s$^2$]")
+    _rescale(parts["axes"])
     ax.set_title(title, fontsize="medium")
     ax.legend(loc="best", fontsize="small")
-    return to_png_base64(fig)
+    return to_png_base64(parts["figure"])
+
+
+def _spectrum_parts() -> dict:
+    """The spectrum figure without data: one axes, its labels and the spectrum's line."""
+    fig, (ax,) = _new_figure(_WIDE_IN)
+    lines = ax.plot([], [], lw=1.0)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("amplitude [m/s$^2$]")
+    return {"figure": fig, "axes": [ax], "lines": lines, "marks": []}
 
 
 def _ok_runs(results: pd.DataFrame) -> pd.DataFrame:
@@ -149,8 +235,7 @@ _SUMMARY_MARGIN_IN = {"left": 0.95, "right": 2.3, "bottom": 0.6, "top": 0.3}
 
 def _summary_figure(bottom_in: float = _SUMMARY_MARGIN_IN["bottom"]) -> tuple[Figure, object]:
     """One axes with room on the right for a legend outside it (labels never overlap data)."""
-    fig = Figure(figsize=_SUMMARY_IN, dpi=DPI)
-    FigureCanvasAgg(fig)
+    fig = agg_figure(_SUMMARY_IN)
     width_in, height_in = _SUMMARY_IN
     margin = _SUMMARY_MARGIN_IN
     fig.subplots_adjust(left=margin["left"] / width_in, right=1.0 - margin["right"] / width_in,
