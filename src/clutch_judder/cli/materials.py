@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
 from clutch_judder.cli.common import EXIT_BAD_INPUT, handle_errors, table_text
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (Material, is_material_file, load_database,
-                                     load_material_file, material_from_rig, resolve_materials,
-                                     write_material)
-from clutch_judder.rigcsv import read_rig_csv
+
+if TYPE_CHECKING:  # the material layer (numpy, scipy) is imported when a command runs
+    from clutch_judder.materials import Material
 
 app = typer.Typer(help="The friction-material database: list, show, validate, import.",
                   no_args_is_help=True)
@@ -25,6 +24,8 @@ DatabaseOption = typer.Option(DEFAULT_DATABASE, "--database",
 
 
 def _summary_row(material: Material) -> list[str]:
+    import numpy as np
+
     curve = material.curve()
     lo_m_s, hi_m_s = curve.v_min_m_s, curve.v_max_m_s
     steepest = float(np.min(curve.dmu_dv_at(np.linspace(lo_m_s, hi_m_s, PLOT_POINTS))))
@@ -37,6 +38,8 @@ def _summary_row(material: Material) -> list[str]:
 @handle_errors
 def list_materials(database: Path = DatabaseOption) -> None:
     """List the materials: id, name, supplier, mean and steepest dmu/dv, slip-speed range."""
+    from clutch_judder.materials import load_database
+
     materials = load_database(database)
     if not materials:
         typer.echo(f"no material files in {database}")
@@ -95,6 +98,7 @@ def _plot(materials: list[Material], plot_path: Path) -> None:
     """Write a PNG of the mu-v curves (matplotlib Agg, no global pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    import numpy as np
 
     if not plot_path.parent.is_dir():
         raise InputError(plot_path, "--plot", "directory does not exist")
@@ -124,6 +128,9 @@ def show(material_id: str = typer.Argument(..., metavar="ID",
          plot: Path | None = typer.Option(None, "--plot", help="Write a PNG of the curve here."),
          database: Path = DatabaseOption) -> None:
     """Show a material's metadata and its curve table; optionally plot it."""
+    from clutch_judder.materials import (is_material_file, load_database, load_material_file,
+                                         resolve_materials)
+
     try:
         materials = ([load_material_file(material_id, imported_by="materials show")]
                      if is_material_file(material_id) else
@@ -152,6 +159,8 @@ def validate(paths: list[Path] | None = typer.Argument(
                    "(default: the whole database)."),
         database: Path = DatabaseOption) -> None:
     """Check material files: 'ok <path>' per good file, one error line per bad one."""
+    from clutch_judder.materials import load_material_file
+
     if not paths and not database.is_dir():
         raise InputError(database, None, "materials database directory not found")
     targets = _validation_targets(list(paths) if paths else [database])
@@ -178,6 +187,13 @@ def rig_read_options(delimiter: str | None, decimal: str | None, speed_unit: str
     return {"delimiter": delimiter, "decimal": decimal, "speed_unit": speed_unit,
             "friction_radius_m": radius_m, "speed_column": speed_column,
             "mu_column": mu_column}
+
+
+def _read_rig(csv_path: Path, **options):
+    """``rigcsv.read_rig_csv`` (imported when a rig file is read)."""
+    from clutch_judder.rigcsv import read_rig_csv
+
+    return read_rig_csv(csv_path, **options)
 
 
 def import_kind(exact: bool, conditions: dict) -> str:
@@ -250,8 +266,9 @@ def import_material(
     smoothing; --exact takes a fitted table as it is; with a temperature and/or pressure
     column the points (on a grid) are a mu(v, T, p) table. Prints the columns used (stderr).
     """
-    rig = read_rig_csv(csv_path, **rig_read_options(delimiter, decimal, speed_unit,
-                                                    friction_radius_mm, speed_column, mu_column))
+    from clutch_judder.materials import material_from_rig, write_material
+    rig = _read_rig(csv_path, **rig_read_options(delimiter, decimal, speed_unit,
+                                                 friction_radius_mm, speed_column, mu_column))
     conditions = {"temperature": temperature_column, "pressure": pressure_column}
     material = material_from_rig(rig, material_id, name, kind=import_kind(exact, conditions),
                                  span=span, supplier=supplier, grade=grade, source=source,

@@ -9,7 +9,7 @@ import typer
 
 from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors, output_dir, table_text
 from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
-from clutch_judder.report.render import format_number
+from clutch_judder.report.formatting import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/regression.toml")
 DEFAULT_BASELINE = Path("tests/baseline/regression.parquet")

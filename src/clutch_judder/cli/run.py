@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import shlex
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
-from clutch_judder.campaigns import Campaign, campaign_dry_run_table, load_campaign
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, handle_errors, output_dir,
                                       run_line, stderr_is_tty, table_text)
 from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
-from clutch_judder.report.render import counts_text, format_number, outcome_counts
-from clutch_judder.scores import result_column
+from clutch_judder.errors import InputError
+from clutch_judder.report.formatting import counts_text, format_number, outcome_counts
+
+if TYPE_CHECKING:  # the campaign layer (materials, scipy) is imported when a command runs
+    from clutch_judder.campaigns import Campaign
 
 DEFAULT_OUT = Path("reports")
 
@@ -32,12 +35,16 @@ SUMMARY_COLUMNS = (
 
 def _header(label: str, column: str) -> str:
     """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
+    from clutch_judder.scores import result_column
+
     unit = result_column(column).unit
     return label if unit in ("", "1") else f"{label} [{unit}]"
 
 
 def dry_run_text(campaign: Campaign) -> str:
     """The expanded run matrix of ``run --dry-run``."""
+    from clutch_judder.campaigns import campaign_dry_run_table
+
     rows = campaign_dry_run_table(campaign)
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
     body = [[str(row[key]) if not isinstance(row[key], float) else f"{row[key]:g}"
@@ -153,6 +160,8 @@ def run(
             None, "--solver", help="reference or fast (default: the campaign's setting)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
+    from clutch_judder.campaigns import load_campaign
+
     backend = check_backend_options(backend, dask_address)
     loaded = with_solver(load_campaign(campaign), solver)
     if dry_run:

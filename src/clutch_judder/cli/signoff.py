@@ -11,9 +11,8 @@ import typer
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_INTERRUPTED, EXIT_OK, handle_errors,
                                       output_dir, run_line, table_text)
 from clutch_judder.errors import InputError
-from clutch_judder.rigcsv import read_rig_csv
 from clutch_judder.cli.options import Backend, DaskAddress, check_backend_options, print_note
-from clutch_judder.report.render import format_number
+from clutch_judder.report.formatting import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")
 DEFAULT_OUT_ROOT = Path("reports/signoff")
@@ -116,6 +115,7 @@ def _inputs(material: str, options: dict):
     """(material under test, prepared campaign, policy) from the command's options."""
     from clutch_judder.campaigns import load_campaign
     from clutch_judder.cli.materials import columns_message, rig_read_options
+    from clutch_judder.rigcsv import read_rig_csv
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material
     from clutch_judder.signoff.policy import load_policy
 

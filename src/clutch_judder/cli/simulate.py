@@ -13,13 +13,12 @@ import base64
 import math
 from pathlib import Path
 
-import pyarrow as pa
 import typer
 
 from clutch_judder.atomicfile import atomic_file
 from clutch_judder.cli.common import choices, handle_errors, output_dir
 from clutch_judder.errors import InputError
-from clutch_judder.report.render import format_number
+from clutch_judder.report.formatting import format_number
 
 DEFAULT_MATERIAL = "paper-mu043-flat"
 DEFAULT_DATABASE = Path("materials")
@@ -90,8 +89,11 @@ def make_settings(duration_s: float, rate_hz: float, release_end_s: float,
 
 # --------------------------------------------------------------------------- outputs
 
-def timeseries_table(timeseries) -> pa.Table:
-    """The engagement columns as Arrow, with the archive's per-column units and descriptions."""
+def timeseries_table(timeseries):
+    """The engagement columns as an Arrow table, with the archive's per-column units and
+    descriptions."""
+    import pyarrow as pa
+
     from clutch_judder.archive import TIMESERIES_SCHEMA
     from clutch_judder.engagement import COLUMNS
 

@@ -30,6 +30,8 @@ from clutch_judder.archive import keep_settings, read_archive, safe_child, scori
 from clutch_judder.errors import InputError
 from clutch_judder.report import details, figures, verdicts
 from clutch_judder.report.details import figure_entry, text_of
+from clutch_judder.report.formatting import (counts_text, format_number,  # noqa: F401 (API)
+                                             outcome_counts)
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.robustness import robustness_context, robustness_metric
 from clutch_judder.report.series import series_context
@@ -62,32 +64,6 @@ def unit_html(column: str) -> str:
 
 
 # --- context ------------------------------------------------------------------------------
-
-def format_number(value, fmt: str, missing: str = "–") -> str:
-    """``fmt`` applied to a finite number; ``missing`` for NaN or a non-number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return missing
-    return fmt.format(number) if math.isfinite(number) else missing
-
-
-def outcome_counts(results: pd.DataFrame) -> dict[str, int]:
-    """Runs in the archive: ``runs``, ``completed`` (scored ``pass``/``fail``) and ``errors``
-    (runs that did not complete: a run scored 'fail' is a completed run, not an error)."""
-    completed = results["status"] == "ok"
-    return {"runs": len(results), "completed": int(completed.sum()),
-            "pass": int((completed & (results["verdict"] == "pass")).sum()),
-            "fail": int((completed & (results["verdict"] == "fail")).sum()),
-            "errors": int((~completed).sum())}
-
-
-def counts_text(counts: dict[str, int]) -> str:
-    """``'N completed (P pass, F fail), E errors'``: the wording of report and terminal."""
-    errors = counts["errors"]
-    return (f"{counts['completed']} completed ({counts['pass']} pass, {counts['fail']} fail), "
-            f"{errors} error{'' if errors == 1 else 's'}")
-
 
 def _summary_row(row: dict, detailed: set[str]) -> dict:
     ok = row["status"] == "ok"
