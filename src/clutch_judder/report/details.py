@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from clutch_judder.archive import read_archive, severity_key
+from clutch_judder.archive import Archive, severity_key
 from clutch_judder.errors import ArchiveError
 from clutch_judder.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.report import figures
@@ -27,6 +27,10 @@ from clutch_judder.scoring import band_spectrum
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
 # Up to this many runs the figures are drawn in this process: a pool costs more than it saves.
 SERIAL_DETAIL_RUNS = 2
+# What a figure worker imports before its first task. In a campaign the fork server already
+# runs (it preloaded the pipeline, which it keeps: executor._start_forkserver), and each
+# worker imports the rest itself; for ``clutch-judder report`` the server imports this once.
+WORKER_MODULES = ("clutch_judder.report.details",)
 
 
 def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
@@ -107,23 +111,51 @@ def run_figures(row: dict, ts_one_run: pd.DataFrame, band_hz) -> list[dict]:
     ]
 
 
-def draw_run(task: tuple[str, dict, tuple[float, float]]) -> list[dict]:
-    """Worker task: read one run's histories from the archive at ``task[0]`` and draw them."""
-    archive_dir, row, band_hz = task
-    series = read_archive(archive_dir).timeseries(row["run_id"]).sort_values("time_s")
+def draw_run(archive_dir: str, row: dict, band_hz: tuple[float, float],
+             schema_version: int) -> list[dict]:
+    """Worker task: read one run's histories from the archive at ``archive_dir`` and draw them.
+
+    The run is read through an ``Archive`` of its own row (``row``, ``schema_version``: the
+    layout), not by re-reading the archive's whole results table for every run.
+    """
+    archive = Archive(results=pd.DataFrame([row]), path=Path(archive_dir),
+                      provenance={"schema_version": schema_version})
+    series = archive.timeseries(row["run_id"]).sort_values("time_s")
     return run_figures(row, series, band_hz)
 
 
-def draw_runs(archive_dir: Path, rows: list[dict], band_hz, jobs: int | None = None) -> list:
-    """The figures of every run in ``rows`` (in that order), drawn in a process pool."""
-    tasks = [(str(archive_dir), row, tuple(band_hz)) for row in rows]
+def _draw(task: tuple) -> object:
+    """Worker task: ``fn(*args)`` for a task ``(fn, args)`` (``fn`` a module-level function)."""
+    fn, args = task
+    return fn(*args)
+
+
+def draw_figures(archive, rows: list[dict], band_hz, jobs: int | None = None,
+                 calls: tuple = ()) -> tuple[list, list]:
+    """(the figures of every run in ``rows``, the results of ``calls``), each in its order.
+
+    ``calls`` are further figures as ``(fn, args)`` (the overview plots). Everything is drawn
+    in one process pool of up to ``jobs`` workers (default one per CPU), ``calls`` first (the
+    longest tasks), so that the pool stays balanced; in this process when at most
+    ``SERIAL_DETAIL_RUNS`` runs are drawn or one job is asked for. A worker reads its run from
+    the archive itself.
+    """
+    version = archive.schema_version
+    tasks = list(calls) + [(draw_run, (str(archive.path), row, tuple(band_hz), version))
+                           for row in rows]
     workers = min(jobs or os.cpu_count() or 1, len(tasks))
-    executor = (SerialExecutor() if workers <= 1 or len(tasks) <= SERIAL_DETAIL_RUNS
-                else ProcessExecutor(workers))
+    executor = (SerialExecutor() if workers <= 1 or len(rows) <= SERIAL_DETAIL_RUNS
+                else ProcessExecutor(workers, preload=WORKER_MODULES))
     drawn: list = [None] * len(tasks)
-    for index, outcome in executor.map_unordered(draw_run, tasks):
+    for index, outcome in executor.map_unordered(_draw, tasks):
         if not outcome.ok:
-            raise ArchiveError(f"{archive_dir}: figures of run {rows[index]['run_id']}: "
-                               f"{outcome.error}")
+            what = (f"figures of run {rows[index - len(calls)]['run_id']}"
+                    if index >= len(calls) else f"figure {tasks[index][0].__name__}")
+            raise ArchiveError(f"{archive.path}: {what}: {outcome.error}")
         drawn[index] = outcome.value
-    return drawn
+    return drawn[len(calls):], drawn[:len(calls)]
+
+
+def draw_runs(archive, rows: list[dict], band_hz, jobs: int | None = None) -> list:
+    """The figures of every run in ``rows`` (in that order), drawn as ``draw_figures`` does."""
+    return draw_figures(archive, rows, band_hz, jobs)[0]

@@ -87,21 +87,32 @@ def _limit_value(found: list[verdicts.Limit], column: str) -> float | None:
     return next((limit.value for limit in found if limit.column == column), None)
 
 
-def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame,
-                      found: list[verdicts.Limit]) -> dict:
+def _overview_calls(results: pd.DataFrame, materials: pd.DataFrame,
+                    found: list[verdicts.Limit]) -> tuple:
+    """The overview plots as ``(figure function, args)``, in ``_overview_figures`` order:
+    drawn in the figure pool beside the per-run figures (``details.draw_figures``)."""
     limit = _limit_value(found, "amplitude_m_s2")
+    return ((figures.amplitude_vs_gradient, (results, limit)),
+            (figures.amplitude_distribution, (results, limit)),
+            (figures.mu_v_curves, (materials, _reached_slip_m_s(results))))
+
+
+def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame,
+                      pngs: list[str]) -> dict:
+    """The overview entries: the PNGs of ``_overview_calls`` with their alt texts, captions."""
+    gradient, by_driver, mu_v = pngs
     n_ok = int((results["status"] == "ok").sum())
     return {
-        "gradient": figure_entry(figures.amplitude_vs_gradient(results, limit),
+        "gradient": figure_entry(gradient,
                             "Judder amplitude against friction gradient: colour per driver, "
                             "marker per variant",
                             f"Judder amplitude against mean dmu/dv, {n_ok} completed runs "
                             "(errors omitted); dashed: the amplitude limit."),
-        "by_driver": figure_entry(figures.amplitude_distribution(results, limit),
+        "by_driver": figure_entry(by_driver,
                              "Judder amplitude per driver: per material when few, "
                              "else its distribution",
                              figures.distribution_caption(results)),
-        "mu_v": figure_entry(figures.mu_v_curves(materials, _reached_slip_m_s(results)),
+        "mu_v": figure_entry(mu_v,
                         "Friction coefficient against slip speed for every material",
                         f"mu-v curves of {materials['material'].nunique()} materials; "
                         "shaded: slip-speed range reached in the runs."),
@@ -171,7 +182,9 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
     stored = archive.timeseries_run_ids()
     detail_ids = details.detail_run_ids(archive, worst_n, named, stored)
     by_id = {row["run_id"]: row for row in rows}
-    drawn = details.draw_runs(archive.path, [by_id[i] for i in detail_ids], band_hz, jobs)
+    materials = archive.materials()
+    drawn, overview = details.draw_figures(archive, [by_id[i] for i in detail_ids], band_hz,
+                                           jobs, _overview_calls(results, materials, found))
     campaign = provenance.get("campaign") or (
         text_of(results["campaign"].iloc[0]) if len(results) else "")
     counts = outcome_counts(results)
@@ -185,7 +198,7 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row, set(detail_ids)) for row in rows],
         "failing": _failing_rows(rows, found, set(detail_ids)),
-        "overview": _overview_figures(results, archive.materials(), found),
+        "overview": _overview_figures(results, materials, overview),
         "series": series_context(results, _limit_value(found, "amplitude_m_s2"),
                                  robustness_metric(archive.path)),
         "robustness": robustness_context(archive.path, results),
@@ -265,7 +278,7 @@ def render_run_report(archive_dir: str | Path, run_id: str,
     provenance = archive.provenance or {}
     found = verdicts.limits(provenance)
     band_hz = scoring_band_hz(provenance)
-    drawn = details.draw_runs(archive_dir, [row], band_hz, jobs=1)[0]
+    drawn = details.draw_runs(archive, [row], band_hz, jobs=1)[0]
     context = {"campaign": text_of(provenance.get("campaign") or row.get("campaign")),
                "run": _run_section(row, drawn), "kept": _keep_text(provenance),
                "limits": [_limit_row(limit, [row]) for limit in found],
