@@ -79,10 +79,24 @@ class OneLineErrors(TyperGroup):
 
 
 def table_text(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """Left-aligned columns two spaces apart, one row per line, no wrapping (via rich).
+    """Left-aligned columns two spaces apart, one row per line, no wrapping.
 
     Cells are plain text (no rich markup); trailing spaces are stripped from every line.
+    Printable ASCII tables (every char one terminal column) are laid out here directly: the
+    same text rich gives (tests/unit/test_cli_common.py), ~0.5 s sooner for a 1,000-run
+    summary; any other text goes through rich, which knows the width of every character.
     """
+    cells = [[str(name) for name in header], *([str(cell) for cell in row] for row in rows)]
+    if not all(len(row) == len(header) and all(c.isascii() and c.isprintable() for c in row)
+               for row in cells):
+        return _rich_table_text(header, rows)
+    widths = [max(len(row[i]) for row in cells) for i in range(len(header))]
+    return "\n".join("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip()
+                     for row in cells)
+
+
+def _rich_table_text(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """``table_text`` laid out by rich (cell widths of any Unicode text)."""
     table = Table(box=None, show_edge=False, pad_edge=False, padding=(0, 1), header_style="",
                   expand=False)
     for name in header:
