@@ -24,8 +24,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
-from scipy.stats import qmc
 
 from clutch_judder.atomicfile import atomic_file, atomic_write_text
 
@@ -56,6 +54,8 @@ class Distribution:
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Inverse CDF at the uniforms ``u`` in (0, 1)."""
+        from scipy import stats  # on first use: a campaign without [robustness] needs none
+
         if self.kind == "uniform":
             return stats.uniform.ppf(u, loc=self.low, scale=self.high - self.low)
         if self.low is None and self.high is None:
@@ -120,6 +120,8 @@ class RobustnessSettings:
 
 def unit_samples(n: int, dimensions: int, method: str, seed: int) -> np.ndarray:
     """``n`` x ``dimensions`` scrambled quasi-random uniforms in (0, 1), reproducible."""
+    from scipy.stats import qmc
+
     if method == "sobol":
         engine = qmc.Sobol(d=dimensions, scramble=True, seed=seed)
     elif method == "lhs":
@@ -148,6 +150,8 @@ def sample_label(index: int, n: int) -> str:
 
 def clopper_pearson(x: int, n: int, confidence: float) -> tuple[float, float]:
     """Exact two-sided Clopper-Pearson interval of a binomial proportion x/n [-]."""
+    from scipy import stats
+
     if n <= 0:
         return math.nan, math.nan
     alpha = 1.0 - confidence
@@ -158,6 +162,8 @@ def clopper_pearson(x: int, n: int, confidence: float) -> tuple[float, float]:
 
 def clopper_pearson_upper(x: int, n: int, confidence: float) -> float:
     """Exact one-sided upper Clopper-Pearson bound of a binomial proportion x/n [-]."""
+    from scipy import stats
+
     if n <= 0:
         return math.nan
     return 1.0 if x == n else float(stats.beta.ppf(confidence, x + 1, n - x))
@@ -173,6 +179,8 @@ def exceedances(metric: np.ndarray, threshold: float) -> tuple[int, int]:
 def rank_drivers(samples: pd.DataFrame, metric: np.ndarray) -> list[dict]:
     """Spearman rank correlation [-] of each sample column with ``metric``, with its
     two-sided p-value, sorted by |rho| (largest first; undefined ones, as None, last)."""
+    from scipy import stats
+
     metric = np.asarray(metric, dtype=float)
     rows = []
     for column in samples.columns:

@@ -38,7 +38,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq
-from scipy.stats import norm, t as student_t
 
 from clutch_judder.physics.friction import FrictionCurve
 
@@ -120,6 +119,8 @@ class SmoothedCurve:
 
 def t_quantile(probability: float, dof: float) -> float:
     """Student-t quantile with ``dof`` degrees of freedom (normal when infinite)."""
+    from scipy.stats import norm, t as student_t  # ~0.5 s, first use: not at start-up
+
     if math.isinf(dof):
         return float(norm.ppf(probability))
     return float(student_t.ppf(probability, dof))
@@ -132,6 +133,8 @@ def simultaneous_critical_value(kappa0: float, dof: float, confidence: float) ->
     ``P ~ kappa0 / (2 pi) (1 + c^2/nu)^(-nu/2) + P(t_nu > c)``, ``kappa0`` the length of the
     unit weight path over the range. ``kappa0 = 0`` (one point) gives the pointwise quantile.
     """
+    from scipy.stats import norm, t as student_t
+
     alpha = 1.0 - confidence
     pointwise = t_quantile(confidence, dof)
     if kappa0 <= 0.0:
