@@ -6,7 +6,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from clutch_judder.cli.common import output_dir, table_text
+import subprocess
+import sys
+
+from clutch_judder.cli.common import _rich_table_text, output_dir, table_text
 from clutch_judder.errors import InputError
 
 # Printable single-width text, including what rich would otherwise read as markup or emoji.
@@ -26,6 +29,36 @@ def _ljust_oracle(rows: list[list[str]]) -> str:
 def test_table_is_left_aligned_two_spaces_apart_and_never_wrapped(table):
     header, rows = table
     assert table_text(header, rows) == _ljust_oracle([header, *rows])
+
+
+ASCII_CELL = st.text(alphabet=st.sampled_from(list("ab Z09[]/:*_-|\\.~")), max_size=12)
+
+
+@given(st.integers(1, 5).flatmap(
+    lambda n: st.tuples(st.lists(ASCII_CELL, min_size=n, max_size=n),
+                        st.lists(st.lists(ASCII_CELL, min_size=n, max_size=n), max_size=6))))
+def test_the_direct_layout_of_ascii_tables_is_richs(table):
+    header, rows = table
+    assert table_text(header, rows) == _rich_table_text(header, rows)
+
+
+HEAVY = ("scipy", "pandas", "pyarrow", "numba", "matplotlib", "numpy", "jinja2")
+
+
+def _loaded_after(statement: str) -> list[str]:
+    """The ``HEAVY`` packages a fresh interpreter holds after ``statement``."""
+    code = (f"import sys; {statement}; "
+            f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.split()
+
+
+def test_the_cli_imports_no_numerics_or_plotting_before_a_command_runs():
+    """``clutch-judder --help`` (and every command's start) loads the CLI without scipy,
+    pandas, pyarrow, numba or matplotlib: each command imports what it needs when it runs;
+    the report's figures module loads matplotlib only when it draws."""
+    assert _loaded_after("import clutch_judder.cli.main") == ["[]"]
+    assert "'matplotlib'" not in " ".join(_loaded_after("import clutch_judder.report.render"))
 
 
 def test_table_keeps_long_rows_on_one_line():

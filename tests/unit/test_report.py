@@ -243,6 +243,55 @@ def test_figures_are_deterministic_pngs_and_survive_missing_lockup(tmp_path):
     assert first != figures.time_history(one, 1.0, 4.0, "no lock-up")
 
 
+def _run_series(directory: Path, index: int) -> pd.DataFrame:
+    series = pd.read_parquet(directory / "timeseries")  # plain pandas: the dataset directory
+    return series[series["run_id"] == sorted(series["run_id"].unique())[index]]
+
+
+def test_a_reused_figure_draws_the_same_png_as_a_new_one(tmp_path, monkeypatch):
+    """The per-run figures are reused within a process: whatever was drawn before, a run's
+    figures are byte for byte those of a newly made figure (data, take-up marks, title,
+    legend and limits all reset)."""
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=3, with_failure=False)
+    first, other = _run_series(directory, 0), _run_series(directory, 1)
+    other = other.assign(clamp_load_n=3.0 * other["clamp_load_n"] + 500.0,
+                         time_s=other["time_s"] * 1.5)
+    freq_hz = np.linspace(0.0, 60.0, 241)
+    amp = np.exp(-((freq_hz - 8.0) / 2.0) ** 2)
+    monkeypatch.setattr(figures, "_REUSED", {})
+    new_history = figures.time_history(first, 1.0, 4.0, "first")
+    new_spectrum = figures.spectrum(freq_hz, amp, (5.0, 20.0), 8.0, "first")
+    for takeup_s, lockup_s in ((math.nan, math.nan), (2.0, math.nan), (0.5, 5.5)):
+        figures.time_history(other, takeup_s, lockup_s, "other, a longer title")
+    figures.spectrum(freq_hz[:100], 3.0 * amp[:100], (4.0, 12.0), math.nan, "other")
+    assert figures.time_history(first, 1.0, 4.0, "first") == new_history
+    assert figures.spectrum(freq_hz, amp, (5.0, 20.0), 8.0, "first") == new_spectrum
+
+
+def _pixels(png: bytes):
+    from PIL import Image
+    import io
+
+    image = Image.open(io.BytesIO(png))
+    return image.mode, np.asarray(image.convert("RGBA"))
+
+
+@pytest.mark.parametrize("alpha, mode", [(1.0, "RGB"), (0.0, "RGBA")])
+def test_png_has_savefigs_pixels_as_rgb_when_opaque(alpha, mode):
+    import io
+
+    fig = figures.agg_figure((3.0, 2.0))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0, 2.0], [0.0, 1.0, 0.5], lw=1.0)
+    ax.set_title("pixels")
+    fig.patch.set_alpha(alpha)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=figures.DPI, metadata={"Software": None})
+    got_mode, got = _pixels(base64.b64decode(figures.to_png_base64(fig)))
+    assert got_mode == mode
+    assert np.array_equal(got, _pixels(buffer.getvalue())[1])
+
+
 def test_overview_figures_accept_results_without_ok_runs():
     results = pd.DataFrame({"status": ["failed"], "driver": ["normal"], "material": ["m"],
                             "dmu_dv_s_m": [math.nan], "amplitude_m_s2": [math.nan]})
