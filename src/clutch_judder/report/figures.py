@@ -85,9 +85,9 @@ def to_png_base64(fig: Figure) -> str:
 
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())
-    opaque = bool((rgba[..., 3] == 255).all())
-    image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba,
-                            "RGB" if opaque else "RGBA")
+    image = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
+    if rgba[..., 3].min() == 255:
+        image = image.convert("RGB")  # drops the alpha byte (no compositing), in C
     buffer = io.BytesIO()
     image.save(buffer, format="png", dpi=(DPI, DPI))
     return base64.b64encode(buffer.getvalue()).decode("ascii")
