@@ -4,7 +4,8 @@ A detail section is a run's time histories and take-up spectrum (``report.figure
 are drawn for a bounded set of runs (``detail_run_ids``: the ``worst_n`` worst runs whose
 histories the archive kept, plus any run asked for), in worker processes that each read
 their run's histories from the archive: the parent never holds every history, and drawing
-scales with the cores. The sections come back in planned order whatever order the workers
+scales with the cores. The campaign report's overview plots go to the same pool
+(``draw_figures``), first, so that neither core waits for the other. The sections come back in planned order whatever order the workers
 finish in, so the report's bytes do not depend on the pool.
 """
 

@@ -6,8 +6,9 @@ size: counts, verdict totals, the limits that decided the verdicts (and where th
 from), the criterion each failing run failed; then summary plots drawn for many runs, the
 table of every run, and per-run time histories and spectra for a bounded set only (the
 ``DETAIL_WORST_N`` worst runs whose histories the archive kept, and any run asked for).
-Those per-run figures are drawn in a process pool (``executor.ProcessExecutor``), each
-worker reading its run's histories from the archive itself. ``render_run_report`` writes
+Those per-run figures and the summary plots are drawn in one process pool
+(``details.draw_figures``, ``executor.ProcessExecutor``), each worker reading its run's
+histories from the archive itself. ``render_run_report`` writes
 one run's detail page on demand.
 
 Everything is inline (CSS, PNGs as data URIs), nothing is fetched. All text from the archive
