@@ -292,6 +292,26 @@ def test_png_has_savefigs_pixels_as_rgb_when_opaque(alpha, mode):
     assert np.array_equal(got, _pixels(buffer.getvalue())[1])
 
 
+def test_legend_rows_below_the_figure_are_skipped_without_changing_a_pixel(monkeypatch):
+    """4 drivers x 25 variants: a 100-row legend, most of it below the figure. Its rows there
+    are not drawn, and the PNG is the one with every row drawn."""
+    rng = np.random.default_rng(3)
+    n = 400
+    results = pd.DataFrame({
+        "status": "ok", "material": [f"m{i % 10}" for i in range(n)],
+        "driver": [("dwell", "hasty", "normal", "slow")[i % 4] for i in range(n)],
+        "variant": [f"clamp-{0.85 + 0.0125 * (i % 25):.3f}" for i in range(n)],
+        "dmu_dv_s_m": rng.normal(0.0, 0.01, n), "amplitude_m_s2": rng.uniform(0.0, 0.4, n)})
+    hidden = []
+    skip = figures._skip_rows_below_the_figure
+    monkeypatch.setattr(figures, "_skip_rows_below_the_figure",
+                        lambda fig, legend: hidden.append(skip(fig, legend)))
+    skipped = figures.amplitude_vs_gradient(results, 0.3)
+    monkeypatch.setattr(figures, "_skip_rows_below_the_figure", lambda fig, legend: 0)
+    assert 50 < hidden[0] < 100
+    assert skipped == figures.amplitude_vs_gradient(results, 0.3)
+
+
 def test_overview_figures_accept_results_without_ok_runs():
     results = pd.DataFrame({"status": ["failed"], "driver": ["normal"], "material": ["m"],
                             "dmu_dv_s_m": [math.nan], "amplitude_m_s2": [math.nan]})

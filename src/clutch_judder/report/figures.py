@@ -282,8 +282,30 @@ def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> 
     ax.set_xlabel("mean friction gradient dmu/dv [s/m]")
     ax.set_ylabel("judder amplitude [m/s$^2$]")
     if not ok.empty:
-        ax.legend(title="driver" if len(variants) <= 1 else "driver / variant", **_LEGEND_OUT)
+        legend = ax.legend(title="driver" if len(variants) <= 1 else "driver / variant",
+                           **_LEGEND_OUT)
+        _skip_rows_below_the_figure(fig, legend)
     return to_png_base64(fig)
+
+
+def _skip_rows_below_the_figure(fig: Figure, legend) -> int:
+    """Leave undrawn the rows of a one-column legend that runs down from inside the figure
+    past its bottom edge (a driver / variant legend of 100 rows shows ~20): the layout is
+    unchanged (it measures hidden texts too), only their glyphs are not rendered. The count.
+
+    Row i's top lies at most i * pitch below the figure's top, pitch >= (handleheight +
+    labelspacing) * fontsize (each row is at least its handle box tall, plus the spacing), so
+    a row with i * pitch >= figure height + pitch is wholly below the canvas.
+    """
+    pitch_px = ((legend.handleheight + legend.labelspacing) * legend.prop.get_size_in_points()
+                * fig.dpi / 72.0)
+    hidden = 0
+    for row, (text, handle) in enumerate(zip(legend.texts, legend.legend_handles)):
+        if row * pitch_px >= fig.bbox.height + pitch_px:
+            text.set_visible(False)
+            handle.set_visible(False)
+            hidden += 1
+    return hidden
 
 
 _LABEL_CHAR_PX, _LABEL_HEIGHT_PX = 5.5, 10.0  # an x-small label's size at DPI = 100
