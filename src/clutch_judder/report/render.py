@@ -6,8 +6,9 @@ size: counts, verdict totals, the limits that decided the verdicts (and where th
 from), the criterion each failing run failed; then summary plots drawn for many runs, the
 table of every run, and per-run time histories and spectra for a bounded set only (the
 ``DETAIL_WORST_N`` worst runs whose histories the archive kept, and any run asked for).
-Those per-run figures are drawn in a process pool (``executor.ProcessExecutor``), each
-worker reading its run's histories from the archive itself. ``render_run_report`` writes
+Those per-run figures and the summary plots are drawn in one process pool
+(``details.draw_figures``, ``executor.ProcessExecutor``), each worker reading its run's
+histories from the archive itself. ``render_run_report`` writes
 one run's detail page on demand.
 
 Everything is inline (CSS, PNGs as data URIs), nothing is fetched. All text from the archive
@@ -30,6 +31,8 @@ from clutch_judder.archive import keep_settings, read_archive, safe_child, scori
 from clutch_judder.errors import InputError
 from clutch_judder.report import details, figures, verdicts
 from clutch_judder.report.details import figure_entry, text_of
+from clutch_judder.report.formatting import (counts_text, format_number,  # noqa: F401 (API)
+                                             outcome_counts)
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.robustness import robustness_context, robustness_metric
 from clutch_judder.report.series import series_context
@@ -63,32 +66,6 @@ def unit_html(column: str) -> str:
 
 # --- context ------------------------------------------------------------------------------
 
-def format_number(value, fmt: str, missing: str = "–") -> str:
-    """``fmt`` applied to a finite number; ``missing`` for NaN or a non-number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return missing
-    return fmt.format(number) if math.isfinite(number) else missing
-
-
-def outcome_counts(results: pd.DataFrame) -> dict[str, int]:
-    """Runs in the archive: ``runs``, ``completed`` (scored ``pass``/``fail``) and ``errors``
-    (runs that did not complete: a run scored 'fail' is a completed run, not an error)."""
-    completed = results["status"] == "ok"
-    return {"runs": len(results), "completed": int(completed.sum()),
-            "pass": int((completed & (results["verdict"] == "pass")).sum()),
-            "fail": int((completed & (results["verdict"] == "fail")).sum()),
-            "errors": int((~completed).sum())}
-
-
-def counts_text(counts: dict[str, int]) -> str:
-    """``'N completed (P pass, F fail), E errors'``: the wording of report and terminal."""
-    errors = counts["errors"]
-    return (f"{counts['completed']} completed ({counts['pass']} pass, {counts['fail']} fail), "
-            f"{errors} error{'' if errors == 1 else 's'}")
-
-
 def _summary_row(row: dict, detailed: set[str]) -> dict:
     ok = row["status"] == "ok"
     cells = [format_number(row.get(col), fmt) if ok else "–" for _, col, fmt in SUMMARY_COLUMNS]
@@ -111,21 +88,32 @@ def _limit_value(found: list[verdicts.Limit], column: str) -> float | None:
     return next((limit.value for limit in found if limit.column == column), None)
 
 
-def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame,
-                      found: list[verdicts.Limit]) -> dict:
+def _overview_calls(results: pd.DataFrame, materials: pd.DataFrame,
+                    found: list[verdicts.Limit]) -> tuple:
+    """The overview plots as ``(figure function, args)``, in ``_overview_figures`` order:
+    drawn in the figure pool beside the per-run figures (``details.draw_figures``)."""
     limit = _limit_value(found, "amplitude_m_s2")
+    return ((figures.amplitude_vs_gradient, (results, limit)),
+            (figures.amplitude_distribution, (results, limit)),
+            (figures.mu_v_curves, (materials, _reached_slip_m_s(results))))
+
+
+def _overview_figures(results: pd.DataFrame, materials: pd.DataFrame,
+                      pngs: list[str]) -> dict:
+    """The overview entries: the PNGs of ``_overview_calls`` with their alt texts, captions."""
+    gradient, by_driver, mu_v = pngs
     n_ok = int((results["status"] == "ok").sum())
     return {
-        "gradient": figure_entry(figures.amplitude_vs_gradient(results, limit),
+        "gradient": figure_entry(gradient,
                             "Judder amplitude against friction gradient: colour per driver, "
                             "marker per variant",
                             f"Judder amplitude against mean dmu/dv, {n_ok} completed runs "
                             "(errors omitted); dashed: the amplitude limit."),
-        "by_driver": figure_entry(figures.amplitude_distribution(results, limit),
+        "by_driver": figure_entry(by_driver,
                              "Judder amplitude per driver: per material when few, "
                              "else its distribution",
                              figures.distribution_caption(results)),
-        "mu_v": figure_entry(figures.mu_v_curves(materials, _reached_slip_m_s(results)),
+        "mu_v": figure_entry(mu_v,
                         "Friction coefficient against slip speed for every material",
                         f"mu-v curves of {materials['material'].nunique()} materials; "
                         "shaded: slip-speed range reached in the runs."),
@@ -195,7 +183,9 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
     stored = archive.timeseries_run_ids()
     detail_ids = details.detail_run_ids(archive, worst_n, named, stored)
     by_id = {row["run_id"]: row for row in rows}
-    drawn = details.draw_runs(archive.path, [by_id[i] for i in detail_ids], band_hz, jobs)
+    materials = archive.materials()
+    drawn, overview = details.draw_figures(archive, [by_id[i] for i in detail_ids], band_hz,
+                                           jobs, _overview_calls(results, materials, found))
     campaign = provenance.get("campaign") or (
         text_of(results["campaign"].iloc[0]) if len(results) else "")
     counts = outcome_counts(results)
@@ -209,7 +199,7 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row, set(detail_ids)) for row in rows],
         "failing": _failing_rows(rows, found, set(detail_ids)),
-        "overview": _overview_figures(results, archive.materials(), found),
+        "overview": _overview_figures(results, materials, overview),
         "series": series_context(results, _limit_value(found, "amplitude_m_s2"),
                                  robustness_metric(archive.path)),
         "robustness": robustness_context(archive.path, results),
@@ -289,7 +279,7 @@ def render_run_report(archive_dir: str | Path, run_id: str,
     provenance = archive.provenance or {}
     found = verdicts.limits(provenance)
     band_hz = scoring_band_hz(provenance)
-    drawn = details.draw_runs(archive_dir, [row], band_hz, jobs=1)[0]
+    drawn = details.draw_runs(archive, [row], band_hz, jobs=1)[0]
     context = {"campaign": text_of(provenance.get("campaign") or row.get("campaign")),
                "run": _run_section(row, drawn), "kept": _keep_text(provenance),
                "limits": [_limit_row(limit, [row]) for limit in found],
