@@ -20,7 +20,7 @@ import numpy as np
 
 from clutch_judder import archive
 from clutch_judder.campaigns import RunSpec, load_campaign
-from clutch_judder.engagement import _timeseries, initial_state, simulate
+from clutch_judder.engagement import initial_state, signal_columns, simulate
 from clutch_judder.physics import driveline as dv
 from clutch_judder.physics.driveline import build_driveline
 from clutch_judder.physics.linear import assess_judder
@@ -116,7 +116,7 @@ def stage_costs(spec: RunSpec, repeats: int = 5) -> dict[str, float]:
                 load_vehicle(spec.vehicle_source, dict(spec.vehicle_overrides)), curve),
             "simulate (integrate)": lambda: fast.integrate(model, spec.driver, y0,
                                                            spec.simulation.duration_s, t_out),
-            "signals (time histories)": lambda: _timeseries(traj, model, spec.driver),
+            "signals (time histories)": lambda: signal_columns(traj, model, spec.driver),
             "scoring fits": lambda: score_signals(
                 t, ts["vehicle_accel_m_s2"].to_numpy(), ts["gearbox_speed_rpm"].to_numpy(),
                 window, spec.scoring.band_hz),
