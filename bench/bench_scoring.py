@@ -46,7 +46,7 @@ from clutch_judder.physics.vehicle import load_vehicle, load_vehicle_text
 from clutch_judder.scoring import (ENVELOPE_BASIS_MIN_CYCLES, band_peak_amplitude, FREQ_STEPS_PER_RESOLUTION,
                                    MIN_HINGE_SAMPLES, SIGMA_GRID_POINTS, OscillationFit,
                                    _check_window, _failed, _fit_result, auto_trend_degree,
-                                   score_signals, takeup_window)
+                                   refine_start, score_signals, takeup_window)
 
 REL_TOL = 1e-9
 ABS_TOL = 1e-12
@@ -135,17 +135,10 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
     def objective(x):
         return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
 
-    bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
-              (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
-    lower, upper = [b[0] for b in bounds], [b[1] for b in bounds]
-    x0 = np.clip([f0_hz * duration_s, sigma0_1_s * duration_s], lower, upper)
-    step_f = 1.0 / FREQ_STEPS_PER_RESOLUTION
-    step_s = 2.0 * sigma_max_1_s * duration_s / (SIGMA_GRID_POINTS - 1)
-    simplex = np.clip([x0, x0 + [step_f, 0.0], x0 + [0.0, step_s]], lower, upper)
-    if simplex[1, 0] == simplex[0, 0]:
-        simplex[1, 0] -= step_f
-    if simplex[2, 1] == simplex[0, 1]:
-        simplex[2, 1] -= step_s
+    simplex, lower, upper = refine_start(f0_hz, sigma0_1_s, band_hz, sigma_max_1_s,
+                                         duration_s)
+    x0 = simplex[0]
+    bounds = list(zip(lower, upper))
     result = minimize(objective, x0, method="Nelder-Mead", bounds=bounds,
                       options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-11,
                                "maxiter": 400})

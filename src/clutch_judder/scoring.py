@@ -391,6 +391,17 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         return oscillation_kernel.projected_rss(u, q, y_perp, q_y, x[0] / duration_s,
                                                 x[1] / duration_s, scale, sample_step_s) / scale
 
+    simplex, lower, upper = refine_start(f0_hz, sigma0_1_s, band_hz, sigma_max_1_s,
+                                         duration_s)
+    best = _nelder_mead(_GuardedObjective(fast, exact, GUARD_MARGIN), simplex,
+                        np.array(lower), np.array(upper), xatol=1e-5, fatol=1e-11, maxiter=400)
+    return float(best[0] / duration_s), float(best[1] / duration_s)
+
+
+def refine_start(f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s):
+    """The refine's start simplex and bounds in scaled units (f T, sigma T; T the window's
+    duration [s]): (3 x 2 simplex, lower, upper), the grid node (``f0_hz`` [Hz],
+    ``sigma0_1_s`` [1/s]) and one grid step along each axis, kept inside the bounds."""
     bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
               (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
     lower, upper = [b[0] for b in bounds], [b[1] for b in bounds]
@@ -402,9 +413,7 @@ def _refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, duration_s)
         simplex[1, 0] -= step_f
     if simplex[2, 1] == simplex[0, 1]:
         simplex[2, 1] -= step_s
-    best = _nelder_mead(_GuardedObjective(fast, exact, GUARD_MARGIN), simplex,
-                        np.array(lower), np.array(upper), xatol=1e-5, fatol=1e-11, maxiter=400)
-    return float(best[0] / duration_s), float(best[1] / duration_s)
+    return simplex, lower, upper
 
 
 # Margin [objective units: RSS / y_perp.y_perp, at most 1] beyond which a difference of two

@@ -13,8 +13,9 @@ import pytest
 from scipy.optimize import minimize
 
 from clutch_judder import oscillation_kernel, scoring
-from clutch_judder.scoring import (FREQ_STEPS_PER_RESOLUTION, GUARD_MARGIN, SIGMA_GRID_POINTS,
-                                   _GuardedObjective, _projected_rss, _refine, _trend_basis)
+from clutch_judder.scoring import (GUARD_MARGIN,
+                                   _GuardedObjective, _projected_rss, _refine, _trend_basis,
+                                   refine_start)
 
 
 def _window(n_samples: int, uniform: bool, hinge: bool, seed: int, dt_s: float = 1e-3):
@@ -85,17 +86,10 @@ def _scipy_refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, durat
     def objective(x):
         return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
 
-    bounds = [(band_hz[0] * duration_s, band_hz[1] * duration_s),
-              (-sigma_max_1_s * duration_s, sigma_max_1_s * duration_s)]
-    lower, upper = [b[0] for b in bounds], [b[1] for b in bounds]
-    x0 = np.clip([f0_hz * duration_s, sigma0_1_s * duration_s], lower, upper)
-    step_f = 1.0 / FREQ_STEPS_PER_RESOLUTION
-    step_s = 2.0 * sigma_max_1_s * duration_s / (SIGMA_GRID_POINTS - 1)
-    simplex = np.clip([x0, x0 + [step_f, 0.0], x0 + [0.0, step_s]], lower, upper)
-    if simplex[1, 0] == simplex[0, 0]:
-        simplex[1, 0] -= step_f
-    if simplex[2, 1] == simplex[0, 1]:
-        simplex[2, 1] -= step_s
+    simplex, lower, upper = refine_start(f0_hz, sigma0_1_s, band_hz, sigma_max_1_s,
+                                         duration_s)
+    x0 = simplex[0]
+    bounds = list(zip(lower, upper))
     result = minimize(objective, x0, method="Nelder-Mead", bounds=bounds,
                       options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-11,
                                "maxiter": 400})
