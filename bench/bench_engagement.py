@@ -350,6 +350,10 @@ def big_campaign(quick: bool, jobs: int = 2) -> dict[str, float]:
             "sim_score_1000_s": sim_score * scale}
 
 
+# The summary's campaign fields when --no-campaign skips the 1,000-run campaign.
+NO_CAMPAIGN = {"campaign_1000_s": math.nan, "peak_rss_mb": math.nan}
+
+
 def summary_line(speedup: float, worst: dict, campaign: dict) -> str:
     return (f"speedup={speedup:.1f} amplitude_dev_pct={worst['amplitude_pct']:.4f} "
             f"freq_dev_hz={worst['frequency_hz']:.2e} lockup_dev_ms={worst['lockup_ms']:.3f} "
@@ -365,7 +369,9 @@ def main(argv: list[str] | None = None) -> int:
                              f"at least {FAST_REPEATS})")
     parser.add_argument("--campaign-repeats", type=int, default=1,
                         help="best of N per campaign row (default 1)")
-    parser.add_argument("--no-campaign", action="store_true", help="skip the campaign rows")
+    parser.add_argument("--no-campaign", action="store_true",
+                        help="skip the campaign rows and the 1,000-run campaign (its summary "
+                             "fields print nan)")
     parser.add_argument("--dump", type=Path, help="write every row's scores as JSON here")
     parser.add_argument("--compare", type=Path, help="compare scores with such a JSON file")
     args = parser.parse_args(argv)
@@ -404,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     print_cold_and_warm(calls)
     worst = print_agreement(devs)
     print_stages(costs)
-    campaign = big_campaign(args.quick)
+    campaign = NO_CAMPAIGN if args.no_campaign else big_campaign(args.quick)
     status = 0
     if args.dump:
         args.dump.write_text(json.dumps([r.__dict__ for r in results], indent=1))
