@@ -18,15 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from clutch_judder import archive
-from clutch_judder.campaigns import RunSpec, load_campaign
-from clutch_judder.engagement import initial_state, signal_columns, simulate
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driveline import build_driveline
-from clutch_judder.physics.linear import assess_judder
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.pipeline import base_fields, execute_run, score_engagement
-from clutch_judder.scoring import score_signals, takeup_window
+from clutch_judder.archive import store as archive
+from clutch_judder.campaign.load import RunSpec, load_campaign
+from clutch_judder.simulation.engagement import initial_state, signal_columns, simulate
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driveline import build_driveline
+from clutch_judder.model.linear import assess_judder
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.run.pipeline import base_fields, execute_run, score_engagement
+from clutch_judder.scoring.signals import score_signals, takeup_window
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.solve import fast
 

@@ -43,14 +43,14 @@ import agreement
 import big_campaign as big
 from threadpoolctl import threadpool_limits
 
-from clutch_judder.campaigns import RunSpec, load_campaign
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics.driveline import N_STATES
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
-from clutch_judder.pipeline import execute_run, run_campaign, score_engagement
-from clutch_judder.scoring import ScoringSettings, Thresholds
+from clutch_judder.campaign.load import RunSpec, load_campaign
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model.driveline import N_STATES
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
+from clutch_judder.run.pipeline import execute_run, run_campaign, score_engagement
+from clutch_judder.scoring.signals import ScoringSettings, Thresholds
 
 REPO = Path(__file__).resolve().parents[1]
 MATERIALS_DIR = REPO / "materials"
@@ -245,10 +245,10 @@ def compare(results: list[Result], path: Path) -> bool:
 COLD_SNIPPET = """
 import time
 start = time.perf_counter()
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
 vehicle = load_vehicle("reference")
 curve = load_material({path!r}).curve()
 driver = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)

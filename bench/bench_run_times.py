@@ -11,8 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-from clutch_judder.campaigns import load_campaign
-from clutch_judder.pipeline import execute_run
+from clutch_judder.campaign.load import load_campaign
+from clutch_judder.run.pipeline import execute_run
 
 
 def main(paths: list[str]) -> None:

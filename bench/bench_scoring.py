@@ -41,20 +41,21 @@ from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
 import agreement
-from clutch_judder import scoring
-from clutch_judder.engagement import simulate
-from clutch_judder.physics.vehicle import load_vehicle, load_vehicle_text
-from clutch_judder.scoring import (ENVELOPE_BASIS_MIN_CYCLES, band_peak_amplitude, FREQ_STEPS_PER_RESOLUTION,
-                                   MIN_HINGE_SAMPLES, SIGMA_GRID_POINTS, OscillationFit,
-                                   _check_window, _failed, _fit_result, auto_trend_degree,
-                                   refine_start, score_signals, takeup_window)
+from clutch_judder.scoring import signals as scoring
+from clutch_judder.simulation.engagement import simulate
+from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text
+from clutch_judder.scoring.signals import (ENVELOPE_BASIS_MIN_CYCLES, band_peak_amplitude,
+                                           FREQ_STEPS_PER_RESOLUTION, MIN_HINGE_SAMPLES,
+                                           SIGMA_GRID_POINTS, OscillationFit, _check_window,
+                                           _failed, _fit_result, auto_trend_degree, refine_start,
+                                           score_signals, takeup_window)
 
 REL_TOL = 1e-9
 ABS_TOL = 1e-12
 STAGE_RUN = "paper-mu043-n008__normal__base"
 
 
-# ---- reference implementation: copied verbatim from src/clutch_judder/scoring.py at 907af7d ----
+# ---- reference implementation: copied verbatim from src/clutch_judder/scoring/signals.py at 907af7d ----
 REFERENCE_FUNCTIONS = r'''
 def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
     """(kept-sample mask, trend design matrix on kept samples).
@@ -257,7 +258,7 @@ def big_campaign_specs(n_runs: int = 40) -> list:
     """``n_runs`` specs spread over big_campaign.py's 1,000: run 25 i + (7 i mod 25), i.e.
     every material and driver in turn, each at another clamp load."""
     import big_campaign
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench-1000.toml"

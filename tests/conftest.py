@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="session")

@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 
 PROVENANCE_KEY = b"clutch_judder"
 
-from clutch_judder import archive
+from clutch_judder.archive import store as archive
 
 RESULT_COLUMNS = list(archive.RESULT_COLUMNS)
 TIMESERIES_COLUMNS = list(archive.TIMESERIES_COLUMNS)

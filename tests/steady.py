@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from scipy.optimize import brentq
 
-from clutch_judder.physics.driver import DriverProfile
+from clutch_judder.model.driver import DriverProfile
 
 
 def held_pedal_for_clamp(model, clamp_n: float) -> DriverProfile:

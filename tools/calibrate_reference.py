@@ -23,10 +23,10 @@ import argparse
 
 from scipy.optimize import brentq
 
-from clutch_judder.physics.actuation import build_axial_chain
-from clutch_judder.physics.driveline import build_driveline, mass_stiffness_damping
-from clutch_judder.physics.linear import undamped_frequencies_hz
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model.actuation import build_axial_chain
+from clutch_judder.model.driveline import build_driveline, mass_stiffness_damping
+from clutch_judder.model.linear import undamped_frequencies_hz
+from clutch_judder.model.vehicle import load_vehicle
 
 KEY = "calibration.post_gearbox_stiffness_factor"
 PEDAL_KEY = "actuation.pedal_travel"

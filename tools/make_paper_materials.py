@@ -16,8 +16,8 @@ import argparse
 import math
 from pathlib import Path
 
-from clutch_judder.materials import KIND_SURFACE, MU_MAX, MU_MIN, Material, write_material
-from clutch_judder.physics.friction_surface import FrictionSurface
+from clutch_judder.materials.library import KIND_SURFACE, MU_MAX, MU_MIN, Material, write_material
+from clutch_judder.model.friction_surface import FrictionSurface
 
 PAPER = "Centea, Rahnejat, Menday 1999"
 PAPER_SUPPLIER = "Centea et al. 1999 (synthetic)"

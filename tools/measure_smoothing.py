@@ -16,8 +16,8 @@ from collections import Counter
 
 import numpy as np
 
-from clutch_judder.physics.gradient import NEGATIVE_BEYOND_NOISE, gradient_assessment
-from clutch_judder.physics.smoothing import DEFAULT_SPAN, SPAN_CV, smooth_curve
+from clutch_judder.materials.gradient import NEGATIVE_BEYOND_NOISE, gradient_assessment
+from clutch_judder.materials.smoothing import DEFAULT_SPAN, SPAN_CV, smooth_curve
 
 SIGMA_MU = 0.002
 RIG_SPEEDS_M_S = np.array([0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0,

@@ -23,7 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-from clutch_judder.archive import RESULT_SCHEMA
+from clutch_judder.archive.store import RESULT_SCHEMA
 from tests.paths import BASELINE, CAMPAIGNS, MATERIALS, REPO
 
 GOOD_MATERIAL_ID = "paper-mu043-n004"

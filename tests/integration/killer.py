@@ -12,7 +12,7 @@ import signal
 import time
 from pathlib import Path
 
-from clutch_judder.pipeline import execute_run
+from clutch_judder.run.pipeline import execute_run
 
 VICTIM_RUN_ID = "paper-mu043-p008__quick__base"
 # Longer than any test waits: a hanging run must be stopped, never waited for [s].

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from clutch_judder import archive as arc
+from clutch_judder.archive import store as arc
 from tests.integration.cli_support import QUICK, QUICK_RUN_IDS, assert_same_archive, invoke
 from tests.paths import MATERIALS
 

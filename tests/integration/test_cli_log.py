@@ -25,14 +25,14 @@ import pytest
 from scipy.optimize import brentq
 from typer.testing import CliRunner
 
-from clutch_judder.archive import RESULT_SCHEMA
+from clutch_judder.archive.store import RESULT_SCHEMA
 from clutch_judder.cli.main import app
-from clutch_judder.engagement import simulate
+from clutch_judder.simulation.engagement import simulate
 from clutch_judder.logs.scoring import ABSENT
-from clutch_judder.materials import load_material_file
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scores import score_take_up
+from clutch_judder.materials.library import load_material_file
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import SimulationSettings
 from tests.paths import MATERIALS
 from tests.synthetic_logs import CHANNEL_OPTIONS, write_csv, write_mdf
@@ -57,7 +57,7 @@ HIGH_GRIP = {"road.friction_coefficient": 10.0}
 
 def high_grip_vehicle(directory):
     """The reference vehicle file on the ``HIGH_GRIP`` road, written into ``directory``."""
-    from clutch_judder.physics.vehicle import read_vehicle_text
+    from clutch_judder.model.vehicle import read_vehicle_text
 
     text = read_vehicle_text("reference")
     start = text.index("friction_coefficient = { value = ")

@@ -10,8 +10,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive import RESULT_COLUMNS
-from clutch_judder.engagement import COLUMNS
+from clutch_judder.archive.store import RESULT_COLUMNS
+from clutch_judder.simulation.engagement import COLUMNS
 
 from tests.integration.cli_support import FAILING, QUICK, QUICK_RUN_IDS, archive_dir_of, invoke
 

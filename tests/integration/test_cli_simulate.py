@@ -7,7 +7,7 @@ import json
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.engagement import COLUMNS
+from clutch_judder.simulation.engagement import COLUMNS
 from tests.integration.cli_support import invoke
 from tests.paths import MATERIALS
 

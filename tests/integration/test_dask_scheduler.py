@@ -24,10 +24,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder import executor
-from clutch_judder.campaigns import load_campaign
-from clutch_judder.executor import ExecutionSettings
-from clutch_judder.pipeline import run_campaign
+from clutch_judder.run import executor
+from clutch_judder.campaign.load import load_campaign
+from clutch_judder.run.executor import ExecutionSettings
+from clutch_judder.run.pipeline import run_campaign
 from tests.integration.cli_support import (QUICK, archive_dir_of, assert_same_archive,
                                            comparable_results, invoke)
 from tests.integration.killer import (VICTIM_RUN_ID, execute_or_die, execute_or_hang,

@@ -16,11 +16,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder.archive import read_archive
-from clutch_judder.campaigns import load_campaign
+from clutch_judder.archive.store import read_archive
+from clutch_judder.campaign.load import load_campaign
 from clutch_judder.errors import ArchiveError
-from clutch_judder.locking import ARCHIVE_LOCK_NAME
-from clutch_judder.pipeline import run_campaign
+from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
+from clutch_judder.run.pipeline import run_campaign
 from clutch_judder.report.render import render_campaign_report
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)

@@ -13,8 +13,8 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq, minimize_scalar
 
-from clutch_judder.physics.actuation import almen_laszlo_shape, build_axial_chain
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model.actuation import almen_laszlo_shape, build_axial_chain
+from clutch_judder.model.vehicle import load_vehicle
 
 PLATE_TRAVEL_M = 4.5e-3          # Section 4
 TORQUE_ZONE_M = 0.7e-3           # Section 4

@@ -19,17 +19,16 @@ SRC = Path(__file__).resolve().parents[2] / "src" / PACKAGE
 # stage or of an earlier one, never of a later one. Matched by the longest prefix (the root
 # package only by its own name, so that a new top-level module must be given a stage).
 STAGES: tuple[tuple[str, ...], ...] = (
-    ("clutch_judder", "clutch_judder.errors", "clutch_judder.textfile", "clutch_judder.inputs",
-     "clutch_judder.atomicfile", "clutch_judder.settings"),
-    ("clutch_judder.physics", "clutch_judder.solve", "clutch_judder.materials",
-     "clutch_judder.rigcsv", "clutch_judder.robustness"),
-    ("clutch_judder.campaigns",),
-    ("clutch_judder.engagement", "clutch_judder.scoring", "clutch_judder.oscillation_kernel"),
-    ("clutch_judder.scores", "clutch_judder.stability"),
-    ("clutch_judder.archive", "clutch_judder.executor", "clutch_judder.locking"),
-    ("clutch_judder.pipeline",),
-    ("clutch_judder.policyfields", "clutch_judder.tolerances", "clutch_judder.signoff",
-     "clutch_judder.regress", "clutch_judder.logs"),
+    ("clutch_judder", "clutch_judder.errors", "clutch_judder.settings", "clutch_judder.atomicfile",
+     "clutch_judder.inputs"),
+    ("clutch_judder.model",),
+    ("clutch_judder.materials", "clutch_judder.solve"),
+    ("clutch_judder.simulation",),
+    ("clutch_judder.scoring",),
+    ("clutch_judder.campaign",),
+    ("clutch_judder.archive",),
+    ("clutch_judder.run",),
+    ("clutch_judder.signoff", "clutch_judder.logs"),
     ("clutch_judder.report",),
     ("clutch_judder.cli",),
 )
@@ -106,7 +105,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 
 def test_the_walker_sees_function_level_imports_and_finds_a_cycle():
-    assert "clutch_judder.materials" in GRAPH["clutch_judder.campaigns"]  # function-level
+    assert "clutch_judder.materials.library" in GRAPH["clutch_judder.campaign.load"]  # function-level
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 

@@ -14,12 +14,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder import archive as arc
+from clutch_judder.archive import store as arc
 from clutch_judder import atomicfile
-from clutch_judder.archive import (
-    RESULT_COLUMNS, TIMESERIES_COLUMNS, ArchiveWriter, atomic_write_parquet, atomic_write_text,
-    failed_record, provenance, read_archive, read_provenance, run_file, validate_run_id,
-)
+from clutch_judder.archive.store import (RESULT_COLUMNS, TIMESERIES_COLUMNS, ArchiveWriter,
+                                         atomic_write_parquet, atomic_write_text, failed_record,
+                                         provenance, read_archive, read_provenance, run_file,
+                                         validate_run_id)
 from clutch_judder.errors import ArchiveError
 
 RUN_IDS = [f"mat-{i:02d}__normal__base" for i in range(6)]
@@ -367,7 +367,7 @@ def test_provenance_helper_fields(tmp_path):
 
 def test_an_installed_wheel_reports_the_revision_it_was_built_from(tmp_path, monkeypatch):
     import clutch_judder
-    from clutch_judder.archive import git_revision
+    from clutch_judder.archive.store import git_revision
 
     package = tmp_path / "site-packages" / "clutch_judder"
     package.mkdir(parents=True)

@@ -11,8 +11,8 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 
-from clutch_judder import archive as arc
-from clutch_judder.archive import ArchiveWriter, kept_run_ids, read_archive
+from clutch_judder.archive import store as arc
+from clutch_judder.archive.store import ArchiveWriter, kept_run_ids, read_archive
 from clutch_judder.errors import ArchiveError
 from clutch_judder.settings import ArchiveSettings
 from tests.fixtures_archive import write_synthetic_archive

@@ -16,8 +16,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder import archive as arc
-from clutch_judder.archive import ArchiveWriter, read_archive, run_file, timeseries_file
+from clutch_judder.archive import store as arc
+from clutch_judder.archive.store import ArchiveWriter, read_archive, run_file, timeseries_file
 from clutch_judder.errors import ArchiveError
 from tests.unit.test_archive import PROVENANCE, RUN_IDS, _add, _materials, _uninterrupted
 

@@ -14,8 +14,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder import archive as arc
-from clutch_judder.archive import ArchiveWriter, kept_run_ids, read_archive, run_file
+from clutch_judder.archive import store as arc
+from clutch_judder.archive.store import ArchiveWriter, kept_run_ids, read_archive, run_file
 from clutch_judder.settings import ArchiveSettings
 from tests.unit.test_archive import PROVENANCE, RUN_IDS, _add, _materials, _uninterrupted
 

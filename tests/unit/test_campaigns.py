@@ -10,12 +10,12 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from clutch_judder import campaigns
-from clutch_judder import textfile
-from clutch_judder.physics.vehicle import load_vehicle as real_load_vehicle
-from clutch_judder.textfile import MAX_FILE_BYTES
-from clutch_judder.campaigns import (Campaign, campaign_dry_run_table, load_campaign,
-                                     settings_to_dict, with_material)
+from clutch_judder.campaign import load as campaigns
+from clutch_judder.inputs import files as textfile
+from clutch_judder.model.vehicle import load_vehicle as real_load_vehicle
+from clutch_judder.inputs.files import MAX_FILE_BYTES
+from clutch_judder.campaign.load import (Campaign, campaign_dry_run_table, load_campaign,
+                                         settings_to_dict, with_material)
 from clutch_judder.errors import InputError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -611,7 +611,7 @@ def test_driver_and_settings_dicts_are_json_ready(tree):
 
 
 def test_with_material_adds_runs_for_every_driver_and_variant(tree):
-    from clutch_judder.materials import load_material
+    from clutch_judder.materials.library import load_material
 
     campaign = load_campaign(write(tree, BASE))
     (tree / "under-test.toml").write_text(_material_toml("under-test"))

@@ -19,12 +19,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from clutch_judder.materials import load_material
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import SHAPES, DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.thermal import N_LINKS, ThermalNetwork
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.materials.library import load_material
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import SHAPES, DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.thermal import N_LINKS, ThermalNetwork
+from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.solve import compiled_model as cm
 from clutch_judder.solve import hybrid
 from clutch_judder.solve.packed import P, pack_model
@@ -169,7 +169,7 @@ FORCED = {"forcing.runout_tir": 0.1, "forcing.runout_phase": 30.0,
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_compiled_rhs_equals_the_python_model_with_clamp_load_forcing(shape):
-    """physics/forcing.py's modulation (runout + two engine orders) in both models."""
+    """model/forcing.py's modulation (runout + two engine orders) in both models."""
     forced = dv.build_model(load_vehicle(overrides=FORCED), CURVE)
     assert forced.forcing.active
     driver = DRIVERS[shape]
@@ -352,7 +352,7 @@ def test_each_face_reads_its_own_temperature(surface_model):
 def test_the_compile_cache_digest_covers_every_module_the_compiled_code_reads():
     """numba bakes module-level constants into cached machine code and keys the cache by
     the function's own file only: every clutch_judder module the compiled modules import
-    from (and physics/thermal.py, where driveline's state layout comes from) must be in the
+    from (and model/thermal.py, where driveline's state layout comes from) must be in the
     digest that flushes the cache (``radau.DIGEST_MODULES``)."""
     import ast
     import inspect
@@ -360,7 +360,7 @@ def test_the_compile_cache_digest_covers_every_module_the_compiled_code_reads():
 
     from clutch_judder.solve import radau
 
-    imported = {"clutch_judder.physics.thermal"}
+    imported = {"clutch_judder.model.thermal"}
     for module in (cm, radau):
         for node in ast.walk(ast.parse(inspect.getsource(module))):
             if isinstance(node, ast.ImportFrom) and node.module.startswith("clutch_judder"):

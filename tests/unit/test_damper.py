@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from clutch_judder.physics.damper import DamperCurve
+from clutch_judder.model.damper import DamperCurve
 
 # Deliberately asymmetric, with distinct values everywhere, so a swapped field shows.
 DAMPER = DamperCurve(k1_pos=115.0, k2_pos=1260.0, knee_pos=0.052,
@@ -55,14 +55,14 @@ def test_the_spring_is_conservative_over_a_closed_two_stage_loop():
 
 def test_hysteresis_loop_area_is_four_times_friction_times_amplitude():
     """The damper as the driveline applies it (spring + hysteresis friction M_h tanh(w/w_h),
-    physics/driveline.py): driven round theta = A sin(phi) at a twist rate far above w_h,
+    model/driveline.py): driven round theta = A sin(phi) at a twist rate far above w_h,
     the torque-angle loop encloses 4 M_h A (Coulomb friction's closed form) and no more:
     the spring adds nothing over a cycle."""
-    from clutch_judder.engagement import initial_state
-    from clutch_judder.physics import driveline as dv
-    from clutch_judder.physics.driver import DriverProfile
-    from clutch_judder.physics.friction import FrictionCurve
-    from clutch_judder.physics.vehicle import load_vehicle
+    from clutch_judder.simulation.engagement import initial_state
+    from clutch_judder.model import driveline as dv
+    from clutch_judder.model.driver import DriverProfile
+    from clutch_judder.model.friction import FrictionCurve
+    from clutch_judder.model.vehicle import load_vehicle
 
     model = dv.build_model(load_vehicle(), FrictionCurve.linear(0.43, 0.0))
     driver = DriverProfile(start_s=1e3)                    # pedal held: clamp load 0

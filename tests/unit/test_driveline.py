@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve, mean_friction_radius
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve, mean_friction_radius
+from clutch_judder.model.vehicle import load_vehicle
 
 CURVE = FrictionCurve.linear(0.43, -0.004)
 DRIVER = DriverProfile(pedal_release_s=5.0)

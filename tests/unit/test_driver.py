@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from clutch_judder.physics.driver import SHAPES, DriverProfile
+from clutch_judder.model.driver import SHAPES, DriverProfile
 
 PROFILES = {
     "linear": DriverProfile(shape="linear", pedal_release_s=5.0, start_s=0.4),
@@ -22,7 +22,7 @@ PROFILES = {
 
 
 # The corners of each profile above, worked out by hand from the shapes' documented
-# definitions (module doc of physics/driver.py), not with the implementation's expressions:
+# definitions (module doc of model/driver.py), not with the implementation's expressions:
 # linear 0.4 + 5.0; hasty 0.2 + 2.5; slow 0 + 7; dwell: the linear release from 1 reaches
 # 0.3 after 0.7 * 4.0 = 2.8 s (t = 3.3), holds 1.2 s (to 4.5), ends 4.0 + 1.2 after 0.5
 # (5.7); table: its own points.

@@ -9,8 +9,8 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq
 
-from clutch_judder.physics.engine import build_engine
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model.engine import build_engine
+from clutch_judder.model.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")

@@ -13,10 +13,9 @@ import time
 import pytest
 
 from clutch_judder.errors import ClutchJudderError, InputError
-from clutch_judder.executor import (
-    DEFAULT_RUN_TIMEOUT_S, ExecutionSettings, Outcome, ProcessExecutor, SerialExecutor,
-    check_timeout, describe_exit, make_executor,
-)
+from clutch_judder.run.executor import (DEFAULT_RUN_TIMEOUT_S, ExecutionSettings, Outcome,
+                                        ProcessExecutor, SerialExecutor, check_timeout,
+                                        describe_exit, make_executor)
 
 # --- tiny task functions: top level so that spawn/forkserver workers can import them ---------
 
@@ -251,7 +250,7 @@ class _FakeClient:
 
 
 def test_the_dask_clock_runs_only_while_a_task_is_processing_on_one_worker():
-    from clutch_judder.executor import _DaskMap
+    from clutch_judder.run.executor import _DaskMap
 
     client = _FakeClient()
     run = _DaskMap(client, call=None, tasks=[0, 1, 2], timeout_s=5.0)
@@ -277,10 +276,10 @@ def preloaded(name: str) -> bool:
 _PRELOAD_CHILD = """
 import sys
 sys.path.insert(0, sys.argv[1])
-from clutch_judder.executor import ProcessExecutor
+from clutch_judder.run.executor import ProcessExecutor
 from tests.unit.test_executor import preloaded
-executor = ProcessExecutor(2, preload=["clutch_judder.pipeline"])
-print(sorted(o.value for _, o in executor.map_unordered(preloaded, ["clutch_judder.pipeline",
+executor = ProcessExecutor(2, preload=["clutch_judder.run.pipeline"])
+print(sorted(o.value for _, o in executor.map_unordered(preloaded, ["clutch_judder.run.pipeline",
                                                                     "clutch_judder.report"])))
 """
 
@@ -331,7 +330,7 @@ def test_a_hung_task_is_stopped_by_its_own_clock_after_a_slow_warm_up():
 
 
 def test_process_gone_tells_a_live_process_from_an_ended_or_zombie_one():
-    from clutch_judder.executor import process_gone
+    from clutch_judder.run.executor import process_gone
 
     assert not process_gone(os.getpid())
     child = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(0,))
@@ -349,10 +348,10 @@ def test_a_worker_exits_when_the_campaign_process_is_gone():
     ``EXIT_ORPHANED`` on its own."""
     import subprocess
 
-    from clutch_judder.executor import EXIT_ORPHANED
+    from clutch_judder.run.executor import EXIT_ORPHANED
 
     watched = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(1.0)"])
-    code = ("import sys, time; from clutch_judder.executor import watch_parent; "
+    code = ("import sys, time; from clutch_judder.run.executor import watch_parent; "
             f"watch_parent({watched.pid}, 0.05); time.sleep(60)")
     watcher = subprocess.Popen([sys.executable, "-c", code])
     watched.wait(timeout=30)

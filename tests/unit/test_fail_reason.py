@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from clutch_judder import scoring
+from clutch_judder.scoring import signals as scoring
 from clutch_judder.report import verdicts
 from clutch_judder.settings import Thresholds
 

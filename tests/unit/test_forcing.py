@@ -1,4 +1,4 @@
-"""Clamp-load forcing (physics/forcing.py): the displacement, its rate, how it enters the
+"""Clamp-load forcing (model/forcing.py): the displacement, its rate, how it enters the
 clamp load, the frozen lock-up angle, and the vehicle keys that set it."""
 
 from __future__ import annotations
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from clutch_judder.errors import InputError
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics import forcing as fc
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import load_vehicle, load_vehicle_text, read_vehicle_text
+from clutch_judder.model import driveline as dv
+from clutch_judder.model import forcing as fc
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text, read_vehicle_text
 
 F = fc.ClampForcing(runout_m=5e-5, runout_phase_rad=0.4, orders=(1.0, 2.0),
                     order_m=(2e-5, 1e-5), order_phase_rad=(-0.3, 1.1))
@@ -132,7 +132,7 @@ def test_jacobian_pattern_gains_the_angles_only_when_forced():
 
 
 def test_the_shipped_runout_campaign_turns_the_forcing_on_per_variant():
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
     from tests.paths import CAMPAIGNS
 
     campaign = load_campaign(CAMPAIGNS / "runout.toml")
@@ -150,7 +150,7 @@ def test_the_shipped_runout_campaign_turns_the_forcing_on_per_variant():
 @pytest.mark.parametrize("value, match", [("0.0", "must be positive"),
                                           ('"high"', "must be a number")])
 def test_a_bad_peak_amplitude_limit_is_a_campaign_error(tmp_path, value, match):
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
     from tests.paths import CAMPAIGNS
 
     text = (CAMPAIGNS / "runout.toml").read_text().replace(
@@ -164,10 +164,10 @@ def test_a_bad_peak_amplitude_limit_is_a_campaign_error(tmp_path, value, match):
 def test_the_counterfactual_is_the_same_take_up_without_the_forcing():
     """``Engagement.unforced_accel_m_s2`` of a forced run is, bit for bit, the vehicle
     acceleration of the same run with the runout at 0 (``forcing.without_forcing``)."""
-    from clutch_judder.engagement import simulate
-    from clutch_judder.physics.driver import DriverProfile
-    from clutch_judder.physics.forcing import without_forcing
-    from clutch_judder.physics.friction import FrictionCurve
+    from clutch_judder.simulation.engagement import simulate
+    from clutch_judder.model.driver import DriverProfile
+    from clutch_judder.model.forcing import without_forcing
+    from clutch_judder.model.friction import FrictionCurve
     from clutch_judder.settings import SimulationSettings
 
     curve = FrictionCurve.linear(0.43, 0.008)
@@ -189,7 +189,7 @@ def test_the_counterfactual_is_the_same_take_up_without_the_forcing():
 
 
 def test_a_negative_judder_floor_is_a_campaign_error(tmp_path):
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
     from tests.paths import CAMPAIGNS
 
     text = (CAMPAIGNS / "runout.toml").read_text().replace(

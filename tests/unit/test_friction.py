@@ -12,11 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import dblquad
 
-from clutch_judder.physics.friction import (
-    FrictionCurve,
-    friction_damping_nms,
-    mean_friction_radius,
-)
+from clutch_judder.model.friction import FrictionCurve, friction_damping_nms, mean_friction_radius
 
 # A decreasing, convex-then-concave curve of the kind a lining supplier measures.
 MONOTONE_V = (0.0, 0.5, 1.0, 2.0, 4.0, 7.0, 12.0, 20.0)

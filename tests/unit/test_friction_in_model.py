@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from clutch_judder.errors import InputError
-from clutch_judder.materials import load_material
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import load_vehicle, reference_vehicle_path
+from clutch_judder.materials.library import load_material
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.vehicle import load_vehicle, reference_vehicle_path
 from clutch_judder.solve import hybrid
 from tests.paths import MATERIALS
 

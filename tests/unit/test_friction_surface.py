@@ -1,4 +1,4 @@
-"""mu(v, T, p) tables (physics/friction_surface.py) and the friction-law interface.
+"""mu(v, T, p) tables (model/friction_surface.py) and the friction-law interface.
 
 Oracles: a surface whose nodes are all one mu(v) curve is that curve (exactly: the blend is
 a + w (b - a)); linear interpolation is exact on data linear in T (and bilinear in T, p);
@@ -11,10 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder.physics.friction import FrictionCurve, ValidRange
-from clutch_judder.physics.friction_surface import (FrictionSurface, SurfaceTable,
-                                                    axis_weight)
-from clutch_judder.physics.tables import Table
+from clutch_judder.model.friction import FrictionCurve, ValidRange
+from clutch_judder.model.friction_surface import FrictionSurface, SurfaceTable, axis_weight
+from clutch_judder.model.tables import Table
 
 SPEEDS = (0.0, 0.5, 2.0, 5.0, 10.0, 18.0)
 MU_V = (0.45, 0.43, 0.41, 0.40, 0.41, 0.39)

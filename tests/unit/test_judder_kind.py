@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.engagement import simulate
-from clutch_judder.materials import load_material_file
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scores import score_take_up
-from clutch_judder.scoring import KINDS, forced_split, judder_kind
+from clutch_judder.simulation.engagement import simulate
+from clutch_judder.materials.library import load_material_file
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.scoring.record import score_take_up
+from clutch_judder.scoring.signals import KINDS, forced_split, judder_kind
 from clutch_judder.settings import SimulationSettings, Thresholds
 from tests.paths import MATERIALS
 

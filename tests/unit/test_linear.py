@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics import linear as lin
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model import driveline as dv
+from clutch_judder.model import linear as lin
+from clutch_judder.model.vehicle import load_vehicle
 
 JUDDER_HZ = 7.0            # the paper's judder frequency (Section 5)
 DRIVE_TORQUE_NM = 100.0    # a take-up's transmitted torque: the damper's drive stage

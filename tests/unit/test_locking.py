@@ -11,8 +11,8 @@ import sys
 import pytest
 
 from clutch_judder.errors import ArchiveError
-from clutch_judder.locking import (ARCHIVE_LOCK_NAME, TAKEOVER_SUFFIX, LockOwner, acquire,
-                                   archive_lock, pid_alive, read_owner, release)
+from clutch_judder.archive.locking import (ARCHIVE_LOCK_NAME, TAKEOVER_SUFFIX, LockOwner, acquire,
+                                           archive_lock, pid_alive, read_owner, release)
 
 
 def _dead_pid() -> int:

@@ -14,7 +14,7 @@ from clutch_judder.logs.reading import (ChannelNames, RawChannel, csv_channels, 
                                         unit_factor)
 from clutch_judder.logs.replay import pedal_table, throttle_trace
 from clutch_judder.logs.window import measured_window
-from clutch_judder.physics.vehicle import load_vehicle, load_vehicle_text, read_vehicle_text
+from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text, read_vehicle_text
 
 
 @pytest.mark.parametrize("unit, kind, factor", [

@@ -12,9 +12,9 @@ import tomli_w
 
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import MAX_FILE_BYTES
-from clutch_judder.materials import (MU_MAX, MU_MIN, Material, import_csv,
-                                     index_by_id, load_database, load_material,
-                                     material_to_toml, resolve_materials, write_material)
+from clutch_judder.materials.library import (MU_MAX, MU_MIN, Material, import_csv, index_by_id,
+                                             load_database, load_material, material_to_toml,
+                                             resolve_materials, write_material)
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "materials"
@@ -417,7 +417,7 @@ def test_binary_junk(tmp_path, data, reason):
 
 
 def test_file_over_1_mib_is_refused_before_parsing(tmp_path, monkeypatch):
-    import clutch_judder.materials as materials_module
+    from clutch_judder.materials import library as materials_module
 
     def must_not_parse(*_args, **_kwargs):
         raise AssertionError("parsed a file over the size limit")
@@ -795,7 +795,7 @@ def test_every_shipped_material_states_its_source_and_stays_in_range(database):
 
 def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
     """Every command takes a material as TOML or CSV: both paths give the same mu-v table."""
-    from clutch_judder.materials import is_material_file, load_material_file
+    from clutch_judder.materials.library import is_material_file, load_material_file
 
     csv_path = tmp_path / "Rig Export 7.csv"
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,0.44\n5.0,0.42\n", encoding="utf-8")
@@ -810,7 +810,7 @@ def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
 
 
 def test_a_bad_csv_given_as_a_material_names_its_line(tmp_path):
-    from clutch_judder.materials import load_material_file
+    from clutch_judder.materials.library import load_material_file
 
     csv_path = tmp_path / "curve.csv"
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,4.4\n", encoding="utf-8")

@@ -11,8 +11,9 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.materials import (CURVE_REQUIRED, ID_PATTERN, MU_MAX, MU_MIN, TOP_OPTIONAL,
-                                     TOP_REQUIRED, Material, load_material, material_to_toml)
+from clutch_judder.materials.library import (CURVE_REQUIRED, ID_PATTERN, MU_MAX, MU_MIN,
+                                             TOP_OPTIONAL, TOP_REQUIRED, Material, load_material,
+                                             material_to_toml)
 from tests.loaders import loads_or_one_line_error
 
 STEM = "good"

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from clutch_judder.errors import InputError
-from clutch_judder.materials import (KIND_SURFACE, import_csv, load_database, load_material,
-                                     material_from_mapping, material_to_toml, write_material)
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.friction_surface import INTERPOLATION, FrictionSurface
+from clutch_judder.materials.library import (KIND_SURFACE, import_csv, load_database,
+                                             load_material, material_from_mapping,
+                                             material_to_toml, write_material)
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.friction_surface import INTERPOLATION, FrictionSurface
 from tests.paths import MATERIALS
 
 SHIPPED = MATERIALS / "organic-vtp.toml"
@@ -116,7 +117,7 @@ def test_scattered_points_are_refused_with_the_grid_point_they_miss(tmp_path):
 def test_rig_scatter_around_a_set_temperature_is_binned_to_its_nominal_level(tmp_path):
     """+-1 degC of a rig's control around 20 and 150 degC (was refused as 'repeats the grid
     point' / 'not on a grid'); the level is the mean of its points; 10 degC apart stays two."""
-    from clutch_judder.rigcsv import LEVEL_TOLERANCE, nominal_levels
+    from clutch_judder.inputs.rigcsv import LEVEL_TOLERANCE, nominal_levels
 
     rows = ["slip speed [m/s],temperature [C],mu"]
     scatter = {20: (19.2, 20.9, 20.1), 150: (149.1, 151.0, 150.2)}

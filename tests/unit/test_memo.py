@@ -1,4 +1,4 @@
-"""Per-process memos of model parts (physics/memo.py): keyed on exact content, bounded, and
+"""Per-process memos of model parts (model/memo.py): keyed on exact content, bounded, and
 the memoised model is the model built afresh."""
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.materials import load_material_file
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.memo import Memo, exact_key
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.materials.library import load_material_file
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.solve.packed import pack_model
 from tests.paths import MATERIALS
 
@@ -105,7 +105,7 @@ def test_a_scaled_material_keeps_its_file_hash_but_gets_its_own_curve():
 
 def test_a_vehicle_text_parsed_once_loads_as_it_would_parsed_again():
     from clutch_judder.errors import InputError
-    from clutch_judder.physics import vehicle as vh
+    from clutch_judder.model import vehicle as vh
 
     text = vh.read_vehicle_text("reference")
     overrides = {"actuation.clamp_load_nominal_n": 4400.0, "vehicle.mass": 1900.0}

@@ -14,8 +14,8 @@ import math
 import pandas as pd
 import pytest
 
-from clutch_judder.scoring import (MIN_JUDDER_WINDOW_S, fail_reason, no_judder_window,
-                                   verdict, verdict_limits)
+from clutch_judder.scoring.signals import (MIN_JUDDER_WINDOW_S, fail_reason, no_judder_window,
+                                           verdict, verdict_limits)
 from clutch_judder.settings import Thresholds
 from clutch_judder.signoff.evaluate import evaluate_policy
 from clutch_judder.signoff.policy import Criterion, Policy, load_policy
@@ -59,7 +59,7 @@ def test_a_scored_envelope_is_judged_whatever_the_window():
 
 
 def _results(windows: list[float], amplitudes: list[float]) -> pd.DataFrame:
-    from clutch_judder.scores import RESULT_COLUMNS
+    from clutch_judder.scoring.record import RESULT_COLUMNS
 
     blank = {c.name: (math.nan if c.dtype == "float64" else 0 if c.dtype.startswith("int")
                       else "") for c in RESULT_COLUMNS}
@@ -93,11 +93,11 @@ def test_sign_off_leaves_runs_without_a_judder_window_out_of_an_envelope_criteri
 
 @pytest.mark.slow
 def test_a_hasty_launch_on_dry_asphalt_has_no_judder_window_and_a_positive_lining_passes():
-    from clutch_judder.engagement import SimulationSettings, simulate
-    from clutch_judder.materials import load_material
-    from clutch_judder.physics.driver import DriverProfile
-    from clutch_judder.physics.vehicle import load_vehicle
-    from clutch_judder.scores import score_take_up
+    from clutch_judder.simulation.engagement import SimulationSettings, simulate
+    from clutch_judder.materials.library import load_material
+    from clutch_judder.model.driver import DriverProfile
+    from clutch_judder.model.vehicle import load_vehicle
+    from clutch_judder.scoring.record import score_take_up
     from clutch_judder.settings import ScoringSettings
     from tests.paths import MATERIALS
 

@@ -12,10 +12,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from clutch_judder import oscillation_kernel, scoring
-from clutch_judder.scoring import (GUARD_MARGIN,
-                                   _GuardedObjective, _projected_rss, _refine, _trend_basis,
-                                   refine_start)
+from clutch_judder.scoring import oscillation_kernel, signals as scoring
+from clutch_judder.scoring.signals import (GUARD_MARGIN, _GuardedObjective, _projected_rss,
+                                           _refine, _trend_basis, refine_start)
 
 
 def _window(n_samples: int, uniform: bool, hinge: bool, seed: int, dt_s: float = 1e-3):

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pandas as pd
-from clutch_judder import archive
-from clutch_judder.campaigns import load_campaign
-from clutch_judder.pipeline import campaign_provenance, run_campaign
+from clutch_judder.archive import store as archive
+from clutch_judder.campaign.load import load_campaign
+from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from tests.paths import MATERIALS, QUICK
 
 
@@ -52,7 +52,7 @@ _EVENTS: list = []
 def test_the_solver_is_prepared_once_in_the_parent_before_any_run(tmp_path, monkeypatch):
     # The fast solver's compile (25-45 s on an empty cache) must not count against the
     # first run's wall-time limit: the campaign prepares each solver it uses, once, first.
-    from clutch_judder import pipeline
+    from clutch_judder.run import pipeline
 
     _EVENTS.clear()
     monkeypatch.setattr(pipeline, "prepare_solver",
@@ -73,10 +73,10 @@ def test_prepare_solver_readies_the_fast_solver_and_is_free_for_the_reference(ve
     # ``signatures`` per compile), and the time it reports is the time it took.
     import time
 
-    from clutch_judder.engagement import prepare_solver
-    from clutch_judder.physics.friction import FrictionCurve
-    from clutch_judder.physics.driver import DriverProfile
-    from clutch_judder.engagement import SimulationSettings, simulate
+    from clutch_judder.simulation.engagement import prepare_solver
+    from clutch_judder.model.friction import FrictionCurve
+    from clutch_judder.model.driver import DriverProfile
+    from clutch_judder.simulation.engagement import SimulationSettings, simulate
     from clutch_judder.solve import compiled_model, radau
 
     assert prepare_solver("reference") == 0.0
@@ -100,7 +100,7 @@ def _imported_by(statement: str) -> set[str]:
     import subprocess
     import sys
 
-    code = ("import sys; from clutch_judder.engagement import prepare_solver; "
+    code = ("import sys; from clutch_judder.simulation.engagement import prepare_solver; "
             f"{statement}; print(' '.join(m for m in sys.modules if m.startswith('clutch')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
@@ -124,7 +124,7 @@ def test_a_task_may_return_a_list_of_pairs(tmp_path):
 
 
 def test_the_worker_drops_the_histories_its_gate_refuses():
-    from clutch_judder.pipeline import run_gated
+    from clutch_judder.run.pipeline import run_gated
 
     record = archive.failed_record("a__normal__base", {}, "x") | {"status": "ok"}
     keep_none = archive.TimeseriesGate("none", "a__normal__base", 0)
@@ -145,7 +145,8 @@ def _pairs(ts):
 def test_a_run_whose_histories_are_not_kept_never_builds_their_frame(tmp_path, monkeypatch):
     # The gate is asked in the worker before the DataFrame exists: a run it refuses returns
     # its scores only, the same scores (and a kept run the same frame) as without a gate.
-    from clutch_judder import engagement, pipeline
+    from clutch_judder.simulation import engagement
+    from clutch_judder.run import pipeline
 
     spec = load_campaign(_quick_copy(tmp_path)).runs[0]
     kept_record, frame = pipeline.execute_run(spec)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder.physics import driveline as dv
+from clutch_judder.model import driveline as dv
 from clutch_judder.solve import radau
 
 H = 1e-3

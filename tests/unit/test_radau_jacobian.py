@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.solve import compiled_model as cm
 from clutch_judder.solve import radau
 from clutch_judder.solve.packed import pack_model

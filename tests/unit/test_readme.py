@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from clutch_judder import scores
+from clutch_judder.scoring import record as scores
 
 README = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
 

@@ -10,11 +10,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder import archive
+from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
 from clutch_judder.cli.regress import changes_table
-from clutch_judder.regress import (TOLERANCES_KEY, compare_results, read_baseline,
-                                   summary_by_material, write_baseline)
+from clutch_judder.signoff.regress import (TOLERANCES_KEY, compare_results, read_baseline,
+                                           summary_by_material, write_baseline)
 from clutch_judder.signoff.policy import load_policy
 from tests.paths import BASELINE, REPO
 
@@ -170,7 +170,7 @@ def test_the_readme_states_exactly_what_is_compared():
 
 
 def test_the_cause_leads_material_before_code_with_short_hashes():
-    from clutch_judder.regress import causes, short
+    from clutch_judder.signoff.regress import causes, short
 
     old = {"material_sha256": {"m": "a" * 64, "n": "c" * 64}, "vehicle_sha256": "v" * 64,
            "git_revision": "1" * 40}
@@ -184,7 +184,7 @@ def test_the_cause_leads_material_before_code_with_short_hashes():
 
 def test_per_run_the_verdict_change_and_the_largest_relative_change():
     from clutch_judder.cli.regress import runs_table
-    from clutch_judder.regress import run_changes
+    from clutch_judder.signoff.regress import run_changes
 
     changes = compare_results(_changed(amplitude_m_s2=0.2, damping_ratio=0.21, verdict="fail"),
                               BASE, TOL)

@@ -13,11 +13,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from clutch_judder import robustness
-from clutch_judder.archive import read_archive
+from clutch_judder.campaign import robustness
+from clutch_judder.archive.store import read_archive
 from clutch_judder.report import render
-from clutch_judder.report.render import RUNS_CSV_NAME, SUMMARY_COLUMNS, render_campaign_report, \
-    runs_csv_text
+from clutch_judder.report.render import (RUNS_CSV_NAME, SUMMARY_COLUMNS, render_campaign_report,
+                                         runs_csv_text)
 from clutch_judder.report.robustness import robustness_context
 from tests.fixtures_archive import write_synthetic_archive
 from tests.unit.test_report_series import _archive_with

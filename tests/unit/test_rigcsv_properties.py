@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.rigcsv import MU_MAX, MU_MIN, RigCurve, read_rig_csv
+from clutch_judder.inputs.rigcsv import MU_MAX, MU_MIN, RigCurve, read_rig_csv
 from tests.loaders import loads_or_one_line_error
 
 PROPERTY_SETTINGS = settings(max_examples=300, deadline=None,

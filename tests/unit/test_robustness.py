@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from clutch_judder import robustness as rb
-from clutch_judder.campaigns import load_campaign, samples_frame
+from clutch_judder.campaign import robustness as rb
+from clutch_judder.campaign.load import load_campaign, samples_frame
 from clutch_judder.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -212,7 +212,7 @@ def test_shipped_campaign_expands_to_one_run_per_sample(tmp_path):
 
 def test_material_scale_multiplies_the_curve(tmp_path):
     campaign = load_campaign(_campaign_copy(tmp_path))
-    from clutch_judder.materials import load_database
+    from clutch_judder.materials.library import load_database
     original = load_database(ROOT / "materials")["maucher-n0075"]
     for run in campaign.runs[:4]:
         scale = dict(run.sample)["material.mu_scale"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from clutch_judder import robustness
+from clutch_judder.campaign import robustness
 from clutch_judder.report.robustness import answer, answer_lines, robustness_context
 from tests.unit.test_report_series import N_LAUNCHES, N_SAMPLES, VARIANTS, _samples, \
     _series_results

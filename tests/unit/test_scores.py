@@ -9,11 +9,12 @@ from __future__ import annotations
 import math
 import pytest
 
-from clutch_judder import archive, scores
-from clutch_judder.campaigns import load_campaign
-from clutch_judder.engagement import COLUMNS, simulate
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.pipeline import base_fields, execute_run
+from clutch_judder.archive import store as archive
+from clutch_judder.scoring import record as scores
+from clutch_judder.campaign.load import load_campaign
+from clutch_judder.simulation.engagement import COLUMNS, simulate
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.run.pipeline import base_fields, execute_run
 from tests.paths import QUICK
 
 

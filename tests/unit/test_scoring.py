@@ -8,18 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder import scoring
+from clutch_judder.scoring import signals as scoring
 
-from clutch_judder.scoring import (
-    Thresholds,
-    auto_trend_degree,
-    band_spectrum,
-    contact_transient_amplitude,
-    fit_oscillation,
-    score_signals,
-    takeup_window,
-    verdict,
-)
+from clutch_judder.scoring.signals import (Thresholds, auto_trend_degree, band_spectrum,
+                                           contact_transient_amplitude, fit_oscillation,
+                                           score_signals, takeup_window, verdict)
 
 RATE_HZ = 1000.0
 BAND_HZ = (5.0, 20.0)
@@ -284,7 +277,7 @@ def test_band_peak_amplitude_recovers_a_sine_on_a_ramp_beside_an_out_of_band_shu
     """Synthetic truth: a 7 Hz sine of 0.05 m/s^2 on a ramp, with a 1.4 Hz shuffle of
     3 m/s^2 (60x larger, below the band): the band-passed half peak-to-peak over the window
     is the sine's amplitude within 3 %."""
-    from clutch_judder.scoring import band_peak_amplitude
+    from clutch_judder.scoring.signals import band_peak_amplitude
 
     t = np.arange(0.0, 6.0, 1e-3)
     accel = 0.3 * t + 0.05 * np.sin(2 * np.pi * 7.0 * t) + 3.0 * np.sin(2 * np.pi * 1.4 * t)
@@ -293,7 +286,7 @@ def test_band_peak_amplitude_recovers_a_sine_on_a_ramp_beside_an_out_of_band_shu
 
 
 def test_band_peak_amplitude_of_a_growing_oscillation_is_its_largest_half_swing():
-    from clutch_judder.scoring import band_peak_amplitude
+    from clutch_judder.scoring.signals import band_peak_amplitude
 
     t = np.arange(0.0, 6.0, 1e-3)
     envelope = 0.02 * np.exp(0.8 * (t - 2.0))
@@ -303,7 +296,7 @@ def test_band_peak_amplitude_of_a_growing_oscillation_is_its_largest_half_swing(
 
 
 def test_band_peak_amplitude_is_nan_without_a_window_or_a_resolvable_band():
-    from clutch_judder.scoring import band_peak_amplitude
+    from clutch_judder.scoring.signals import band_peak_amplitude
 
     t = np.arange(0.0, 2.0, 1e-3)
     assert math.isnan(band_peak_amplitude(t, np.sin(t), (math.nan, math.nan, False)))

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder import oscillation_kernel, scoring
-from clutch_judder.scoring import _best_node, _projected_rss, _scan, _symmetric, _trend_basis
+from clutch_judder.scoring import oscillation_kernel, signals as scoring
+from clutch_judder.scoring.signals import (_best_node, _projected_rss, _scan, _symmetric,
+                                           _trend_basis)
 
 
 def _window(n_samples: int, uniform: bool):

@@ -13,12 +13,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder.campaigns import load_campaign
+from clutch_judder.campaign.load import load_campaign
 from clutch_judder.errors import InputError
-from clutch_judder.executor import DEFAULT_RUN_TIMEOUT_S
-from clutch_judder.physics.vehicle import (load_vehicle, load_vehicle_text,
-                                           reference_vehicle_path)
-from clutch_judder.pipeline import execute_run
+from clutch_judder.run.executor import DEFAULT_RUN_TIMEOUT_S
+from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text, reference_vehicle_path
+from clutch_judder.run.pipeline import execute_run
 
 REPO = Path(__file__).resolve().parents[2]
 QUICK = REPO / "tests" / "data" / "quick.toml"

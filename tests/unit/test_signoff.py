@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 import tomli_w
 
-from clutch_judder import archive
+from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
-from clutch_judder.materials import Material
-from clutch_judder.physics.friction import ValidRange
+from clutch_judder.materials.library import Material
+from clutch_judder.model.friction import ValidRange
 from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED,
                                             evaluate_policy, extrapolation_rows, overall_verdict)
 from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, sanitise_id
@@ -316,7 +316,7 @@ def test_resolve_material_by_id_toml_and_csv(tmp_path):
 
 
 def test_policy_reference_must_be_in_the_campaign():
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
 
     campaign = load_campaign(REPO / "campaigns" / "signoff.toml")
     check_policy_against_campaign(POLICY, campaign)  # the shipped pair agrees
@@ -386,7 +386,7 @@ def test_one_noisy_pair_fails_the_raw_table_but_not_the_measured_curve():
     """Issue 11: the rising lining's raw table has a PCHIP slope of about -0.1 s/m between
     its noisy pair of points and fails gradient-local; judged on its smoothed curve with the
     scatter's band, it is not failed."""
-    from clutch_judder.materials import import_csv
+    from clutch_judder.materials.library import import_csv
     from clutch_judder.signoff.evaluate import evaluate_policy
 
     policy = _gradient_policy("gradient-local")
@@ -404,7 +404,7 @@ def test_one_noisy_pair_fails_the_raw_table_but_not_the_measured_curve():
 
 
 def test_a_falling_lining_fails_beyond_noise_and_the_sentence_gives_range_limit_and_load():
-    from clutch_judder.materials import import_csv
+    from clutch_judder.materials.library import import_csv
     from clutch_judder.signoff.evaluate import evaluate_policy
 
     material = import_csv(RIG / "negative-lining.csv", "neg", "Neg")
@@ -422,7 +422,7 @@ def test_a_falling_lining_fails_beyond_noise_and_the_sentence_gives_range_limit_
 def test_the_mean_gradient_within_noise_passes_and_reports_its_margin():
     """A flat measured lining: its mean slope is within the noise of 0 either way; if it
     is below 0 it is 'within noise' (passes, margin stated), never failed beyond noise."""
-    from clutch_judder.physics.smoothing import smooth_curve
+    from clutch_judder.materials.smoothing import smooth_curve
     from clutch_judder.signoff.evaluate import evaluate_policy
 
     import numpy as np
@@ -459,7 +459,7 @@ HOT_FALLING = tuple(0.42 - 0.004 * v for v in SURFACE_SPEEDS)
 
 
 def _surface():
-    from clutch_judder.physics.friction_surface import FrictionSurface
+    from clutch_judder.model.friction_surface import FrictionSurface
     return FrictionSurface(SURFACE_SPEEDS, (20.0, 200.0), (), (COLD_RISING, HOT_FALLING))
 
 
@@ -473,7 +473,7 @@ def _run_at(material_id: str, coldest_c: float, hottest_c: float) -> pd.DataFram
 def test_a_surface_is_judged_at_the_temperatures_its_runs_visited():
     """Only a run that got hot is judged on the hot, falling part of the table; the worst
     condition is named (old: the cold node alone, a PASS for both runs)."""
-    from clutch_judder.physics.smoothing import exact_curve
+    from clutch_judder.materials.smoothing import exact_curve
 
     policy = _gradient_policy("gradient-local")
     law, cold_node = _surface(), exact_curve(SURFACE_SPEEDS, COLD_RISING)
@@ -491,8 +491,8 @@ def test_a_surface_is_judged_at_the_temperatures_its_runs_visited():
 
 
 def test_a_surface_never_visited_cold_is_not_judged_on_its_cold_node():
-    from clutch_judder.physics.friction_surface import FrictionSurface
-    from clutch_judder.physics.smoothing import exact_curve
+    from clutch_judder.model.friction_surface import FrictionSurface
+    from clutch_judder.materials.smoothing import exact_curve
 
     law = FrictionSurface(SURFACE_SPEEDS, (20.0, 200.0), (), (HOT_FALLING, COLD_RISING))
     result = evaluate_policy(_run_at("s", 190.0, 200.0), _gradient_policy("gradient-mean"),

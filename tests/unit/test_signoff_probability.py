@@ -19,9 +19,9 @@ import pytest
 import tomli_w
 from scipy import stats
 
-from clutch_judder import archive
+from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
-from clutch_judder.materials import Material
+from clutch_judder.materials.library import Material
 from clutch_judder.signoff import probability
 from clutch_judder.signoff.evaluate import FAIL, PASS, evaluate_policy, overall_verdict
 from clutch_judder.signoff.explain import probability_sentence
@@ -295,7 +295,7 @@ def test_no_runs_is_json_safe_and_fails(tmp_path):
 # --------------------------------------------------------------------------- sampled candidate
 
 def test_in_a_robustness_campaign_the_material_under_test_runs_once_per_sample():
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material
     from tests.paths import CAMPAIGNS, MATERIALS
 
@@ -323,7 +323,7 @@ def test_the_terminal_table_shows_a_probability_as_its_bound_in_percent():
     from clutch_judder.cli.signoff import verdict_table
     from clutch_judder.signoff.evaluate import CriterionResult
 
-    from clutch_judder.robustness import probability_requirement
+    from clutch_judder.campaign.robustness import probability_requirement
 
     bound = probability_requirement(2, 96, 0.01, 0.9)
     row = CriterionResult(id="p-judder", title="t", measure="amplitude_m_s2", threshold="0.3",

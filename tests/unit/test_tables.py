@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import PchipInterpolator
 
-from clutch_judder.physics.tables import Table
+from clutch_judder.model.tables import Table
 
 RNG = np.random.default_rng(20240607)
 

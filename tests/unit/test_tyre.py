@@ -1,4 +1,4 @@
-"""The tyre's slip curve and the hill-hold brake (physics/tyre.py), checked by their
+"""The tyre's slip curve and the hill-hold brake (model/tyre.py), checked by their
 properties rather than their formulas: the energy is the integral of the torque, the curve
 is continuous in value and slope and never reaches the grip, the inverse inverts, steady
 rolling settles at the steady slip, the brake only dissipates and latches released."""
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics import tyre
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.model import driveline as dv
+from clutch_judder.model import tyre
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")

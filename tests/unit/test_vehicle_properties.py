@@ -16,10 +16,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from clutch_judder.errors import InputError
-from clutch_judder.physics.driveline import build_model
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import (SCHEMA, TABLE_KEYS, UNIT_TO_SI, Vehicle,
-                                           load_vehicle, reference_vehicle_path)
+from clutch_judder.model.driveline import build_model
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.vehicle import (SCHEMA, TABLE_KEYS, UNIT_TO_SI, Vehicle, load_vehicle,
+                                         reference_vehicle_path)
 
 REFERENCE_BYTES = reference_vehicle_path().read_bytes()
 REFERENCE_DOC = tomllib.loads(REFERENCE_BYTES.decode("utf-8"))

@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driveline import build_driveline, mass_stiffness_damping
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.linear import assess_judder, undamped_frequencies_hz
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driveline import build_driveline, mass_stiffness_damping
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.linear import assess_judder, undamped_frequencies_hz
 
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
 SETTINGS = SimulationSettings(duration_s=6.0)
@@ -123,7 +123,7 @@ def test_calibration_reference_vehicle_judder_mode_is_7_hz(vehicle):
 @pytest.mark.calibration
 def test_calibration_judder_mode_in_the_simulation_is_7_hz(normal_flat):
     """Calibration check: the simulated take-up oscillates at the calibrated 7 Hz mode."""
-    from clutch_judder.scoring import score_signals, takeup_window
+    from clutch_judder.scoring.signals import score_signals, takeup_window
     ts = normal_flat.timeseries
     t = ts["time_s"].to_numpy()
     window = takeup_window(t, ts["friction_torque_nm"].to_numpy(), ts["stuck"].to_numpy())

@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.campaigns import RunSpec
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
-from clutch_judder.pipeline import score_engagement
+from clutch_judder.campaign.load import RunSpec
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
+from clutch_judder.run.pipeline import score_engagement
 from clutch_judder.settings import ScoringSettings, Thresholds
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"

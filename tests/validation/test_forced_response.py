@@ -26,13 +26,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from clutch_judder.engagement import initial_state
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.linear import (clutch_torque_per_clamp_load_m, forced_response,
-                                          judder_mode)
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import initial_state
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.linear import clutch_torque_per_clamp_load_m, forced_response, judder_mode
+from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.solve import fast, reference
 from tests.steady import held_pedal_for_clamp
 
@@ -171,9 +170,9 @@ def test_fast_and_reference_solvers_agree_with_runout_on():
 def test_fast_and_reference_take_ups_with_runout_score_alike():
     """A whole take-up with 0.1 mm TIR: the scores of both solvers, side by side (measured
     agreement ~5e-6 relative; the fast solver's targets are 1 % amplitude, 1 ms lock-up)."""
-    from clutch_judder.engagement import simulate
-    from clutch_judder.materials import load_material_file
-    from clutch_judder.scores import score_take_up
+    from clutch_judder.simulation.engagement import simulate
+    from clutch_judder.materials.library import load_material_file
+    from clutch_judder.scoring.record import score_take_up
     from clutch_judder.settings import SimulationSettings
     from tests.paths import MATERIALS
 
@@ -198,7 +197,7 @@ def test_the_scored_forced_part_of_a_steady_slip_is_the_linear_forced_response()
     10 x the TIR, -4 %: on the mode the response is no longer linear)."""
     from scipy.signal import butter, sosfreqz
 
-    from clutch_judder.scoring import BAND_PASS_ORDER, forced_split
+    from clutch_judder.scoring.signals import BAND_PASS_ORDER, forced_split
 
     probe, *_, torque = _steady_forced_slip(0.0, 7.0, RUNOUT_TIR_MM)
     k_damper = probe.driveline.damper.stiffness(probe.driveline.damper.angle_at(torque))

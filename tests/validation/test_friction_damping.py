@@ -6,7 +6,7 @@
 2. The full driveline held in steady slip (engine side made very heavy so its speed stays put,
    road grade balancing the clutch torque so the vehicle does not accelerate): the simulated
    oscillation grows or decays at the real part of the linear judder-mode eigenvalue
-   (physics/linear.py), for a positive and a negative gradient. This checks the linear
+   (model/linear.py), for a positive and a negative gradient. This checks the linear
    analysis behind the damping ratio and critical gradient against the simulation.
 """
 
@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.linear import (judder_mode, one_dof_critical_gradient,
-                                          one_dof_is_stable, one_dof_roots)
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.engagement import initial_state
-from clutch_judder.scoring import fit_oscillation
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.linear import (judder_mode, one_dof_critical_gradient, one_dof_is_stable,
+                                        one_dof_roots)
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import initial_state
+from clutch_judder.scoring.signals import fit_oscillation
 from clutch_judder.solve.reference import integrate
 from tests.steady import held_pedal_for_clamp
 

@@ -16,13 +16,13 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.friction_surface import FrictionSurface
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.scores import score_take_up
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.friction_surface import FrictionSurface
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.scoring.record import score_take_up
 from tests.paths import MATERIALS
 
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
@@ -126,8 +126,8 @@ def test_a_cold_start_at_the_lowest_measured_temperature_is_not_flagged():
     """The shipped study's cold series starts at organic-vtp's lowest measured 20 C; in its
     sample s0016 the interface dips ~3e-8 K below the start at the take-up's onset (the
     solver's tolerance), which flagged it as an extrapolation before the floor."""
-    from clutch_judder.campaigns import load_campaign
-    from clutch_judder.pipeline import execute_run
+    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.run.pipeline import execute_run
     from tests.paths import CAMPAIGNS
 
     campaign = load_campaign(CAMPAIGNS / "robustness.toml")

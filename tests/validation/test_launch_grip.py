@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.engagement import SimulationSettings, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle
 from tests.paths import MATERIALS
 
 HILL = DriverProfile(name="hill", pedal_release_s=5.0, throttle=0.25, throttle_ramp_s=1.0)
@@ -79,7 +79,7 @@ def test_a_hill_start_does_not_roll_back_and_slips_within_the_engines_reach(law,
 
 def eng_radius_m(vehicle) -> float:
     """The lining's mean friction radius R [m] (eq. 2)."""
-    from clutch_judder.physics.friction import mean_friction_radius
+    from clutch_judder.model.friction import mean_friction_radius
     return mean_friction_radius(vehicle["lining.outer_radius"], vehicle["lining.inner_radius"])
 
 

@@ -1,6 +1,6 @@
 """Linear sub-cases: free vibration of the simulated driveline against its eigenvalues.
 
-The right-hand side of physics/driveline.py (what the solver integrates) and the matrices of
+The right-hand side of model/driveline.py (what the solver integrates) and the matrices of
 driveline.mass_stiffness_damping (what the linear analysis uses) are written separately. A
 free vibration started in one eigenvector of the matrices must oscillate in the simulation
 at that eigenvector's natural frequency, within 1 %, for the clutch slipping (disc free of
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.linear import undamped_frequencies_hz
-from clutch_judder.physics.vehicle import load_vehicle
-from clutch_judder.engagement import initial_state
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.linear import undamped_frequencies_hz
+from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import initial_state
 
 CONSERVATIVE = {
     "damping.modal_damping_ratio": 0.0, "damper.hysteresis_torque": 0.0,

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from clutch_judder.campaigns import load_campaign
-from clutch_judder.pipeline import run_campaign
+from clutch_judder.campaign.load import load_campaign
+from clutch_judder.run.pipeline import run_campaign
 
 REPO = Path(__file__).resolve().parents[2]
 NEGATIVE = ["paper-mu043-n004", "paper-mu043-n008", "paper-mu043-n012", "paper-mu043-n016"]

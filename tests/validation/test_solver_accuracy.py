@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.campaigns import RunSpec
-from clutch_judder.engagement import SimulationSettings, initial_state, simulate
-from clutch_judder.materials import load_material
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.vehicle import read_vehicle_text
-from clutch_judder.pipeline import score_engagement
-from clutch_judder.scoring import ScoringSettings, Thresholds
+from clutch_judder.campaign.load import RunSpec
+from clutch_judder.simulation.engagement import SimulationSettings, initial_state, simulate
+from clutch_judder.materials.library import load_material
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import read_vehicle_text
+from clutch_judder.run.pipeline import score_engagement
+from clutch_judder.scoring.signals import ScoringSettings, Thresholds
 from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJacobian,
-                                          column_groups, integrate)
+                                           column_groups, integrate)
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
@@ -116,7 +116,7 @@ def test_column_groups_share_no_row():
     pattern = dv.jacobian_sparsity()
     groups = column_groups(pattern)
     # the vehicle's angle is its position: since the tyres' tread deflection is a state of
-    # its own (physics/tyre.py) it feeds nothing, like the integrals
+    # its own (model/tyre.py) it feeds nothing, like the integrals
     feeding = [j for j in range(dv.E_ENG) if j != dv.TH + 6]
     assert (groups[list(dv.INTEGRALS) + [dv.TH + 6]] == -1).all() and (groups[feeding] >= 0).all()
     assert (groups[list(dv.THERMAL_NODES)] >= 0).all()

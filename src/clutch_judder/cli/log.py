@@ -85,7 +85,7 @@ def _write_page(directory: Path, name: str, context: dict) -> Path:
 def _write_rows(path: Path, rows: list[dict], log) -> Path:
     import pyarrow as pa
 
-    from clutch_judder.archive import RESULT_SCHEMA, atomic_write_parquet
+    from clutch_judder.archive.store import RESULT_SCHEMA, atomic_write_parquet
 
     return atomic_write_parquet(pa.Table.from_pylist(rows, schema=RESULT_SCHEMA), path,
                                 {"log": str(log.path), "log_sha256": log.sha256,
@@ -104,7 +104,7 @@ def score(log_path: Path = typer.Argument(..., metavar="LOG", help="MDF4/MDF3 or
     """Score a measured launch with the scoring a simulated run gets."""
     from clutch_judder.logs.reading import SCORED
     from clutch_judder.logs.scoring import ABSENT, log_spectrum
-    from clutch_judder.physics.vehicle import load_vehicle
+    from clutch_judder.model.vehicle import load_vehicle
     from clutch_judder.report.logpage import log_context
     from clutch_judder.settings import ScoringSettings
 
@@ -153,7 +153,7 @@ def compare(log_path: Path = typer.Argument(..., metavar="LOG", help="MDF4/MDF3 
     from clutch_judder.logs.reading import DRIVEN
     from clutch_judder.logs.replay import comparison, replay
     from clutch_judder.logs.scoring import ABSENT, log_spectrum
-    from clutch_judder.physics.vehicle import load_vehicle
+    from clutch_judder.model.vehicle import load_vehicle
     from clutch_judder.report.logpage import log_context
     from clutch_judder.settings import ScoringSettings
 
@@ -209,7 +209,7 @@ def calibrate(logs: list[Path] = typer.Argument(..., metavar="LOG...",
     from clutch_judder.atomicfile import atomic_write_text
     from clutch_judder.logs import calibrate as cal
     from clutch_judder.logs.reading import DRIVEN
-    from clutch_judder.physics.vehicle import load_vehicle_text, read_vehicle_text
+    from clutch_judder.model.vehicle import load_vehicle_text, read_vehicle_text
 
     if out.exists() and out.is_dir() or out.suffix != ".toml":
         raise InputError(out, "--out", "must name a .toml file to write")

@@ -11,7 +11,7 @@ import typer
 
 from clutch_judder.cli.common import choices
 from clutch_judder.errors import InputError
-from clutch_judder.executor import BACKENDS
+from clutch_judder.run.executor import BACKENDS
 
 BackendName = choices("BackendName", BACKENDS)  # Typer checks the value against BACKENDS
 Backend = Annotated[BackendName, typer.Option(

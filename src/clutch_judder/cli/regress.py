@@ -8,8 +8,8 @@ from pathlib import Path
 import typer
 
 from clutch_judder.cli.common import EXIT_FAIL, EXIT_OK, handle_errors, output_dir, table_text
-from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress,
-                                       check_backend_options, print_note)
+from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress, check_backend_options,
+                                       print_note)
 from clutch_judder.report.formatting import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/regression.toml")
@@ -21,7 +21,7 @@ UPDATE_HINT = ("if the change is meant: clutch-judder regress --update, and comm
 
 
 def _cell(value: object, column: str = "") -> str:
-    from clutch_judder.regress import short
+    from clutch_judder.signoff.regress import short
 
     if isinstance(value, float):
         return format_number(value, "{:.9g}", missing="nan")
@@ -48,7 +48,7 @@ def changes_table(changes) -> str:
 def runs_table(changes) -> str:
     """Per run, worst first: the verdict change, the largest relative change and its
     column, the cells regressed (``regress.run_changes``)."""
-    from clutch_judder.regress import run_changes
+    from clutch_judder.signoff.regress import run_changes
 
     rows = [[e["run_id"], e["kind"] or e["verdict"] or "same verdict",
              "" if math.isnan(e["relative"]) else f"{e['column']} {e['relative']:.2e}",
@@ -59,8 +59,8 @@ def runs_table(changes) -> str:
 
 def _print_outcome(outcome) -> int:
     """Print what the regression found; the exit code."""
-    from clutch_judder.archive import read_archive
-    from clutch_judder.regress import summary_by_material
+    from clutch_judder.archive.store import read_archive
+    from clutch_judder.signoff.regress import summary_by_material
 
     for note in outcome.notes:
         typer.echo(f"note: {note}")
@@ -112,7 +112,7 @@ def regress(
     (a score beyond its tolerance, a changed status/verdict, a run missing or new),
     2: bad input.
     """
-    from clutch_judder.regress import run_regress
+    from clutch_judder.signoff.regress import run_regress
     from clutch_judder.signoff.policy import load_policy
 
     backend = check_backend_options(backend, dask_address)

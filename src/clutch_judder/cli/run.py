@@ -16,16 +16,16 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from clutch_judder.cli.common import (EXIT_FAIL, carrying_on, handle_errors, output_dir,
-                                      run_line, stderr_is_tty, table_text)
-from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress,
-                                       check_backend_options, print_note)
+from clutch_judder.cli.common import (EXIT_FAIL, carrying_on, handle_errors, output_dir, run_line,
+                                      stderr_is_tty, table_text)
+from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress, check_backend_options,
+                                       print_note)
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import check_path
 from clutch_judder.report.formatting import counts_text, format_number, outcome_counts
 
 if TYPE_CHECKING:  # the campaign layer (materials, scipy) is imported when a command runs
-    from clutch_judder.campaigns import Campaign
+    from clutch_judder.campaign.load import Campaign
 
 DEFAULT_OUT = Path("reports")
 
@@ -39,7 +39,7 @@ SUMMARY_COLUMNS = (
 
 def _header(label: str, column: str) -> str:
     """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
-    from clutch_judder.scores import result_column
+    from clutch_judder.scoring.record import result_column
 
     unit = result_column(column).unit
     return label if unit in ("", "1") else f"{label} [{unit}]"
@@ -47,7 +47,7 @@ def _header(label: str, column: str) -> str:
 
 def dry_run_text(campaign: Campaign) -> str:
     """The expanded run matrix of ``run --dry-run``."""
-    from clutch_judder.campaigns import campaign_dry_run_table
+    from clutch_judder.campaign.load import campaign_dry_run_table
 
     rows = campaign_dry_run_table(campaign)
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
@@ -66,7 +66,7 @@ AMPLITUDE_NOTE = ("amplitude: amplitude_m_s2, the mean of the fitted oscillation
 def worst_first(results):
     """The rows worst first: runs that ended in an error, then ``archive.severity_key``
     (verdict 'fail', then the judder amplitude, then planned order)."""
-    from clutch_judder.archive import severity_key
+    from clutch_judder.archive.store import severity_key
 
     rows = results.to_dict("records")
     order = {row["run_id"]: i for i, row in enumerate(rows)}
@@ -101,7 +101,7 @@ def summary_text(results, worst_n: int | None = None) -> str:
 def print_summary(archive_dir: Path, report_path: Path, verbose: bool) -> None:
     """The run's summary on stdout: the worst runs (every run with ``verbose``), the counts,
     a robustness study's answer, the archive and report paths."""
-    from clutch_judder.archive import read_archive
+    from clutch_judder.archive.store import read_archive
     from clutch_judder.report.robustness import answer_lines
 
     results = read_archive(archive_dir).results
@@ -197,7 +197,7 @@ def _run_archived(loaded: Campaign, campaign: Path, out: Path, jobs: int | None,
                   allow_large: bool = False):
     """``pipeline.run_campaign`` with progress; once the archive exists, a stop or an
     OSError names it and the command that resumes it."""
-    from clutch_judder import pipeline
+    from clutch_judder.run import pipeline
 
     started: dict[str, Path] = {}
     display = BarProgress() if stderr_is_tty() else LineProgress()
@@ -253,7 +253,7 @@ def run(
             help=f"List every run (default: the {TERMINAL_WORST_N} worst)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
 
     backend = check_backend_options(backend, dask_address)
     loaded = with_solver(load_campaign(campaign, allow_large=allow_large), solver)

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import typer
 
-from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, carrying_on, handle_errors,
-                                      output_dir, run_line, table_text)
+from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, carrying_on, handle_errors, output_dir,
+                                      run_line, table_text)
 from clutch_judder.errors import InputError
-from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress,
-                                       check_backend_options, print_note)
+from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress, check_backend_options,
+                                       print_note)
 from clutch_judder.report.formatting import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")
@@ -21,7 +21,7 @@ DEFAULT_OUT_ROOT = Path("reports/signoff")
 
 def _campaign_database(campaign_path: Path) -> Path:
     """The ``[materials] database`` of a campaign file, resolved (read by the input layer)."""
-    from clutch_judder.campaigns import campaign_database_dir
+    from clutch_judder.campaign.load import campaign_database_dir
 
     return campaign_database_dir(campaign_path)
 
@@ -79,8 +79,8 @@ def friction_radius(options: dict, campaign) -> tuple[float, str]:
     is: the rig CSV's ``--friction-radius-mm``, else the vehicle's mean friction radius."""
     if options["--friction-radius-mm"]:
         return 1e-3 * float(options["--friction-radius-mm"]), " (the CSV's --friction-radius-mm)"
-    from clutch_judder.physics.friction import mean_friction_radius
-    from clutch_judder.physics.vehicle import load_vehicle_text
+    from clutch_judder.model.friction import mean_friction_radius
+    from clutch_judder.model.vehicle import load_vehicle_text
 
     vehicle = load_vehicle_text(campaign.vehicle_text, campaign.vehicle_source,
                                 dict(campaign.vehicle_overrides))
@@ -91,7 +91,7 @@ def friction_radius(options: dict, campaign) -> tuple[float, str]:
 
 def binding_text(outcome, options: dict, campaign) -> str:
     """The binding requirement in one sentence (``signoff.explain.binding_requirement``)."""
-    from clutch_judder.archive import read_archive
+    from clutch_judder.archive.store import read_archive
     from clutch_judder.signoff.explain import binding_requirement
 
     radius_m, whose = friction_radius(options, campaign)
@@ -166,9 +166,9 @@ def _target(out: Path | None, resume: Path | None, material_id: str) -> Path:
 
 def _inputs(material: str, options: dict):
     """(material under test, prepared campaign, policy) from the command's options."""
-    from clutch_judder.campaigns import load_campaign
+    from clutch_judder.campaign.load import load_campaign
     from clutch_judder.cli.materials import columns_message, rig_read_options
-    from clutch_judder.rigcsv import read_rig_csv
+    from clutch_judder.inputs.rigcsv import read_rig_csv
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material
     from clutch_judder.signoff.policy import load_policy
 

@@ -35,7 +35,7 @@ Shape = choices("Shape", CLI_SHAPES)
 
 def is_material_path(material: str) -> bool:
     """A material argument names a file (.toml or .csv) rather than a database id."""
-    from clutch_judder.materials import is_material_file
+    from clutch_judder.materials.library import is_material_file
 
     return is_material_file(material)
 
@@ -43,7 +43,8 @@ def is_material_path(material: str) -> bool:
 def resolve_material(material: str, database: Path):
     """The material with id ``material`` in ``database``, or the material file (TOML or a
     supplier CSV) ``material``."""
-    from clutch_judder.materials import load_database, load_material_file, resolve_materials
+    from clutch_judder.materials.library import (load_database, load_material_file,
+                                                 resolve_materials)
 
     if is_material_path(material):
         return load_material_file(Path(material), imported_by="simulate")
@@ -60,7 +61,7 @@ def make_driver(shape: str, pedal_release_s: float, throttle: float, throttle_ra
 
     (Typer's ``min=`` would let NaN and infinity through, so the numbers are checked here.)
     """
-    from clutch_judder.physics.driver import DriverProfile
+    from clutch_judder.model.driver import DriverProfile
     from clutch_judder.settings import transition_reason
 
     for option, value in (("--pedal-release-s", pedal_release_s),
@@ -104,8 +105,8 @@ def timeseries_table(timeseries):
     descriptions."""
     import pyarrow as pa
 
-    from clutch_judder.archive import TIMESERIES_SCHEMA
-    from clutch_judder.engagement import COLUMNS
+    from clutch_judder.archive.store import TIMESERIES_SCHEMA
+    from clutch_judder.simulation.engagement import COLUMNS
 
     schema = pa.schema([TIMESERIES_SCHEMA.field(name) for name in COLUMNS])
     return pa.Table.from_pandas(timeseries[list(COLUMNS)], schema=schema, preserve_index=False)
@@ -113,8 +114,8 @@ def timeseries_table(timeseries):
 
 def simulate_provenance(material, vehicle, driver, settings) -> dict:
     """Provenance of a single simulation: tool, git revision, input hashes and settings."""
-    from clutch_judder.archive import provenance
-    from clutch_judder.campaigns import settings_to_dict
+    from clutch_judder.archive.store import provenance
+    from clutch_judder.campaign.load import settings_to_dict
 
     record = provenance(campaign="simulate", vehicle_sha256=vehicle.sha256,
                         material_sha256={material.id: material.sha256})
@@ -234,10 +235,10 @@ def simulate(
         solver: str = typer.Option("fast", "--solver", help="fast or reference."),
 ) -> None:
     """Simulate one take-up; write its time histories and plot, print a summary."""
-    from clutch_judder.archive import atomic_write_parquet
-    from clutch_judder.engagement import simulate as simulate_engagement
-    from clutch_judder.physics.vehicle import load_vehicle
-    from clutch_judder.scores import score_take_up
+    from clutch_judder.archive.store import atomic_write_parquet
+    from clutch_judder.simulation.engagement import simulate as simulate_engagement
+    from clutch_judder.model.vehicle import load_vehicle
+    from clutch_judder.scoring.record import score_take_up
 
     chosen = resolve_material(material, database)
     shape = shape.value

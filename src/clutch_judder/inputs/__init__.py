@@ -6,10 +6,9 @@
 - :mod:`~clutch_judder.inputs.fields`: :class:`Document` (errors name file, field, line and
   reason: ``InputError(source, field, reason, line)``, one line ``path[:line]: field:
   reason``), declarative :class:`Spec` s of a table's keys, typed value checks.
-- :mod:`~clutch_judder.inputs.csvtable`: the small CSV reader (rows with their lines).
 
-The file formats themselves live with their loaders: ``materials.py`` (material TOML and
-CSV), ``campaigns.py``, ``physics/vehicle.py``, the policy parser, ``regress.read_baseline``
+The file formats themselves live with their loaders: ``materials/library.py`` (material TOML and
+CSV), ``campaign/load.py``, ``model/vehicle.py``, the policy parser, ``regress.read_baseline``
 and ``archive.read_archive``.
 """
 

@@ -38,9 +38,9 @@ from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import parse_toml
 from clutch_judder.logs.reading import MeasuredLog
 from clutch_judder.logs.replay import Replay, replay, window_mean_torque_nm
-from clutch_judder.physics.driveline import build_driveline
-from clutch_judder.physics.linear import assess_judder
-from clutch_judder.physics.vehicle import load_vehicle_text
+from clutch_judder.model.driveline import build_driveline
+from clutch_judder.model.linear import assess_judder
+from clutch_judder.model.vehicle import load_vehicle_text
 
 MAX_ITERATIONS = 10
 FREQUENCY_TOLERANCE_HZ = 0.02

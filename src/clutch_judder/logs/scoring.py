@@ -24,9 +24,10 @@ import numpy as np
 
 from clutch_judder.logs.reading import MeasuredLog
 from clutch_judder.logs.window import LOCK_SLIP_RPM, measured_window
-from clutch_judder.physics.driveline import build_driveline
-from clutch_judder.scores import RESULT_COLUMNS
-from clutch_judder.scoring import band_peak_amplitude, band_spectrum, judder_kind, score_signals
+from clutch_judder.model.driveline import build_driveline
+from clutch_judder.scoring.record import RESULT_COLUMNS
+from clutch_judder.scoring.signals import (band_peak_amplitude, band_spectrum, judder_kind,
+                                           score_signals)
 from clutch_judder.settings import ScoringSettings, Thresholds
 
 RAD_S_PER_RPM = math.pi / 30.0

@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from clutch_judder.errors import InputError
-from clutch_judder.scoring import takeup_window
+from clutch_judder.scoring.signals import takeup_window
 
 REST_S = 0.2              # the record's first 0.2 s give the resting gearbox speed and noise
 RISE_FLOOR_RPM = 5.0      # the gearbox must rise this far above rest to count as moving

@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from clutch_judder.archive import Archive, severity_key
+from clutch_judder.archive.store import Archive, severity_key
 from clutch_judder.errors import ArchiveError
-from clutch_judder.executor import ProcessExecutor, SerialExecutor
+from clutch_judder.run.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.report import figures
 from clutch_judder.report.formatting import format_number
-from clutch_judder.scoring import band_spectrum
+from clutch_judder.scoring.signals import band_spectrum
 
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
 # Up to this many runs the figures are drawn in this process: a pool costs more than it saves.

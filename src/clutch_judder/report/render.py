@@ -30,18 +30,18 @@ import numpy as np
 import pandas as pd
 
 from clutch_judder.atomicfile import atomic_write_text
-from clutch_judder.archive import keep_settings, read_archive, safe_child, scoring_band_hz, \
-    severity_key, validate_run_id
+from clutch_judder.archive.store import (keep_settings, read_archive, safe_child, scoring_band_hz,
+                                         severity_key, validate_run_id)
 from clutch_judder.errors import InputError
 from clutch_judder.report import details, figures, verdicts
 from clutch_judder.report.details import figure_entry, text_of
-from clutch_judder.report.formatting import (counts_text, format_number,  # noqa: F401 (API)
-                                             neutral_text, outcome_counts)
+from clutch_judder.report.formatting import (counts_text, format_number, neutral_text,  # noqa: F401 (API)
+                                             outcome_counts)
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.robustness import robustness_context, robustness_metric
 from clutch_judder.report.series import series_context
-from clutch_judder.scores import result_column
-from clutch_judder.scoring import limit_broken
+from clutch_judder.scoring.record import result_column
+from clutch_judder.scoring.signals import limit_broken
 
 REPORT_NAME = "report.html"
 # Every run's row of the run table as CSV, beside the report (README "Archive").

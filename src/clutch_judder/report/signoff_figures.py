@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from clutch_judder.physics.smoothing import SmoothedCurve
+from clutch_judder.materials.smoothing import SmoothedCurve
 from clutch_judder.report import figures
 
 SIZE_IN = (8.0, 5.6)

@@ -13,7 +13,7 @@ import dataclasses
 import tomllib
 from typing import Any, Mapping
 
-from clutch_judder.scoring import Limit, broken_limits, fail_reason
+from clutch_judder.scoring.signals import Limit, broken_limits, fail_reason
 from clutch_judder.settings import LIMIT_KINDS, Thresholds
 
 SOURCE_CAMPAIGN = "campaign file [thresholds]"

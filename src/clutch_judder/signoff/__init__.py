@@ -8,5 +8,5 @@ Split by stage, each module importing only the ones before it:
 ``evaluate`` (``evaluate_policy``, a pure function of a results table) and ``orchestrate``
 (``run_signoff``: run the sign-off campaign with the material under test added and
 evaluate the policy on its archive). Regression tolerances, read from the same policy file,
-live on the regression side (``clutch_judder.tolerances``).
+live on the regression side (``clutch_judder.signoff.tolerances``).
 """

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from clutch_judder.physics.friction import ValidRange
-from clutch_judder.physics.smoothing import SmoothedCurve
-from clutch_judder.scoring import MIN_JUDDER_WINDOW_S, not_applicable
+from clutch_judder.model.friction import ValidRange
+from clutch_judder.materials.smoothing import SmoothedCurve
+from clutch_judder.scoring.signals import MIN_JUDDER_WINDOW_S, not_applicable
 from clutch_judder.signoff import gradients, probability
 from clutch_judder.signoff.explain import (column_sentence, gradient_sentence,
                                            probability_sentence, runs_text)

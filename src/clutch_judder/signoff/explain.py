@@ -11,8 +11,8 @@ import math
 
 import pandas as pd
 
-from clutch_judder.physics.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
-                                            GradientAssessment)
+from clutch_judder.materials.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
+                                              GradientAssessment)
 from clutch_judder.signoff.policy import Criterion
 
 STABILITY_COLUMNS = ("damping_ratio", "critical_margin_s_m", "dmu_dv_s_m", "dmu_dv_min_s_m")

@@ -2,12 +2,12 @@
 
 A criterion with ``curve_gradient = "local"`` or ``"mean"`` (policy file) is not judged on
 the results column alone (the slope of the model's curve, which on a measured curve follows
-its scatter) but on the material's :class:`~clutch_judder.physics.smoothing.SmoothedCurve`:
+its scatter) but on the material's :class:`~clutch_judder.materials.smoothing.SmoothedCurve`:
 for every run, over the slip range that run reached, against that run's limit
 (``threshold`` plus the ``subtract`` column of the run, e.g. the critical gradient -c/F_n of
 eq. 20 at the run's clamp load). A mu(v, T, p) lining is read at the conditions each run
 visited (``visited_conditions``: its window's temperatures and contact pressures), the
-worst of them kept and named. ``physics/gradient.py`` classifies each run's slope as
+worst of them kept and named. ``materials/gradient.py`` classifies each run's slope as
 "negative beyond noise" (fails), "within noise" (passes, reported with its margin) or
 "holds". An exact table has no scatter, so its judgement is that of its own slope.
 Pure: reads nothing, writes nothing.
@@ -20,10 +20,10 @@ from dataclasses import asdict, replace
 
 import pandas as pd
 
-from clutch_judder.physics.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
-                                            GradientAssessment, gradient_assessment,
-                                            mean_gradient_assessment)
-from clutch_judder.physics.smoothing import SmoothedCurve, slice_curve
+from clutch_judder.materials.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
+                                              GradientAssessment, gradient_assessment,
+                                              mean_gradient_assessment)
+from clutch_judder.materials.smoothing import SmoothedCurve, slice_curve
 from clutch_judder.signoff.policy import Criterion
 
 SEVERITY = {HOLDS: 0, WITHIN_NOISE: 1, NEGATIVE_BEYOND_NOISE: 2}

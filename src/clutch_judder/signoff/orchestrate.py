@@ -14,15 +14,16 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
-from clutch_judder import archive
-from clutch_judder.campaigns import (RUN_ID_SEPARATOR, Campaign, _apply_sample, planned_row_ids,
-                                      with_material)
+from clutch_judder.archive import store as archive
+from clutch_judder.campaign.load import (RUN_ID_SEPARATOR, Campaign, _apply_sample,
+                                         planned_row_ids, with_material)
 from clutch_judder.inputs.fields import Document
 from clutch_judder.errors import ArchiveError, InputError
-from clutch_judder.executor import make_executor
-from clutch_judder.materials import (KIND_MEASURED, MATERIAL_SUFFIXES, Material, import_csv,
-                                     load_database, load_material_file, sanitise_id)
-from clutch_judder.pipeline import campaign_provenance, run_campaign
+from clutch_judder.run.executor import make_executor
+from clutch_judder.materials.library import (KIND_MEASURED, MATERIAL_SUFFIXES, Material,
+                                             import_csv, load_database, load_material_file,
+                                             sanitise_id)
+from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)

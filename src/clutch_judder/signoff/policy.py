@@ -18,13 +18,13 @@ from pathlib import Path
 from importlib import resources
 from typing import Any
 
-from clutch_judder.campaigns import Campaign
+from clutch_judder.campaign.load import Campaign
 from clutch_judder.errors import InputError
-from clutch_judder.materials import ID_PATTERN
+from clutch_judder.materials.library import ID_PATTERN
 from clutch_judder.inputs.fields import Document, Spec, optional
 from clutch_judder.inputs.files import read_toml
-from clutch_judder.policyfields import results_column
-from clutch_judder.tolerances import RegressionTolerances, parse_regression
+from clutch_judder.signoff.policyfields import results_column
+from clutch_judder.signoff.tolerances import RegressionTolerances, parse_regression
 
 POLICY_SCHEMA = 1
 DEFAULT_POLICY = "signoff.toml"

@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from clutch_judder.robustness import clopper_pearson_upper, probability_requirement
+from clutch_judder.campaign.robustness import clopper_pearson_upper, probability_requirement
 
 # Largest run count runs_needed searches (p_max = 1e-6 at 99.9 % needs ~6.9 million).
 MAX_RUNS_SEARCHED = 10**9

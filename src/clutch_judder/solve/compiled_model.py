@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics import driver as driver_module
-from clutch_judder.physics import thermal, tyre
+from clutch_judder.model import driveline as dv
+from clutch_judder.model import driver as driver_module
+from clutch_judder.model import thermal, tyre
 from clutch_judder.solve import packed
 from clutch_judder.solve.packed import D, P
 
@@ -340,7 +340,7 @@ def _clutch(p, mode, direction, w_e, w_d, clamp, t_eng, t_dmp, flywheel_c, plate
     return t_clutch, (t_eng - t_dmp) / (j_e + j_d), 0.0, 0.0, 0.5
 
 
-# --- thermal block (physics/thermal.py): the node rows and the face temperatures
+# --- thermal block (model/thermal.py): the node rows and the face temperatures
 
 @njit(cache=True, error_model="numpy", inline="always")
 def thermal_rows(p, y, p_fric, share, dydt):

@@ -20,7 +20,7 @@ import functools
 import numpy as np
 
 from clutch_judder.errors import SimulationError
-from clutch_judder.physics import driveline as dv
+from clutch_judder.model import driveline as dv
 from clutch_judder.solve import compiled_model as cm
 from clutch_judder.solve import hybrid, radau
 from clutch_judder.solve.packed import pack_model

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from clutch_judder.errors import SimulationError
-from clutch_judder.physics import driveline as dv
+from clutch_judder.model import driveline as dv
 from clutch_judder.solve.trajectory import SolverStats
 
 MAX_SWITCHES = 500          # more mode switches than this in one run is chatter: give up

@@ -19,11 +19,11 @@ from collections import namedtuple
 
 import numpy as np
 
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics.driver import SHAPES, DriverProfile
-from clutch_judder.physics.friction_surface import SurfaceTable
-from clutch_judder.physics.tables import Table
-from clutch_judder.physics.tyre import hold_mode
+from clutch_judder.model import driveline as dv
+from clutch_judder.model.driver import SHAPES, DriverProfile
+from clutch_judder.model.friction_surface import SurfaceTable
+from clutch_judder.model.tables import Table
+from clutch_judder.model.tyre import hold_mode
 
 # Slots by where their value comes from (each name is the source object's attribute name,
 # except the per-element inertia/shaft/damper slots, filled from the tuples they name).
@@ -47,10 +47,10 @@ THERMAL_SLOTS = (tuple(f"cap_{i}" for i in range(dv.N_NODES))
                  + tuple(f"ha_{i}" for i in range(len(dv.CONVECTED)))
                  + tuple(f"g_{i}" for i in range(len(dv.LINKS)))
                  + ("metal_share", "ambient_c"))
-# Clamp-load forcing (physics/forcing.py): 1.0 in "forcing_active" when any amplitude is
+# Clamp-load forcing (model/forcing.py): 1.0 in "forcing_active" when any amplitude is
 # non-zero; the engine orders are the block at "forcing_at": [n, orders, amplitudes, phases].
 FORCING_FIELDS = ("runout_m", "runout_phase_rad")
-# The road block (physics/tyre.py): Driveline.grip's numbers, then "hold_mode" (tyre.hold_mode
+# The road block (model/tyre.py): Driveline.grip's numbers, then "hold_mode" (tyre.hold_mode
 # of the model and the driver: 0 off, 1 released on the clutch torque, 2 on the schedule).
 ROAD_FIELDS = ("grip_nm", "relax_per_rad", "hold_nm", "hold_w", "hold_need_nm", "release_band")
 OFFSET_SLOTS = ("surface_at", "cushion_at", "full_load_at", "driver_at", "pedal_table_at",

@@ -35,7 +35,7 @@ import sys
 import numpy as np
 from numba import njit
 
-from clutch_judder.physics import driveline as dv
+from clutch_judder.model import driveline as dv
 from clutch_judder.solve import compiled_model as cm
 from clutch_judder.solve.hybrid import EVENT_XTOL_S
 from clutch_judder.solve.reference import STATE_SCALE, column_groups
@@ -788,8 +788,8 @@ def integrate_segment(m, disc, t0, y0, t_end, tol, out, k, counts, max_steps, y_
 
 # The modules whose source the compiled code depends on (``_drop_stale_cache``).
 DIGEST_MODULES = ("clutch_judder.solve.compiled_model", "clutch_judder.solve.packed",
-                  "clutch_judder.physics.driveline", "clutch_judder.physics.thermal",
-                  "clutch_judder.physics.tyre", "clutch_judder.physics.driver",
+                  "clutch_judder.model.driveline", "clutch_judder.model.thermal",
+                  "clutch_judder.model.tyre", "clutch_judder.model.driver",
                   "clutch_judder.solve.reference", "clutch_judder.solve.hybrid")
 
 
@@ -799,8 +799,8 @@ def _drop_stale_cache() -> None:
     numba keys a cached function by its own source file only, so machine code cached here
     (which inlines ``compiled_model``) would survive an edit of ``compiled_model.py`` or
     ``packed.py`` and run the old model, and both modules' code bakes in the module-level
-    constants it reads from ``physics/driveline.py`` (the state layout), ``physics/thermal.py``
-    (the node layout and links), ``physics/tyre.py`` and ``physics/driver.py`` (the road
+    constants it reads from ``model/driveline.py`` (the state layout), ``model/thermal.py``
+    (the node layout and links), ``model/tyre.py`` and ``model/driver.py`` (the road
     block's and the pedal's constants), ``solve/reference.py`` (``STATE_SCALE``) and
     ``solve/hybrid.py`` (``EVENT_XTOL_S``). A digest of those files beside the cache
     catches that (``DIGEST_MODULES``, ``compiled_model.drop_stale_cache``); on a mismatch

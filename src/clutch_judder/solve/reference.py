@@ -21,7 +21,7 @@ from scipy.linalg.lapack import get_lapack_funcs
 from scipy.optimize import brentq
 
 from clutch_judder.errors import SimulationError
-from clutch_judder.physics import driveline as dv
+from clutch_judder.model import driveline as dv
 from clutch_judder.solve import hybrid
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from clutch_judder.physics.tables import Table
+from clutch_judder.model.tables import Table
 
 COVER_FIXED_POINT_STEPS = 8   # the cover is ~50x stiffer than the rest: converges to rounding
 

@@ -28,12 +28,12 @@ from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, optional, type_name
 from clutch_judder.inputs.files import check_path, read_toml
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.friction_surface import INTERPOLATION, FrictionSurface
-from clutch_judder.physics.memo import Memo, exact_key
-from clutch_judder.physics.smoothing import (DEFAULT_SPAN, METHOD_EXACT, METHOD_LOCAL,
-                                             SmoothedCurve, smooth_curve)
-from clutch_judder.rigcsv import RigCurve, condition_values, nominal_levels, read_rig_csv
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.friction_surface import INTERPOLATION, FrictionSurface
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.materials.smoothing import (DEFAULT_SPAN, METHOD_EXACT, METHOD_LOCAL,
+                                               SmoothedCurve, smooth_curve)
+from clutch_judder.inputs.rigcsv import RigCurve, condition_values, nominal_levels, read_rig_csv
 
 SCHEMA_VERSION = 1            # an exact table; schema 1 files load unchanged
 MEASURED_SCHEMA_VERSION = 2   # a measured material (kind = "measured") needs schema 2
@@ -83,7 +83,7 @@ NON_EMPTY_FIELDS = ("name", "revision", "source")
 
 
 # The mu(v) curves built in this process, by their exact (speeds, mu, mu_static): a curve is
-# immutable, so equal tables may share one (physics/memo.py).
+# immutable, so equal tables may share one (model/memo.py).
 CURVES = Memo(64)
 
 
@@ -837,7 +837,7 @@ def import_csv(csv_path: str | Path, material_id: str, name: str, *,
                pressure_column: str | int | None = None, **material_options) -> Material:
     """Build a material from a rig CSV export (nothing is written).
 
-    The reading options are those of :func:`clutch_judder.rigcsv.read_rig_csv`;
+    The reading options are those of :func:`clutch_judder.inputs.rigcsv.read_rig_csv`;
     ``material_options`` go to :func:`material_from_rig` (kind, span, supplier, grade,
     source, test_conditions, notes, revision). A temperature or pressure column makes the
     material a mu(v, T, p) table (kind "surface").

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder.physics.friction import FrictionCurve, ValidRange
-from clutch_judder.physics.tables import Table
+from clutch_judder.model.friction import FrictionCurve, ValidRange
+from clutch_judder.model.tables import Table
 
 INTERPOLATION = "pchip in slip speed along each (temperature, pressure) node; linear in " \
                 "temperature and pressure; held flat outside the measured range"
@@ -126,7 +126,7 @@ class FrictionSurface:
     def dmu_dv_along(self, v_m_s, temperature_c, pressure_mpa) -> np.ndarray:
         """dmu/dv [s/m] at a sequence of points (equal-length arrays of |v| [m/s], T [degC],
         p [MPa]): ``dmu_dv_at`` of each point, each node's PCHIP evaluated once over all the
-        speeds (a take-up's instants, ``stability.py``)."""
+        speeds (a take-up's instants, ``scoring/stability.py``)."""
         v = np.asarray(v_m_s, dtype=float)
         slopes: dict[tuple[int, int], np.ndarray] = {}
 

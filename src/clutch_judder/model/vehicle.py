@@ -18,8 +18,8 @@ from pathlib import Path
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, optional, unknown_key_reason
 from clutch_judder.inputs.files import decode_text, parse_toml, read_limited
-from clutch_judder.physics.memo import Memo, exact_key
-from clutch_judder.physics.thermal import FACE_NODES
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.thermal import FACE_NODES
 
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
 # 5e7 (N/m, the solid cushion); beyond these bounds a value is a unit or exponent slip, and
@@ -74,7 +74,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "friction_speed": "rpm", "ripple_amplitude": "N m", "cylinders": "-"},
     "forcing": {"runout_tir": "mm", "runout_phase": "deg", "engine_orders": "-",
                 "engine_order_tir": "mm", "engine_order_phase": "deg"},
-    "thermal": {  # physics/thermal.py
+    "thermal": {  # model/thermal.py
         "initial_temperature": "degC", "ambient_temperature": "degC", "flywheel_mass": "kg",
         "pressure_plate_mass": "kg", "disc_mass": "kg", "iron_specific_heat": "J/(kg K)",
         "disc_specific_heat": "J/(kg K)", "iron_density": "kg/m^3",
@@ -82,7 +82,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "face_nodes": "-", "face_node_growth": "-", "flywheel_thickness": "mm",
         "pressure_plate_thickness": "mm", "flywheel_convection": "W/K",
         "pressure_plate_convection": "W/K", "disc_convection": "W/K"},
-    # tyre-road grip and the hill-hold brake (physics/tyre.py)
+    # tyre-road grip and the hill-hold brake (model/tyre.py)
     "road": {"friction_coefficient": "-"},
     "tyre": {"driven_axle_load_share": "-", "slip_stiffness": "-"},
     "brake": {"hold_torque": "N m", "hold_speed": "m/s", "release_band": "-"},
@@ -380,7 +380,7 @@ def _check_thermal_relations(doc: Document, si: dict) -> None:
     """The conduction grid must be the model's layout, graded outwards, inside each part."""
     if si["thermal.face_nodes"] != FACE_NODES:
         raise doc.error("thermal.face_nodes",
-                        f"must be {FACE_NODES} (the thermal state layout of physics/thermal.py), "
+                        f"must be {FACE_NODES} (the thermal state layout of model/thermal.py), "
                         f"got {si['thermal.face_nodes']:g}")
     if si["thermal.face_node_growth"] < 1.0:
         raise doc.error("thermal.face_node_growth",

@@ -7,9 +7,9 @@ km/h, sweeps up and down with repeated speeds, and extra columns (temperature, p
 :func:`read_rig_csv` keeps all of that as measured - points in file order, repeats kept,
 extra columns kept by name as text, comments verbatim - and converts only the speed, to m/s
 at the mean friction radius (``v = omega R`` for rpm). Smoothing is not done here
-(physics/smoothing.py does it, stating its method).
+(materials/smoothing.py does it, stating its method).
 
-The file is untrusted: size-limited, UTF-8, no binary (textfile.py); every fault is one
+The file is untrusted: size-limited, UTF-8, no binary (inputs/files.py); every fault is one
 :class:`~clutch_judder.errors.InputError` naming the file, the line and the column.
 """
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from clutch_judder.errors import InputError
-from clutch_judder.textfile import decode_text, read_limited
+from clutch_judder.inputs.files import decode_text, read_limited
 
 # Physical range of a dry lining's mu [-] and the largest plausible slip speed [m/s]: the
 # same limits, for the same reasons, as a material file's (materials.MU_MIN, MU_MAX and

@@ -28,21 +28,21 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from clutch_judder import robustness as robustness_module
+from clutch_judder.campaign import robustness as robustness_module
 from clutch_judder import settings as settings_module
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, type_name, unknown_key_reason
 from clutch_judder.inputs.files import path_fault, read_toml
 from clutch_judder.inputs.locate import locate_line, render_field
-from clutch_judder.physics.driver import SHAPES, DriverProfile
-from clutch_judder.physics.tyre import HOLD_MODES
-from clutch_judder.physics.vehicle import load_vehicle, read_vehicle_text
-from clutch_judder.robustness import Distribution, Parameter, RobustnessSettings
+from clutch_judder.model.driver import SHAPES, DriverProfile
+from clutch_judder.model.tyre import HOLD_MODES
+from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
+from clutch_judder.campaign.robustness import Distribution, Parameter, RobustnessSettings
 from clutch_judder.settings import (ArchiveSettings, ExecutionSettings, ScoringSettings,
                                     SimulationSettings, Thresholds)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from clutch_judder.materials import Material
+    from clutch_judder.materials.library import Material
 
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 RUN_ID_SEPARATOR = "__"
@@ -669,7 +669,7 @@ def campaign_database_dir(path: str | Path) -> Path:
 
 def _resolve_block_materials(ctx: Document, block: _Block, database: dict) -> list:
     """The block's materials sorted by id (the materials module resolves ids and globs)."""
-    from clutch_judder.materials import resolve_materials
+    from clutch_judder.materials.library import resolve_materials
 
     where = ("matrix", block.index, "materials")
     try:
@@ -1011,7 +1011,7 @@ def _check_run_id_lengths(ctx: Document, runs: tuple[RunSpec, ...]) -> None:
 
 
 def _load_database(ctx: Document, directory: Path) -> dict:
-    from clutch_judder.materials import open_database
+    from clutch_judder.materials.library import open_database
 
     try:
         return open_database(directory)  # a file is read when the matrix selects it

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from clutch_judder.inputs.fields import Document, Spec, optional
-from clutch_judder.policyfields import column_list, results_column
+from clutch_judder.signoff.policyfields import column_list, results_column
 
 
 @dataclass(frozen=True)

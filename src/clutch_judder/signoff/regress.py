@@ -24,13 +24,14 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from clutch_judder import archive, scores
-from clutch_judder.campaigns import load_campaign
+from clutch_judder.archive import store as archive
+from clutch_judder.scoring import record as scores
+from clutch_judder.campaign.load import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.inputs.files import require_file
-from clutch_judder.pipeline import run_campaign
+from clutch_judder.run.pipeline import run_campaign
 from clutch_judder.signoff.policy import Policy
-from clutch_judder.tolerances import RegressionTolerances
+from clutch_judder.signoff.tolerances import RegressionTolerances
 
 TOLERANCES_KEY = "regression_tolerances"
 RESULT_NAMES = tuple(c.name for c in scores.RESULT_COLUMNS)  # the registry, in order

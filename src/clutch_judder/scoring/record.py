@@ -22,18 +22,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder.engagement import COLUMNS as SIGNALS
-from clutch_judder.engagement import Engagement
-from clutch_judder.physics.driveline import build_driveline, contact_pressure_mpa
-from clutch_judder.physics.forcing import build_forcing
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.friction_surface import FrictionSurface
-from clutch_judder.physics.linear import TakeUpModes
-from clutch_judder.scoring import (band_peak_amplitude, fail_reason, forced_split, judder_kind,
-                                   score_signals, takeup_window, verdict, verdict_limits)
+from clutch_judder.simulation.engagement import COLUMNS as SIGNALS
+from clutch_judder.simulation.engagement import Engagement
+from clutch_judder.model.driveline import build_driveline, contact_pressure_mpa
+from clutch_judder.model.forcing import build_forcing
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.friction_surface import FrictionSurface
+from clutch_judder.model.linear import TakeUpModes
+from clutch_judder.scoring.signals import (band_peak_amplitude, fail_reason, forced_split,
+                                           judder_kind, score_signals, takeup_window, verdict,
+                                           verdict_limits)
 from clutch_judder.settings import ScoringSettings, Thresholds
-from clutch_judder.stability import (AGREEMENTS, stability_agreement, stability_explanation,
-                                     take_up_stability)
+from clutch_judder.scoring.stability import (AGREEMENTS, stability_agreement,
+                                             stability_explanation, take_up_stability)
 
 # Column kinds: who fills the column of a result record.
 RUN = "run"          # the inputs that distinguish a run (pipeline.base_fields)
@@ -118,7 +119,7 @@ RESULT_COLUMNS: tuple[Column, ...] = (
     Column("damping_ratio", SCORE, "float64", "1", "judder-mode damping ratio at the least "
            "stable of the slip window's instants, each linearised with its local dmu/dv, "
            "interface temperature, contact pressure and clamp load (eq. 5 friction damping "
-           "included; stability.py); < 0 is self-excited"),
+           "included; scoring/stability.py); < 0 is self-excited"),
     Column("critical_dmu_dv_s_m", SCORE, "float64", "s/m", "friction gradient at which the "
            "judder mode is undamped, at peak_clamp_load_n (the strictest over the window: "
            "-c/F_n is nearest zero at the largest clamp load)"),
@@ -178,7 +179,7 @@ RESULT_COLUMNS: tuple[Column, ...] = (
            "axis"),
     Column("interface_temperature_max_c", SCORE, "float64", "degC", "peak friction-interface "
            "temperature of the engagement: the hotter of the flywheel and pressure-plate faces "
-           "(physics/thermal.py)"),
+           "(model/thermal.py)"),
     Column("interface_temperature_min_c", SCORE, "float64", "degC", "coldest friction-"
            "interface temperature of the slip window"),
     Column("contact_pressure_max_mpa", SCORE, "float64", "MPa", "contact pressure at "
@@ -215,11 +216,11 @@ TIMESERIES_UNITS: dict[str, tuple[str, str]] = {
     "damper_torque_nm": ("N m", "torsional damper torque"),
     "stuck": ("1", "1 while the clutch is locked up, else 0"),
     "interface_temperature_c": ("degC", "friction-interface temperature: the hotter face "
-                                "(physics/thermal.py)"),
+                                "(model/thermal.py)"),
     "flywheel_face_temperature_c": ("degC", "flywheel friction-face temperature "
-                                    "(physics/thermal.py)"),
+                                    "(model/thermal.py)"),
     "plate_face_temperature_c": ("degC", "pressure-plate friction-face temperature "
-                                 "(physics/thermal.py)"),
+                                 "(model/thermal.py)"),
 }
 INTEGER_SIGNALS = ("stuck",)
 

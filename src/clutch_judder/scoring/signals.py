@@ -71,7 +71,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder import oscillation_kernel
+from clutch_judder.scoring import oscillation_kernel
 from clutch_judder.settings import ScoringSettings, Thresholds  # noqa: F401  (re-exported)
 
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from clutch_judder.physics.driveline import Driveline, mass_stiffness_damping
-from clutch_judder.physics.friction import friction_damping_nms
+from clutch_judder.model.driveline import Driveline, mass_stiffness_damping
+from clutch_judder.model.friction import friction_damping_nms
 
 # Search interval for the critical gradient [s/m]; far beyond any lining's gradient.
 CRITICAL_SEARCH_S_M = (-1.0, 1.0)

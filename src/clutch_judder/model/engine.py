@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
-from clutch_judder.physics.tables import Table
+from clutch_judder.model.tables import Table
 
 
 @dataclass(frozen=True)

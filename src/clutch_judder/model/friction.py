@@ -1,7 +1,7 @@
 """Friction at the clutch interface: the friction-law interface, mu-v curves, mean radius,
 friction damping (eqs. 1-5).
 
-The torque itself, ``M_f = n mu F_n R`` (eq. 1), is evaluated in ``physics/driveline.py``.
+The torque itself, ``M_f = n mu F_n R`` (eq. 1), is evaluated in ``model/driveline.py``.
 
 A **friction law** gives mu(v, T, p) at slip speed ``v`` [m/s], interface temperature ``T``
 [degC] and contact pressure ``p`` [MPa]: ``mu_at(v, T, p)``, its partial derivatives
@@ -9,7 +9,7 @@ A **friction law** gives mu(v, T, p) at slip speed ``v`` [m/s], interface temper
 ``static_mu_at(T, p)``, the measured range
 ``valid_range`` (a :class:`ValidRange`) and ``at(T, p)``, its mu(v) slice at fixed conditions
 (what the reached-gradient scores and the linear analysis read). :class:`FrictionCurve`, the
-tabulated mu(v), is one law (it ignores T and p); ``physics/friction_surface.py`` holds the
+tabulated mu(v), is one law (it ignores T and p); ``model/friction_surface.py`` holds the
 mu(v, T, p) tables.
 
 Slip speed ``v`` [m/s] is the relative sliding speed at the mean friction radius ``R``:

@@ -21,7 +21,7 @@ The throttle ramps linearly from 0 to ``throttle`` over ``throttle_ramp_s`` from
 held at its end values, as the pedal table (a measured trace, ``logs/replay.py``).
 
 On a grade the driver holds the vehicle with the brake until the clutch carries it
-(``hill_hold``, ``physics/tyre.py``): ``"auto"`` (default: held, released on the clutch
+(``hill_hold``, ``model/tyre.py``): ``"auto"`` (default: held, released on the clutch
 torque, wherever the grade would roll the vehicle back), ``"torque"`` (the same on any
 road), ``"schedule"`` (released from ``hill_hold_release_s``) or ``"off"``; the brake lets
 off over ``hill_hold_ramp_s``.
@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from clutch_judder.physics.tyre import HOLD_MODES
+from clutch_judder.model.tyre import HOLD_MODES
 
 SHAPES = ("linear", "hasty", "slow", "dwell", "table")
 

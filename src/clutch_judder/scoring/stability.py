@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from clutch_judder.physics.driveline import contact_pressure_mpa
-from clutch_judder.physics.linear import TakeUpModes, local_stability
+from clutch_judder.model.driveline import contact_pressure_mpa
+from clutch_judder.model.linear import TakeUpModes, local_stability
 
 # Instants at which the slip window is linearised, evenly along its (time, slip speed) path:
 # ~0.05 s or ~0.5 m/s apart, finer than the growth time constants that matter (1/(1 1/s) =

@@ -22,19 +22,20 @@ from typing import Callable, Sequence
 import pandas as pd
 from threadpoolctl import ThreadpoolController
 
-from clutch_judder import archive, robustness
-from clutch_judder.campaigns import (Campaign, RunSpec, launch_row_ids, planned_row_ids,
-                                    samples_frame)
-from clutch_judder.engagement import Engagement, prepare_solver, simulate
+from clutch_judder.archive import store as archive
+from clutch_judder.campaign import robustness
+from clutch_judder.campaign.load import (Campaign, RunSpec, launch_row_ids, planned_row_ids,
+                                         samples_frame)
+from clutch_judder.simulation.engagement import Engagement, prepare_solver, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
-from clutch_judder.executor import make_executor
+from clutch_judder.run.executor import make_executor
 from clutch_judder.inputs.fields import Document
-from clutch_judder.locking import archive_lock
-from clutch_judder.physics import thermal
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.memo import Memo, exact_key
-from clutch_judder.physics.vehicle import load_vehicle_text
-from clutch_judder.scores import result_column, score_take_up
+from clutch_judder.archive.locking import archive_lock
+from clutch_judder.model import thermal
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.vehicle import load_vehicle_text
+from clutch_judder.scoring.record import result_column, score_take_up
 
 
 @dataclass(frozen=True)
@@ -236,7 +237,7 @@ def open_writer(campaign: Campaign, directory: Path, resume: bool):
 # What a campaign's process-pool workers import before their first run (in the fork server):
 # the pipeline, and scipy.signal, which the scoring's band-pass imports on first use (~2 s,
 # which a worker's first run would otherwise spend on its wall-time clock).
-WORKER_MODULES = ("clutch_judder.pipeline", "scipy.signal")
+WORKER_MODULES = ("clutch_judder.run.pipeline", "scipy.signal")
 
 
 def warm_worker(solvers: Sequence[str]) -> None:

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq
 
-from clutch_judder.physics.friction import FrictionCurve
+from clutch_judder.model.friction import FrictionCurve
 
 METHOD_LOCAL = "local-quadratic"
 METHOD_EXACT = "exact"
@@ -386,7 +386,7 @@ def exact_curve(speed_m_s, mu) -> SmoothedCurve:
     """An exact table as a SmoothedCurve: its own points, PCHIP between, zero error.
 
     The grid holds every table point unchanged plus EXACT_REFINE - 1 points inside each
-    interval, where the PCHIP slope (the model's own, physics/friction.py) is evaluated.
+    interval, where the PCHIP slope (the model's own, model/friction.py) is evaluated.
     """
     speed, values = _as_points(speed_m_s, mu)
     curve = FrictionCurve(_tup(speed), _tup(values))          # validates increasing speeds

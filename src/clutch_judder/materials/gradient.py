@@ -11,7 +11,7 @@ answer has three outcomes:
   scatter cannot tell this lining from one that holds;
 * ``"holds"``: the estimate is at or above the limit everywhere in the range.
 
-The bound is simultaneous over the range (physics/smoothing.py: tube formula on the slope
+The bound is simultaneous over the range (materials/smoothing.py: tube formula on the slope
 weights), so ``confidence`` is the probability that a lining whose slope is at the limit
 everywhere is not called "negative beyond noise", however many grid speeds are looked at.
 An exact table has no scatter: its bound is its slope, and "within noise" cannot occur.
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder.physics.smoothing import (SmoothedCurve, mean_slope,
-                                             simultaneous_critical_value, t_quantile)
+from clutch_judder.materials.smoothing import (SmoothedCurve, mean_slope,
+                                               simultaneous_critical_value, t_quantile)
 
 NEGATIVE_BEYOND_NOISE = "negative beyond noise"
 WITHIN_NOISE = "within noise"

@@ -60,7 +60,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import clutch_judder
-from clutch_judder import scores
+from clutch_judder.scoring import record as scores
 from clutch_judder.atomicfile import (atomic_file, atomic_write_text, fsync_dir,  # noqa: F401
                                       remove_stale_temp_files)
 from clutch_judder.errors import ArchiveError
@@ -478,7 +478,7 @@ LATER_COLUMNS = {
                     "interface_temperature_min_c",
                     "contact_pressure_max_mpa")},
     # before issue 18 damping_ratio was the mean-slope figure; the stability columns of the
-    # take-up (stability.py) are unknown there
+    # take-up (scoring/stability.py) are unknown there
     "mean_slope_damping_ratio": lambda t: t.column("damping_ratio"),
     **{name: (lambda t: pa.array([""] * t.num_rows, _STR))
        for name in ("stability_agreement", "stability_explanation")},

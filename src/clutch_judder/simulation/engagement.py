@@ -19,12 +19,12 @@ import numpy as np
 import pandas as pd
 
 from clutch_judder.errors import SimulationError
-from clutch_judder.physics import driveline as dv
-from clutch_judder.physics import thermal, tyre
-from clutch_judder.physics.driver import DriverProfile
-from clutch_judder.physics.forcing import without_forcing
-from clutch_judder.physics.friction import FrictionCurve
-from clutch_judder.physics.friction_surface import FrictionSurface
+from clutch_judder.model import driveline as dv
+from clutch_judder.model import thermal, tyre
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.forcing import without_forcing
+from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.friction_surface import FrictionSurface
 from clutch_judder.settings import SimulationSettings
 from clutch_judder.solve import reference
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
@@ -185,7 +185,7 @@ def prepare_solver(solver: str) -> float:
 
 def _integrate_fast(settings: SimulationSettings, model: dv.Model, driver: DriverProfile,
                     y0: np.ndarray, t_out: np.ndarray) -> Trajectory:
-    from clutch_judder.solve import fast  # numba compiles on first use: load it lazily
+    from clutch_judder.solve import fast
     return fast.integrate(model, driver, y0, settings.duration_s, t_out)
 
 
@@ -193,7 +193,7 @@ def _prepare_fast() -> float:
     """Integrate 10 ms of the packaged reference vehicle on a flat friction curve, which
     type-checks every compiled function a real run calls (numba compiles a function with its
     callees at once); the time it took [s]."""
-    from clutch_judder.physics.vehicle import load_vehicle
+    from clutch_judder.model.vehicle import load_vehicle
     from clutch_judder.solve import fast
 
     start = time.perf_counter()

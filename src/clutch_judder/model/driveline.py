@@ -14,17 +14,17 @@ eqs. 21-22, angles [rad] and speeds [rad/s]:
 Connections: engine-disc by the clutch friction (eq. 1) or locked; disc-hub by the torsional
 damper (eq. 23) with hysteresis friction; hub-gearbox, gearbox-differential (driveshaft),
 differential-wheels (half-shafts) by linear springs with stiffness-proportional damping;
-wheels-vehicle by the tyres' grip on the road (``physics/tyre.py``: a transient-slip tyre whose
+wheels-vehicle by the tyres' grip on the road (``model/tyre.py``: a transient-slip tyre whose
 tread deflection is a state, saturating at the road's friction times the driven axle's load);
-road load on the vehicle; the hill-hold brake on the wheels (``physics/tyre.py``).
+road load on the vehicle; the hill-hold brake on the wheels (``model/tyre.py``).
 
 State vector ``y`` (``N_STATES``): 7 angles, 7 speeds, then bearing stroke and rate, plate lift
 and rate, cover deflection and rate (actuation.py), the governor's fuel fraction, the road
 block (the tyres' tread deflection referred to the input shaft [rad] and the hill-hold
-brake's release fraction [-], ``physics/tyre.py``), and seven running energy integrals [J]
+brake's release fraction [-], ``model/tyre.py``), and seven running energy integrals [J]
 (engine work, clutch friction loss, viscous loss, damper hysteresis loss, road-load work,
 tyre slip loss, brake loss) used for the energy balance, then the thermal block
-(``physics/thermal.py``): the node temperatures [degC] (each iron part's conduction nodes
+(``model/thermal.py``): the node temperatures [degC] (each iron part's conduction nodes
 from its friction face, and the disc) and the heat lost to ambient [J], an integral like the
 energies (it feeds nothing).
 
@@ -44,26 +44,24 @@ from typing import NamedTuple
 
 import numpy as np
 
-from clutch_judder.physics.actuation import AxialChain, build_axial_chain
-from clutch_judder.physics.damper import DamperCurve
-from clutch_judder.physics.engine import Engine, build_engine
-from clutch_judder.physics.forcing import (NO_FORCING, ClampForcing, build_forcing,
-                                           cushion_arguments)
-from clutch_judder.physics.friction import FrictionCurve, mean_friction_radius
-from clutch_judder.physics.friction_surface import FrictionSurface, SurfaceTable
-from clutch_judder.physics.memo import Memo, exact_key
-from clutch_judder.physics.thermal import (CONVECTED, DISC, FLYWHEEL_FACE, LINKS, N_NODES,
-                                           NODE_NAMES, PLATE_FACE, ThermalNetwork,
-                                           build_network)
-from clutch_judder.physics.thermal import derivatives as thermal_derivatives
-from clutch_judder.physics.tyre import (Grip, brake_torque_nm, build_grip, hold_mode,
-                                        release_rate, tyre_energy_j, tyre_torque_nm)
+from clutch_judder.model.actuation import AxialChain, build_axial_chain
+from clutch_judder.model.damper import DamperCurve
+from clutch_judder.model.engine import Engine, build_engine
+from clutch_judder.model.forcing import NO_FORCING, ClampForcing, build_forcing, cushion_arguments
+from clutch_judder.model.friction import FrictionCurve, mean_friction_radius
+from clutch_judder.model.friction_surface import FrictionSurface, SurfaceTable
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.thermal import (CONVECTED, DISC, FLYWHEEL_FACE, LINKS, N_NODES,
+                                         NODE_NAMES, PLATE_FACE, ThermalNetwork, build_network)
+from clutch_judder.model.thermal import derivatives as thermal_derivatives
+from clutch_judder.model.tyre import (Grip, brake_torque_nm, build_grip, hold_mode, release_rate,
+                                      tyre_energy_j, tyre_torque_nm)
 
 SLIP, STUCK = 0, 1
 N_DOF = 7
 TH, W = 0, 7
 YB, VB, XP, VP, XC, VC, UF = 14, 15, 16, 17, 18, 19, 20
-# The road block (physics/tyre.py): tread deflection [rad at the input shaft], brake release [-]
+# The road block (model/tyre.py): tread deflection [rad at the input shaft], brake release [-]
 TYRE, HOLD = 21, 22
 E_ENG, E_FRIC, E_VISC, E_HYST, E_ROAD = 23, 24, 25, 26, 27
 E_TYRE, E_BRAKE = 28, 29          # tyre slip loss, brake loss [J] (the road block's integrals)
@@ -127,7 +125,7 @@ class Driveline:
     grade_n: float
     aero_n_s2_m2: float             # 1/2 rho Cd A [N s^2/m^2]
     lining_area_m2: float           # one face's area pi (Re^2 - Ri^2) [m^2], for the pressure
-    grip: Grip                      # tyre-road grip and hill-hold brake (physics/tyre.py)
+    grip: Grip                      # tyre-road grip and hill-hold brake (model/tyre.py)
 
 
 @dataclass(frozen=True)
@@ -141,8 +139,8 @@ class Model:
     mu: SurfaceTable                # that law as the RHS evaluates it: mu(v [m/s], T, p)
     mu_static: float                # the law's static mu [-] when it is one number ...
     static_from_surface: bool       # ... else mu(0, T, p) of the surface (driveline.static_mu)
-    thermal: ThermalNetwork         # the clutch's thermal nodes (physics/thermal.py)
-    forcing: ClampForcing = NO_FORCING  # clamp-load modulation (physics/forcing.py)
+    thermal: ThermalNetwork         # the clutch's thermal nodes (model/thermal.py)
+    forcing: ClampForcing = NO_FORCING  # clamp-load modulation (model/forcing.py)
 
 
 def build_driveline(v) -> Driveline:
@@ -209,7 +207,7 @@ def _law_parts(law: FrictionCurve | FrictionSurface) -> dict:
             "static_from_surface": from_surface}
 
 
-# Built parts kept per process (physics/memo.py): a campaign's runs share a few vehicles (one
+# Built parts kept per process (model/memo.py): a campaign's runs share a few vehicles (one
 # per clamp-load variant, say) and a few laws; ~1.2 ms of building a run otherwise.
 VEHICLE_PARTS = Memo(32)
 LAW_PARTS = Memo(32)
@@ -312,7 +310,7 @@ def engine_rates(en: Engine, driver, t: float, th_e: float, w_e: float, fuel: fl
     return t_eng, (en.fuel_command(w_e, driver.throttle_at(t)) - fuel) / en.tau_s
 
 
-# --- thermal block (physics/thermal.py)
+# --- thermal block (model/thermal.py)
 
 def thermal_rates(m: Model, y, p_fric: float, flywheel_share: float):
     """(dT/dt of each thermal node [K/s], heat lost to ambient [W]) at state ``y``: each face
@@ -392,7 +390,7 @@ def jacobian_sparsity(forced: bool = False, heated: bool = False) -> np.ndarray:
     """Which states each derivative of ``evaluate`` can depend on, in either clutch mode.
 
     ``forced``: the model's clamp-load forcing is on (``Model.forcing.active``), which makes
-    the clamp load depend on the engine and disc angles too (physics/forcing.py).
+    the clamp load depend on the engine and disc angles too (model/forcing.py).
     The road block: the tread deflection feeds the wheel and vehicle rows, the brake's
     release the wheel row; the release follows the clutch torque (either mode).
     ``heated``: the friction law reads the face temperatures (``reads_temperature``),

@@ -11,7 +11,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from clutch_judder import archive
+from clutch_judder.archive import store as archive
 from clutch_judder.inputs.fields import Document, child
 
 FLOAT_COLUMNS = tuple(c for c, (t, _, _) in archive.RESULT_COLUMNS.items()

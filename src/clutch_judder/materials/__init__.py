@@ -1,0 +1,1 @@
+"""Materials: material files, supplier CSV import, measured-curve smoothing and gradients."""

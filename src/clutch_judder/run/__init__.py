@@ -1,0 +1,1 @@
+"""Running campaigns: the executors (serial, process pool, Dask) and the pipeline."""

@@ -1,0 +1,1 @@
+"""Scoring: the judder band's oscillation fit, the stability along the take-up, the columns."""

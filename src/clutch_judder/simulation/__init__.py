@@ -1,0 +1,1 @@
+"""One engagement simulated: the take-up from rest to lock-up with the chosen solver."""
