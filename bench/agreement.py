@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from clutch_judder.archive import store as archive
 from clutch_judder.campaign.load import RunSpec, load_campaign
 from clutch_judder.simulation.engagement import initial_state, signal_columns, simulate
 from clutch_judder.model import driveline as dv
@@ -29,6 +28,8 @@ from clutch_judder.run.pipeline import base_fields, execute_run, score_engagemen
 from clutch_judder.scoring.signals import score_signals, takeup_window
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.solve import fast
+from clutch_judder.archive.provenance import provenance
+from clutch_judder.archive.writer import ArchiveWriter
 
 REPO = Path(__file__).resolve().parents[1]
 SIGNOFF_DRIVERS = ("hasty", "slow", "dwell")
@@ -107,7 +108,7 @@ def stage_costs(spec: RunSpec, repeats: int = 5) -> dict[str, float]:
     ts = eng.timeseries
     t = ts["time_s"].to_numpy()
     window = takeup_window(t, ts["friction_torque_nm"].to_numpy(), ts["stuck"].to_numpy())
-    record = {**base_fields(spec), **score_engagement(eng, vehicle, curve, spec),
+    record = {**base_fields(spec), **score_engagement(eng, spec),
               "status": "ok", "error": "", "wall_time_s": 0.0}
     traj = fast.integrate(model, spec.driver, y0, spec.simulation.duration_s, t_out)
     with tempfile.TemporaryDirectory(prefix="bench-stage-") as tmp:
@@ -134,7 +135,7 @@ def _running_archive(root: Path, record: dict, n_adds: int):
     already holds one, as a campaign adds after its first run (every run keeps its
     histories when given them; results.parquet rewritten at most every 2 s)."""
     ids = [f"{record['run_id']}-{i:03d}" for i in range(n_adds + 1)]
-    writer = archive.ArchiveWriter(root / "running", ids, archive.provenance(campaign="bench"),
+    writer = ArchiveWriter(root / "running", ids, provenance(campaign="bench"),
                                    ArchiveSettings("all"))
     writer.add({**record, "run_id": ids[0]})
     fresh = iter(ids[1:])

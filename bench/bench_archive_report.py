@@ -20,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from clutch_judder.archive.store import ArchiveWriter  # noqa: E402
+from clutch_judder.archive.writer import ArchiveWriter
 from clutch_judder.report.render import render_campaign_report  # noqa: E402
 from tests import fixtures_archive as fx  # noqa: E402
 

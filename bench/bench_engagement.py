@@ -149,7 +149,7 @@ def run_case(case: Case, vehicle, repeats: int) -> Result:
                    vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(),
                    simulation=case.settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
-    scores = score_engagement(eng, vehicle, curve, spec)
+    scores = score_engagement(eng, spec)
     scores["relative_residual"] = eng.energy_j["relative_residual"]
     scores["lockup_event_s"] = eng.final_lock_s
     scores = {k: float(scores[k]) for k in COMPARED}

@@ -21,10 +21,13 @@ import pyarrow.parquet as pq
 
 PROVENANCE_KEY = b"clutch_judder"
 
-from clutch_judder.archive import store as archive
+from clutch_judder.archive.files import atomic_write_parquet, timeseries_file
+from clutch_judder.archive.provenance import run_provenance
+from clutch_judder.archive.schema import (TIMESERIES_DIR, result_fields, timeseries_fields,
+                                          timeseries_table)
 
-RESULT_COLUMNS = list(archive.RESULT_COLUMNS)
-TIMESERIES_COLUMNS = list(archive.TIMESERIES_COLUMNS)
+RESULT_COLUMNS = list(result_fields())
+TIMESERIES_COLUMNS = list(timeseries_fields())
 
 CAMPAIGN_NAME = "synthetic"
 JUDDER_FREQUENCY_HZ = 7.0
@@ -155,7 +158,7 @@ def synthetic_provenance(material_ids: list[str], layout: int = 1) -> dict:
 _INTEGER_COLUMNS = {"n_steps": pa.int64(), "n_rhs": pa.int64(), "n_events": pa.int64(),
                     "stuck": pa.int8(), "launch": pa.int64()}
 # Every string column of the results registry (new ones are picked up), and of the others.
-_STRING_COLUMNS = {c for c, (typ, _, _) in archive.RESULT_COLUMNS.items() if typ == pa.string()} \
+_STRING_COLUMNS = {c for c, (typ, _, _) in result_fields().items() if typ == pa.string()} \
     | {"run_id", "material"}
 
 
@@ -200,11 +203,11 @@ def write_synthetic_archive(directory: str | Path, n_runs: int = 3, with_failure
     if layout == 1:
         _write_parquet(timeseries, directory / "timeseries.parquet", provenance)
         return directory
-    (directory / archive.TIMESERIES_DIR).mkdir(exist_ok=True)
+    (directory / TIMESERIES_DIR).mkdir(exist_ok=True)
     for frame in series:
         run_id = frame["run_id"].iloc[0]
-        archive.atomic_write_parquet(
-            archive.timeseries_table(run_id, frame.drop(columns="run_id")),
-            archive.timeseries_file(directory, run_id),
-            archive.run_provenance(provenance, str(run_id).split("__")[0]))
+        atomic_write_parquet(
+            timeseries_table(run_id, frame.drop(columns="run_id")),
+            timeseries_file(directory, run_id),
+            run_provenance(provenance, str(run_id).split("__")[0]))
     return directory

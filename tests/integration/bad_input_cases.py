@@ -23,7 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-from clutch_judder.archive.store import RESULT_SCHEMA
+from clutch_judder.archive.schema import result_schema
 from tests.paths import BASELINE, CAMPAIGNS, MATERIALS, REPO
 
 GOOD_MATERIAL_ID = "paper-mu043-n004"
@@ -502,7 +502,7 @@ ARCHIVE_CASES = [
     Case("archive", "empty-results", _raw(b""), ("results.parquet", "not a readable Parquet")),
     Case("archive", "binary-junk", _raw(BINARY), ("not a readable Parquet",)),
     Case("archive", "results-lack-columns", _parquet(NOT_RESULTS), ("missing columns",)),
-    Case("archive", "future-schema", _parquet(RESULT_SCHEMA.empty_table(),
+    Case("archive", "future-schema", _parquet(result_schema().empty_table(),
                                               {"clutch_judder": '{"schema_version": 99}'}),
          ("archive schema 99", "newer than")),
 ]

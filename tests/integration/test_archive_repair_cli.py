@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from clutch_judder.archive import store as arc
+from clutch_judder.archive.files import run_file, timeseries_file
+from clutch_judder.archive.schema import MATERIALS_NAME, PLAN_NAME, RESULTS_NAME
 from tests.integration.cli_support import QUICK, QUICK_RUN_IDS, assert_same_archive, invoke
 from tests.paths import MATERIALS
 
@@ -52,7 +53,7 @@ def _simulated(stderr: str) -> int:
 def test_a_damaged_time_series_file_is_reported_and_simulated_again(reference_archive,
                                                                    tmp_path, damage):
     directory = _copy(reference_archive, tmp_path)
-    path = arc.timeseries_file(directory, DAMAGED)
+    path = timeseries_file(directory, DAMAGED)
     _flip_64_bytes(path) if damage == "bit-flips" else path.write_bytes(b"\x01junk" * 600)
     report = invoke("report", directory)
     assert report.exit_code == 0, report.stderr
@@ -65,7 +66,7 @@ def test_a_damaged_time_series_file_is_reported_and_simulated_again(reference_ar
     assert any("simulated again" in n for n in _notes(resumed.stderr))
     assert _simulated(resumed.stderr) == 1
     assert_same_archive(directory, reference_archive)
-    assert path.read_bytes() == arc.timeseries_file(reference_archive, DAMAGED).read_bytes()
+    assert path.read_bytes() == timeseries_file(reference_archive, DAMAGED).read_bytes()
     assert _notes(invoke("report", directory).stderr) == []
 
 
@@ -73,10 +74,10 @@ def test_a_damaged_time_series_file_is_reported_and_simulated_again(reference_ar
 def test_a_lost_plan_of_an_interrupted_archive_is_rebuilt_from_the_campaign(
         reference_archive, tmp_path, damage):
     directory = _copy(reference_archive, tmp_path)
-    plan = directory / arc.PLAN_NAME
+    plan = directory / PLAN_NAME
     plan.unlink() if damage == "deleted" else plan.write_text('{"planned_run')
-    arc.run_file(directory, DAMAGED, "result").unlink()  # interrupted: one run to go
-    (directory / arc.RESULTS_NAME).unlink()
+    run_file(directory, DAMAGED, "result").unlink()  # interrupted: one run to go
+    (directory / RESULTS_NAME).unlink()
     report = invoke("report", directory)  # the committed runs are all shown
     assert report.exit_code == 0, report.stderr
     assert len(_notes(report.stderr)) >= 1
@@ -88,7 +89,7 @@ def test_a_lost_plan_of_an_interrupted_archive_is_rebuilt_from_the_campaign(
     assert_same_archive(directory, reference_archive)
 
 
-@pytest.mark.parametrize("name", [arc.MATERIALS_NAME, arc.RESULTS_NAME])
+@pytest.mark.parametrize("name", [MATERIALS_NAME, RESULTS_NAME])
 def test_a_garbage_derived_file_does_not_block_report_or_resume(reference_archive, tmp_path,
                                                                 name):
     directory = _copy(reference_archive, tmp_path)
@@ -101,8 +102,8 @@ def test_a_garbage_derived_file_does_not_block_report_or_resume(reference_archiv
     assert resumed.exit_code == 0, resumed.stderr
     assert _simulated(resumed.stderr) == 0
     assert_same_archive(directory, reference_archive)
-    assert (directory / arc.MATERIALS_NAME).read_bytes() == \
-        (reference_archive / arc.MATERIALS_NAME).read_bytes()
+    assert (directory / MATERIALS_NAME).read_bytes() == \
+        (reference_archive / MATERIALS_NAME).read_bytes()
 
 
 def _long_id_campaign(tmp_path: Path) -> Path:

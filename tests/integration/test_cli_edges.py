@@ -47,7 +47,7 @@ def test_report_on_a_folder_that_is_not_an_archive_says_so(tmp_path):
 
 def test_version_prints_the_version_and_the_git_revision():
     import clutch_judder
-    from clutch_judder.archive.store import git_revision
+    from clutch_judder.archive.provenance import git_revision
 
     result = invoke("--version")
     assert result.exit_code == 0, result.output

@@ -25,14 +25,14 @@ import pytest
 from scipy.optimize import brentq
 from typer.testing import CliRunner
 
-from clutch_judder.archive.store import RESULT_SCHEMA
+from clutch_judder.archive.schema import result_schema
+from clutch_judder.scoring.record import score_take_up
 from clutch_judder.cli.main import app
 from clutch_judder.simulation.engagement import simulate
 from clutch_judder.logs.scoring import ABSENT
 from clutch_judder.materials.library import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
-from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import SimulationSettings
 from tests.paths import MATERIALS
 from tests.synthetic_logs import CHANNEL_OPTIONS, write_csv, write_mdf
@@ -74,7 +74,7 @@ def launch(material: str, overrides: dict | None = None, driver: DriverProfile =
     vehicle = load_vehicle("reference", {**HIGH_GRIP, **(overrides or {})})
     law = load_material_file(MATERIALS / f"{material}.toml").law()
     eng = simulate(vehicle, law, driver, SETTINGS)
-    return eng, score_take_up(eng, vehicle, law)
+    return eng, score_take_up(eng)
 
 
 def invoke(*args):
@@ -105,7 +105,7 @@ def test_the_score_of_a_logged_run_agrees_with_the_runs_scores(tmp_path, runs, k
     assert "vehicle_accel_m_s2 <- 'AccX_Body' [g], 200 Hz" in result.output
     assert "gearbox_speed_rpm <- 'GbxInSpd' [rad/s], 100 Hz" in result.output
     table = pq.read_table(tmp_path / "out" / "scores.parquet")
-    assert table.schema.names == RESULT_SCHEMA.names and table.num_rows == 1
+    assert table.schema.names == result_schema().names and table.num_rows == 1
     row = table.to_pylist()[0]
     for name in ("takeup_start_s", "lockup_time_s"):
         assert abs(row[name] - truth[name]) <= TIME_TOL_S, name
@@ -116,7 +116,7 @@ def test_the_score_of_a_logged_run_agrees_with_the_runs_scores(tmp_path, runs, k
     assert abs(row["growth_rate_1_s"] - truth["growth_rate_1_s"]) <= GROWTH_TOL_1_S
     assert row["judder_kind"] == truth["judder_kind"]
     assert all(math.isnan(row[name]) for name in ABSENT
-               if RESULT_SCHEMA.field(name).type == "double")
+               if result_schema().field(name).type == "double")
     page = (tmp_path / "out" / "log.html").read_text(encoding="utf-8")
     assert "data:image/png;base64," in page and "AccX_Body" in page
 

@@ -10,7 +10,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive.store import RESULT_COLUMNS
+from clutch_judder.archive.schema import result_fields
 from clutch_judder.simulation.engagement import COLUMNS
 
 from tests.integration.cli_support import FAILING, QUICK, QUICK_RUN_IDS, archive_dir_of, invoke
@@ -34,7 +34,7 @@ def test_run_writes_a_complete_archive(reference_run):
     assert (archive_dir / "timeseries").is_dir()  # one file per run, each history once
     assert f"report: {archive_dir / 'report.html'}" in result.stdout
     results = pd.read_parquet(archive_dir / "results.parquet")
-    assert list(results.columns) == list(RESULT_COLUMNS)
+    assert list(results.columns) == list(result_fields())
     assert list(results["run_id"]) == QUICK_RUN_IDS
     assert (results["status"] == "ok").all() and (results["error"] == "").all()
     frequency_hz = results["dominant_frequency_hz"].to_numpy()

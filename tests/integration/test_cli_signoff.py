@@ -151,7 +151,7 @@ def test_an_interrupted_signoff_resumes_to_the_same_results(rig_signoffs, tmp_pa
 
     import pandas as pd
 
-    from clutch_judder.archive.store import run_file, timeseries_file
+    from clutch_judder.archive.files import run_file, timeseries_file
 
     _, done = rig_signoffs["good"]
     archive = tmp_path / "archive"

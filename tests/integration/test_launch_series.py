@@ -14,7 +14,8 @@ import pandas as pd
 import pytest
 
 from clutch_judder.run import pipeline
-from clutch_judder.archive.store import read_archive, run_file, timeseries_file
+from clutch_judder.archive.files import run_file, timeseries_file
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.load import LaunchSeries, launch_row_ids, load_campaign
 from clutch_judder.errors import SimulationError
 from clutch_judder.run.pipeline import execute_task, run_campaign, series_worst

@@ -137,7 +137,7 @@ def test_a_robustness_reports_first_screen_gives_the_answer(tmp_path):
     import pandas as pd
 
     from clutch_judder.campaign import robustness
-    from clutch_judder.archive.store import read_archive
+    from clutch_judder.archive.reader import read_archive
 
     chromium = _chromium()
     archive = write_synthetic_archive(tmp_path / "archive", n_runs=8, with_failure=False)

@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder.archive.store import read_archive
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.load import load_campaign
 from clutch_judder.errors import ArchiveError
 from clutch_judder.run.executor import ExecutionSettings

@@ -14,12 +14,16 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive import store as arc
 from clutch_judder import atomicfile
-from clutch_judder.archive.store import (RESULT_COLUMNS, TIMESERIES_COLUMNS, ArchiveWriter,
-                                         atomic_write_parquet, atomic_write_text, failed_record,
-                                         provenance, read_archive, read_provenance, run_file,
-                                         validate_run_id)
+from clutch_judder.archive.files import (TIMESERIES_DICTIONARY, atomic_write_parquet,
+                                         read_provenance, run_file)
+from clutch_judder.archive.provenance import provenance, run_provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import (ARCHIVE_SCHEMA_VERSION, failed_record, result_fields,
+                                          stored_timeseries_schema, timeseries_fields,
+                                          timeseries_schema, timeseries_table, validate_run_id)
+from clutch_judder.archive.writer import ArchiveWriter
+from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import ArchiveError
 
 RUN_IDS = [f"mat-{i:02d}__normal__base" for i in range(6)]
@@ -33,7 +37,7 @@ def _record(run_id: str, wall_time_s: float = 1.0) -> dict:
     """A complete ok result row whose numbers depend on the run id only."""
     seed = RUN_IDS.index(run_id) if run_id in RUN_IDS else 99
     record = {}
-    for name, (typ, _, _) in RESULT_COLUMNS.items():
+    for name, (typ, _, _) in result_fields().items():
         if typ == pa.string():
             record[name] = f"{name}-{seed}"
         elif typ == pa.int64():
@@ -48,7 +52,7 @@ def _record(run_id: str, wall_time_s: float = 1.0) -> dict:
 def _timeseries(run_id: str, n: int = 50) -> pd.DataFrame:
     seed = RUN_IDS.index(run_id)
     t = np.arange(n) / 1000.0
-    frame = {name: np.sin(t * (k + 1)) + seed for k, name in enumerate(TIMESERIES_COLUMNS)
+    frame = {name: np.sin(t * (k + 1)) + seed for k, name in enumerate(timeseries_fields())
              if name not in ("run_id", "stuck")}
     frame["time_s"] = t
     frame["stuck"] = (t > t[n // 2]).astype(int)
@@ -83,7 +87,7 @@ def test_failed_parquet_write_keeps_previous_file_and_leaves_no_temp(tmp_path, m
         sink.write(b"PAR1 half a file")
         raise OSError("disk full")
 
-    monkeypatch.setattr(arc.pq, "write_table", torn_write)
+    monkeypatch.setattr(pq, "write_table", torn_write)
     with pytest.raises(OSError, match="disk full"):
         atomic_write_parquet(pa.table({"x": [3.0]}), path)
     assert path.read_bytes() == before
@@ -168,7 +172,7 @@ def test_resume_completes_only_missing_runs_and_equals_uninterrupted(tmp_path):
 
 def test_every_file_carries_the_provenance(tmp_path):
     directory = _uninterrupted(tmp_path / "a")
-    expected = {**PROVENANCE, "schema_version": arc.ARCHIVE_SCHEMA_VERSION,
+    expected = {**PROVENANCE, "schema_version": ARCHIVE_SCHEMA_VERSION,
                 "archive": {"timeseries": "worst", "worst_n": 20}}
     files = sorted(directory.rglob("*.parquet"))
     # results + materials, a result per run, a time series per ok run (each stored once)
@@ -178,17 +182,17 @@ def test_every_file_carries_the_provenance(tmp_path):
     assert len(per_run) == len(RUN_IDS) + len(RUN_IDS) - 1
     for path in files:
         if path in per_run:  # its own part: no campaign text, only its own material's hash
-            assert read_provenance(path) == arc.run_provenance(expected, "") != {}
+            assert read_provenance(path) == run_provenance(expected, "") != {}
         else:
             assert read_provenance(path) == expected
 
 
 def test_a_run_file_carries_only_its_own_part_of_the_provenance():
-    own = arc.run_provenance(PROVENANCE, "mat-00")
+    own = run_provenance(PROVENANCE, "mat-00")
     assert own["material_sha256"] == {"mat-00": "ef" * 32} and "campaign_toml" not in own
     assert {k: v for k, v in own.items() if k != "material_sha256"} == {
         k: v for k, v in PROVENANCE.items() if k not in ("campaign_toml", "material_sha256")}
-    assert arc.run_provenance(PROVENANCE, "other")["material_sha256"] == {}
+    assert run_provenance(PROVENANCE, "other")["material_sha256"] == {}
 
 
 def test_failed_record_is_a_row_with_its_reason(tmp_path):
@@ -234,7 +238,7 @@ def test_materials_are_sorted_and_replaced_per_material(tmp_path):
 def test_new_archive_is_readable_before_any_run(tmp_path):
     ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
     archive = read_archive(tmp_path / "a")
-    assert archive.results.empty and list(archive.results.columns) == list(RESULT_COLUMNS)
+    assert archive.results.empty and list(archive.results.columns) == list(result_fields())
     assert json.loads((tmp_path / "a" / "plan.json").read_text())["planned_run_ids"] == RUN_IDS
 
 
@@ -367,7 +371,7 @@ def test_provenance_helper_fields(tmp_path):
 
 def test_an_installed_wheel_reports_the_revision_it_was_built_from(tmp_path, monkeypatch):
     import clutch_judder
-    from clutch_judder.archive.store import git_revision
+    from clutch_judder.archive.provenance import git_revision
 
     package = tmp_path / "site-packages" / "clutch_judder"
     package.mkdir(parents=True)
@@ -425,9 +429,9 @@ def test_reading_a_file_as_an_archive_says_it_is_not_a_directory(tmp_path):
     path = tmp_path / "results.parquet"
     path.write_bytes(b"x")
     with pytest.raises(ArchiveError, match="not a directory"):
-        arc.read_archive(path)
+        read_archive(path)
     with pytest.raises(ArchiveError, match="archive directory not found"):
-        arc.read_archive(tmp_path / "absent")
+        read_archive(tmp_path / "absent")
 
 
 def test_stored_time_histories_are_arrows_cast_of_the_frame_bit_for_bit(tmp_path):
@@ -437,18 +441,18 @@ def test_stored_time_histories_are_arrows_cast_of_the_frame_bit_for_bit(tmp_path
     frame["clamp_load_n"] = np.linspace(-1e39, 1e39, 400)          # beyond float32: +-inf
     frame["throttle"] = np.where(np.arange(400) % 7 == 0, np.nan, -0.0)
     frame["plate_lift_mm"] = np.arange(400) * 123456789            # integers, rounded
-    table = arc.timeseries_table(RUN_IDS[0], frame)
-    assert table.schema.equals(arc.STORED_TIMESERIES_SCHEMA, check_metadata=True)
-    for field in arc.STORED_TIMESERIES_SCHEMA:
+    table = timeseries_table(RUN_IDS[0], frame)
+    assert table.schema.equals(stored_timeseries_schema(), check_metadata=True)
+    for field in stored_timeseries_schema():
         if field.name == "run_id":
             assert table.column("run_id").to_pylist() == [RUN_IDS[0]] * 400
             continue
-        declared = arc.TIMESERIES_SCHEMA.field(field.name).type
+        declared = timeseries_schema().field(field.name).type
         oracle = pa.array(np.asarray(frame[field.name]).astype(declared.to_pandas_dtype()),
                           declared).cast(field.type)
         assert table.column(field.name).to_numpy().tobytes() == oracle.to_numpy().tobytes()
-    path = arc.atomic_write_parquet(table, tmp_path / "ts.parquet", PROVENANCE,
-                                    dictionary=arc.TIMESERIES_DICTIONARY)
+    path = atomic_write_parquet(table, tmp_path / "ts.parquet", PROVENANCE,
+                                    dictionary=TIMESERIES_DICTIONARY)
     back = pq.read_table(path)
     assert back.schema.remove_metadata().equals(table.schema.remove_metadata())
     assert back.column("run_id").to_pylist() == table.column("run_id").to_pylist()

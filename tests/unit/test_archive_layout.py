@@ -11,9 +11,12 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 
-from clutch_judder.archive import store as arc
-from clutch_judder.archive.store import ArchiveWriter, kept_run_ids, read_archive
+from clutch_judder.archive.files import atomic_write_parquet, timeseries_file
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import column_default, timeseries_table
+from clutch_judder.archive.writer import ArchiveWriter, kept_run_ids
 from clutch_judder.errors import ArchiveError
+from clutch_judder.scoring.columns import RESULT_COLUMNS, CopyOf, timeseries_columns
 from clutch_judder.settings import ArchiveSettings
 from tests.fixtures_archive import write_synthetic_archive
 from tests.unit.test_archive import PROVENANCE, _record, _timeseries
@@ -85,8 +88,8 @@ def test_an_interrupted_worst_archive_resumes_to_the_same_files(tmp_path):
     _write(tmp_path / "ref", keep)
     first = _write(tmp_path / "cut", keep, order=RUN_IDS[3:], finalize=False)
     # killed between writing a history and pruning the one it displaced: an extra file
-    arc.atomic_write_parquet(arc.timeseries_table(RUN_IDS[4], _frame(RUN_IDS[4])),
-                             arc.timeseries_file(tmp_path / "cut", RUN_IDS[4]), {})
+    atomic_write_parquet(timeseries_table(RUN_IDS[4], _frame(RUN_IDS[4])),
+                             timeseries_file(tmp_path / "cut", RUN_IDS[4]), {})
     del first
     resumed = ArchiveWriter.resume(tmp_path / "cut")
     assert resumed.keep == keep  # from the plan, not from the caller
@@ -167,13 +170,83 @@ def _without(path, names) -> None:
     pq.write_table(table.select(keep).replace_schema_metadata(table.schema.metadata), path)
 
 
+# The columns an archive may lack, as archive.LATER_COLUMNS listed them before the registry
+# declared each column's default (issues 12 and 18): the move must keep exactly these.
+HISTORICAL_LATER_COLUMNS = {
+    "launch", "series_id", "judder_kind", "fail_reason", "interface_temperature_max_c",
+    "forced_amplitude_m_s2", "slip_window_s", "temperature_beyond_data_c",
+    "pressure_beyond_data_mpa", "interface_temperature_c", "flywheel_face_temperature_c",
+    "plate_face_temperature_c", "linear_growth_rate_1_s", "least_stable_critical_dmu_dv_s_m",
+    "least_stable_slip_speed_m_s", "least_stable_dmu_dv_s_m", "least_stable_temperature_c",
+    "least_stable_pressure_mpa", "self_excited_s", "self_excited_slip_min_m_s",
+    "self_excited_slip_max_m_s", "linear_buildup_np", "interface_temperature_min_c",
+    "contact_pressure_max_mpa", "mean_slope_damping_ratio", "stability_agreement",
+    "stability_explanation"}
+REGISTRY = (*RESULT_COLUMNS, *timeseries_columns())
+DEFAULTED = {c.name for c in REGISTRY if c.default is not None}
+
+
+def test_the_registry_declares_a_default_for_exactly_the_columns_added_later():
+    """Every column an older archive may lack has its default in the registry, and no other
+    (a default on an original column would let a damaged file read as if it were old)."""
+    assert DEFAULTED == HISTORICAL_LATER_COLUMNS
+    assert all(column_default(name) is not None for name in DEFAULTED)
+
+
+def _expected_default(column, frame: pd.DataFrame) -> pd.Series:
+    """What a reader must give for ``column`` missing from ``frame``'s file."""
+    if isinstance(column.default, CopyOf):
+        return frame[column.default.source].rename(column.name)
+    return pd.Series([column.default] * len(frame), name=column.name, index=frame.index)
+
+
+@pytest.mark.parametrize("column", [c for c in REGISTRY if c.default is not None],
+                         ids=lambda c: c.name)
+def test_each_defaulted_column_dropped_from_a_written_archive_reads_its_declared_default(
+        tmp_path, column):
+    """One column at a time is removed from every file of a written archive; it reads back
+    as the registry declares (a value in every row, or a copy of its source column)."""
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=4)
+
+    def read():
+        archive = read_archive(directory)
+        if column.kind == "signal":
+            return archive.timeseries(archive.timeseries_run_ids()[0])
+        return archive.results
+
+    full = read()
+    for path in [directory / "results.parquet", *directory.glob("runs/*.parquet"),
+                 *directory.glob("timeseries/*.parquet")]:
+        _without(path, {column.name})
+    got = read()
+    assert got[column.name].dtype == full[column.name].dtype  # the declared type
+    pd.testing.assert_series_equal(got[column.name], _expected_default(column, got),
+                                   check_dtype=False)
+    pd.testing.assert_frame_equal(got.drop(columns=column.name),
+                                  full.drop(columns=column.name))  # nothing else moved
+
+
+@pytest.mark.parametrize("name, where", [("amplitude_m_s2", "results"), ("run_id", "results"),
+                                         ("damping_ratio", "results"), ("clamp_load_n", "ts")])
+def test_a_missing_column_without_a_default_is_still_an_error(tmp_path, name, where):
+    directory = write_synthetic_archive(tmp_path / "a", n_runs=4)
+    assert column_default(name) is None
+    paths = [directory / "results.parquet"] if where == "results" else \
+        list(directory.glob("timeseries/*.parquet"))
+    for path in paths:
+        _without(path, {name})
+    with pytest.raises(ArchiveError, match=name):
+        archive = read_archive(directory)
+        archive.timeseries(archive.timeseries_run_ids()[0])
+
+
 def test_an_archive_written_before_the_issue_12_columns_reads_and_renders(tmp_path):
     """Results, run markers and time series without the columns added later read back with
     their stated defaults (one launch per series, no temperature); the report renders."""
     from clutch_judder.report import render
 
     directory = write_synthetic_archive(tmp_path / "old", n_runs=4)
-    later = set(arc.LATER_COLUMNS)
+    later = DEFAULTED
     for path in [directory / "results.parquet", *directory.glob("runs/*.parquet"),
                  *directory.glob("timeseries/*.parquet")]:
         _without(path, later)

@@ -16,8 +16,11 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive import store as arc
-from clutch_judder.archive.store import ArchiveWriter, read_archive, run_file, timeseries_file
+from clutch_judder.archive.files import NewerSchemaError, TIMESERIES_SHA256_KEY, file_sha256, recorded_timeseries_sha256, run_file, timeseries_file
+from clutch_judder.archive.provenance import plan_provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import MATERIALS_NAME, PLAN_NAME, RESULTS_NAME
+from clutch_judder.archive.writer import ArchiveWriter
 from clutch_judder.errors import ArchiveError
 from tests.unit.test_archive import PROVENANCE, RUN_IDS, _add, _materials, _uninterrupted
 
@@ -26,7 +29,7 @@ KEPT = RUN_IDS[0]  # an ok run: its time series is stored
 
 def _plan() -> tuple[list[str], dict]:
     """What the pipeline hands a resume to rebuild plan.json from (the campaign's plan)."""
-    return list(RUN_IDS), arc.plan_provenance(
+    return list(RUN_IDS), plan_provenance(
         {**PROVENANCE, "created_utc": "2099-01-01T00:00:00Z"})
 
 
@@ -62,9 +65,9 @@ def _frame(directory: Path) -> pd.DataFrame:
 
 def test_the_marker_records_the_checksum_of_the_time_series_file_it_commits(tmp_path):
     directory = _uninterrupted(tmp_path / "a")
-    recorded = arc.recorded_timeseries_sha256(directory, KEPT)
-    assert recorded == arc.file_sha256(timeseries_file(directory, KEPT))
-    assert arc.recorded_timeseries_sha256(directory, RUN_IDS[3]) is None  # failed: no file
+    recorded = recorded_timeseries_sha256(directory, KEPT)
+    assert recorded == file_sha256(timeseries_file(directory, KEPT))
+    assert recorded_timeseries_sha256(directory, RUN_IDS[3]) is None  # failed: no file
 
 
 @pytest.mark.parametrize("damage", ["bit-flips", "garbage"])
@@ -105,9 +108,9 @@ def test_an_archive_without_checksums_is_read_unchecked(tmp_path):
     marker = run_file(directory, KEPT, "result")
     table = pq.read_table(marker)
     meta = {k: v for k, v in table.schema.metadata.items()
-            if k != arc.TIMESERIES_SHA256_KEY.encode()}
+            if k != TIMESERIES_SHA256_KEY.encode()}
     pq.write_table(table.replace_schema_metadata(meta), marker)
-    assert arc.recorded_timeseries_sha256(directory, KEPT) is None
+    assert recorded_timeseries_sha256(directory, KEPT) is None
     assert not read_archive(directory).timeseries(KEPT).empty
     assert ArchiveWriter.resume(directory).completed() == set(RUN_IDS)
 
@@ -118,7 +121,7 @@ def test_an_archive_without_checksums_is_read_unchecked(tmp_path):
 def test_a_damaged_results_file_is_rebuilt_from_the_markers(tmp_path, damage):
     reference = _frame(_uninterrupted(tmp_path / "ref"))
     directory = _uninterrupted(tmp_path / "a")
-    results = directory / arc.RESULTS_NAME
+    results = directory / RESULTS_NAME
     if damage == "truncated":
         results.write_bytes(results.read_bytes()[: results.stat().st_size // 2])
     elif damage == "deleted":
@@ -137,7 +140,7 @@ def test_a_damaged_results_file_is_rebuilt_from_the_markers(tmp_path, damage):
 def test_resume_rebuilds_a_damaged_plan_from_the_campaign(tmp_path, damage):
     reference = _uninterrupted(tmp_path / "ref")
     directory = _interrupted(tmp_path / "a")
-    plan = directory / arc.PLAN_NAME
+    plan = directory / PLAN_NAME
     original = plan.read_bytes()
     {"deleted": plan.unlink, "garbled": lambda: plan.write_text('{"planned_run'),
      "not-a-plan": lambda: plan.write_text("[1, 2]")}[damage]()
@@ -153,16 +156,16 @@ def test_resume_rebuilds_a_damaged_plan_from_the_campaign(tmp_path, damage):
 
 def test_a_plan_is_not_rebuilt_for_a_folder_of_another_campaign(tmp_path):
     directory = _interrupted(tmp_path / "a")
-    (directory / arc.PLAN_NAME).unlink()
+    (directory / PLAN_NAME).unlink()
     other = lambda: (RUN_IDS, {**_plan()[1], "campaign_sha256": "99" * 32})  # noqa: E731
     with pytest.raises(ArchiveError, match="different campaign"):
         ArchiveWriter.resume(directory, other)
-    assert not (directory / arc.PLAN_NAME).exists()
+    assert not (directory / PLAN_NAME).exists()
 
 
 def test_a_report_of_an_archive_without_plan_shows_every_committed_run(tmp_path):
     directory = _interrupted(tmp_path / "a")  # results.parquet holds the first run only
-    (directory / arc.PLAN_NAME).unlink()
+    (directory / PLAN_NAME).unlink()
     read = read_archive(directory)
     assert list(read.results["run_id"]) == RUN_IDS[:4]
     assert any("plan.json: missing or unreadable" in n for n in read.notes)
@@ -171,7 +174,7 @@ def test_a_report_of_an_archive_without_plan_shows_every_committed_run(tmp_path)
 @pytest.mark.parametrize("damage", ["garbage", "deleted"])
 def test_a_damaged_materials_file_is_noted_and_rebuilt_on_resume(tmp_path, damage):
     directory = _uninterrupted(tmp_path / "a")
-    path = directory / arc.MATERIALS_NAME
+    path = directory / MATERIALS_NAME
     path.write_bytes(b"garbage") if damage == "garbage" else path.unlink()
     read = read_archive(directory)
     assert read.materials().empty
@@ -186,7 +189,7 @@ def test_a_damaged_materials_file_is_noted_and_rebuilt_on_resume(tmp_path, damag
 def test_a_discarded_marker_is_reported(tmp_path):
     directory = _uninterrupted(tmp_path / "a")
     run_file(directory, RUN_IDS[1], "result").write_bytes(b"PAR1 torn")
-    (directory / arc.RESULTS_NAME).unlink()
+    (directory / RESULTS_NAME).unlink()
     read = read_archive(directory)
     assert RUN_IDS[1] not in set(read.results["run_id"])
     assert any(RUN_IDS[1] in n and "left out" in n for n in read.notes)
@@ -208,22 +211,22 @@ def test_a_newer_schema_is_refused_by_every_reader(tmp_path):
     directory = _uninterrupted(tmp_path / "a")
     results = tmp_path / "a-results"
     shutil.copytree(directory, results)
-    _future(results / arc.RESULTS_NAME)
+    _future(results / RESULTS_NAME)
     with pytest.raises(ArchiveError, match="archive schema 99, newer than the 2"):
         read_archive(results)
 
     marker = tmp_path / "a-marker"
     shutil.copytree(directory, marker)
     _future(run_file(marker, KEPT, "result"))
-    with pytest.raises(arc.NewerSchemaError, match="archive schema 99"):
+    with pytest.raises(NewerSchemaError, match="archive schema 99"):
         ArchiveWriter.resume(marker)  # refused, not redone
-    (marker / arc.RESULTS_NAME).unlink()
+    (marker / RESULTS_NAME).unlink()
     assert any("archive schema 99" in n for n in read_archive(marker).notes)
 
     plan = tmp_path / "a-plan"
     shutil.copytree(directory, plan)
-    doc = json.loads((plan / arc.PLAN_NAME).read_text())
-    (plan / arc.PLAN_NAME).write_text(json.dumps({**doc, "schema_version": 99}))
+    doc = json.loads((plan / PLAN_NAME).read_text())
+    (plan / PLAN_NAME).write_text(json.dumps({**doc, "schema_version": 99}))
     for read in (read_archive, ArchiveWriter.resume,
                  lambda d: ArchiveWriter.resume(d, _plan)):
         with pytest.raises(ArchiveError, match="archive schema 99"):

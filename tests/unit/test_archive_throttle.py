@@ -14,8 +14,10 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive import store as arc
-from clutch_judder.archive.store import ArchiveWriter, kept_run_ids, read_archive, run_file
+from clutch_judder.archive.files import read_provenance, run_file
+from clutch_judder.archive.provenance import run_provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.writer import ArchiveWriter, TimeseriesGate, kept_run_ids
 from clutch_judder.settings import ArchiveSettings
 from tests.unit.test_archive import PROVENANCE, RUN_IDS, _add, _materials, _uninterrupted
 
@@ -29,7 +31,7 @@ def _plain_results(directory: Path) -> list[str]:
 
 def test_the_first_run_always_rewrites_results_then_at_most_every_interval(tmp_path,
                                                                           monkeypatch):
-    monkeypatch.setattr(arc, "RESULTS_REWRITE_S", NEVER_S)
+    monkeypatch.setattr("clutch_judder.archive.writer.RESULTS_REWRITE_S", NEVER_S)
     writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
     order = [RUN_IDS[4], RUN_IDS[1], RUN_IDS[3], RUN_IDS[0]]
     for i, run_id in enumerate(order):
@@ -38,14 +40,14 @@ def test_the_first_run_always_rewrites_results_then_at_most_every_interval(tmp_p
         # ... and the reader shows every committed run, in planned order
         assert list(read_archive(tmp_path / "a").results["run_id"]) == \
             [r for r in RUN_IDS if r in order[: i + 1]]
-    monkeypatch.setattr(arc, "RESULTS_REWRITE_S", 0.0)
+    monkeypatch.setattr("clutch_judder.archive.writer.RESULTS_REWRITE_S", 0.0)
     _add(writer, RUN_IDS[2])
     assert _plain_results(tmp_path / "a") == [r for r in RUN_IDS if r != RUN_IDS[5]]
 
 
 def test_a_lagging_results_file_reads_the_same_as_a_finalized_one(tmp_path, monkeypatch):
     reference = read_archive(_uninterrupted(tmp_path / "ref"))
-    monkeypatch.setattr(arc, "RESULTS_REWRITE_S", NEVER_S)
+    monkeypatch.setattr("clutch_judder.archive.writer.RESULTS_REWRITE_S", NEVER_S)
     writer = ArchiveWriter(tmp_path / "live", RUN_IDS, PROVENANCE)
     writer.add_materials(_materials())
     for run_id in random.Random(3).sample(RUN_IDS, len(RUN_IDS)):
@@ -61,9 +63,9 @@ def test_a_lagging_results_file_reads_the_same_as_a_finalized_one(tmp_path, monk
 _KILLED_BETWEEN_REWRITES = """
 import os, signal, sys
 sys.path.insert(0, sys.argv[1])
-from clutch_judder import archive as arc
+import clutch_judder.archive.writer
 from test_archive import ArchiveWriter, PROVENANCE, RUN_IDS, _add, _materials
-arc.RESULTS_REWRITE_S = 3600.0
+clutch_judder.archive.writer.RESULTS_REWRITE_S = 3600.0
 writer = ArchiveWriter(sys.argv[2], RUN_IDS, PROVENANCE)
 writer.add_materials(_materials())
 for run_id in list(reversed(RUN_IDS))[: int(sys.argv[3])]:
@@ -96,7 +98,7 @@ def test_a_kill_between_results_rewrites_loses_no_committed_run(tmp_path, n_comm
 
 
 def test_a_damaged_marker_is_left_out_by_the_reader(tmp_path, monkeypatch):
-    monkeypatch.setattr(arc, "RESULTS_REWRITE_S", NEVER_S)
+    monkeypatch.setattr("clutch_judder.archive.writer.RESULTS_REWRITE_S", NEVER_S)
     writer = ArchiveWriter(tmp_path / "a", RUN_IDS, PROVENANCE)
     for run_id in RUN_IDS[:3]:
         _add(writer, run_id)
@@ -116,7 +118,7 @@ def test_a_commit_marker_is_one_small_row_with_the_run_provenance(tmp_path):
     marker = pq.read_table(path).to_pandas()
     pd.testing.assert_frame_equal(marker, read_archive(tmp_path / "a").results,
                                   check_exact=True)
-    assert arc.read_provenance(path) == arc.run_provenance(writer.provenance,
+    assert read_provenance(path) == run_provenance(writer.provenance,
                                                            marker["material"][0])
 
 
@@ -161,6 +163,6 @@ def test_the_gate_never_holds_back_a_history_the_archive_keeps(tmp_path, keep, s
 
 
 def test_the_gate_lets_a_series_other_launches_through():
-    gate = arc.TimeseriesGate("none", "a__normal__base", 0)
+    gate = TimeseriesGate("none", "a__normal__base", 0)
     assert gate.wants({"run_id": "a__normal__base__l02", "status": "ok"})
     assert not gate.wants({"run_id": "a__normal__base", "status": "ok"})

@@ -81,7 +81,7 @@ def _scores(material: str, runout_tir_mm: float, driver: DriverProfile = NORMAL,
     law = load_material_file(MATERIALS / f"{material}.toml").law()
     vehicle = load_vehicle(overrides={**(overrides or {}), "forcing.runout_tir": runout_tir_mm})
     eng = simulate(vehicle, law, driver, SimulationSettings(duration_s=duration_s))
-    return score_take_up(eng, vehicle, law, thresholds=thresholds)
+    return score_take_up(eng, thresholds=thresholds)
 
 
 @pytest.mark.parametrize("material, runout_tir_mm, driver, expected", [

@@ -59,7 +59,7 @@ def test_a_scored_envelope_is_judged_whatever_the_window():
 
 
 def _results(windows: list[float], amplitudes: list[float]) -> pd.DataFrame:
-    from clutch_judder.scoring.record import RESULT_COLUMNS
+    from clutch_judder.scoring.columns import RESULT_COLUMNS
 
     blank = {c.name: (math.nan if c.dtype == "float64" else 0 if c.dtype.startswith("int")
                       else "") for c in RESULT_COLUMNS}
@@ -106,7 +106,7 @@ def test_a_hasty_launch_on_dry_asphalt_has_no_judder_window_and_a_positive_linin
     driver = DriverProfile(shape="hasty", pedal_release_s=1.5, throttle=0.18,
                            throttle_ramp_s=1.0)
     eng = simulate(vehicle, material.curve(), driver, SimulationSettings(duration_s=4.0))
-    record = score_take_up(eng, vehicle, material.curve(), ScoringSettings(), LIMITS)
+    record = score_take_up(eng, ScoringSettings(), LIMITS)
     assert record["slip_window_s"] < MIN_JUDDER_WINDOW_S
     assert math.isnan(record["amplitude_m_s2"]) and record["damping_ratio"] > 0.0
     assert record["verdict"] == "pass" and record["fail_reason"] == ""

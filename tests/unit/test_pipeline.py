@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import pandas as pd
-from clutch_judder.archive import store as archive
 from clutch_judder.campaign.load import load_campaign
 from clutch_judder.run.pipeline import campaign_provenance, run_campaign
+from clutch_judder.archive.provenance import scoring_band_hz
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import BAND_KEY, failed_record
+from clutch_judder.archive.writer import TimeseriesGate
 from tests.paths import MATERIALS, QUICK
 
 
@@ -16,9 +19,9 @@ def test_provenance_stores_the_band_the_runs_are_scored_in(tmp_path):
                                                       str(MATERIALS)))
     campaign = load_campaign(tmp_path / "quick.toml")
     provenance = campaign_provenance(campaign)
-    assert provenance[archive.BAND_KEY] == [4.0, 16.0]
+    assert provenance[BAND_KEY] == [4.0, 16.0]
     stored_only = {**provenance, "campaign_toml": ""}
-    assert archive.scoring_band_hz(stored_only) == (4.0, 16.0)
+    assert scoring_band_hz(stored_only) == (4.0, 16.0)
 
 
 def test_run_campaign_does_not_render(tmp_path, monkeypatch):
@@ -43,7 +46,7 @@ def test_run_campaign_does_not_render(tmp_path, monkeypatch):
 def _record_execute(spec):
     """A stand-in run that notes when it ran (serial backend: same process)."""
     _EVENTS.append(("run", spec.run_id))
-    return archive.failed_record(spec.run_id, {"run_id": spec.run_id}, "stand-in"), None
+    return failed_record(spec.run_id, {"run_id": spec.run_id}, "stand-in"), None
 
 
 _EVENTS: list = []
@@ -109,7 +112,7 @@ def _imported_by(statement: str) -> set[str]:
 
 def _series_execute(spec):
     """A stand-in task in the launch-series shape: a list of (record, timeseries) pairs."""
-    return [(archive.failed_record(spec.run_id, {"run_id": spec.run_id}, "stand-in"), None)]
+    return [(failed_record(spec.run_id, {"run_id": spec.run_id}, "stand-in"), None)]
 
 
 def test_a_task_may_return_a_list_of_pairs(tmp_path):
@@ -118,7 +121,7 @@ def test_a_task_may_return_a_list_of_pairs(tmp_path):
     campaign = load_campaign(tmp_path / "quick.toml")
     result = run_campaign(campaign, out_root=tmp_path / "out", backend="serial",
                           execute=_series_execute)
-    rows = archive.read_archive(result.archive_dir).results
+    rows = read_archive(result.archive_dir).results
     assert list(rows["run_id"]) == [spec.run_id for spec in campaign.runs]
     assert (rows["error"] == "stand-in").all() and result.n_failed == len(campaign.runs)
 
@@ -126,16 +129,16 @@ def test_a_task_may_return_a_list_of_pairs(tmp_path):
 def test_the_worker_drops_the_histories_its_gate_refuses():
     from clutch_judder.run.pipeline import run_gated
 
-    record = archive.failed_record("a__normal__base", {}, "x") | {"status": "ok"}
-    keep_none = archive.TimeseriesGate("none", "a__normal__base", 0)
-    keep_all = archive.TimeseriesGate("all", "a__normal__base", 0)
+    record = failed_record("a__normal__base", {}, "x") | {"status": "ok"}
+    keep_none = TimeseriesGate("none", "a__normal__base", 0)
+    keep_all = TimeseriesGate("all", "a__normal__base", 0)
     assert run_gated(_pair, ("frame", keep_none)) == (record, None)
     assert run_gated(_pair, ("frame", keep_all)) == (record, "frame")
     assert run_gated(_pairs, ("frame", keep_none)) == [(record, None)]
 
 
 def _pair(ts):
-    return archive.failed_record("a__normal__base", {}, "x") | {"status": "ok"}, ts
+    return failed_record("a__normal__base", {}, "x") | {"status": "ok"}, ts
 
 
 def _pairs(ts):
@@ -155,13 +158,13 @@ def test_a_run_whose_histories_are_not_kept_never_builds_their_frame(tmp_path, m
     original = engagement.Engagement.timeseries
     monkeypatch.setattr(engagement.Engagement, "timeseries",
                         property(lambda eng: built.append(1) or original.fget(eng)))
-    none = archive.TimeseriesGate("none", spec.run_id, 0)
+    none = TimeseriesGate("none", spec.run_id, 0)
     record, ts = pipeline.run_gated(pipeline.execute_task, (spec, none))[0]
     assert ts is None and not built
     drop = {"wall_time_s"}
     assert {k: v for k, v in record.items() if k not in drop} \
         == {k: v for k, v in kept_record.items() if k not in drop}
-    every = archive.TimeseriesGate("all", spec.run_id, 0)
+    every = TimeseriesGate("all", spec.run_id, 0)
     _, again = pipeline.run_gated(pipeline.execute_task, (spec, every))[0]
     assert built == [1]
     pd.testing.assert_frame_equal(again, frame)

@@ -10,19 +10,20 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
 from clutch_judder.cli.regress import changes_table
 from clutch_judder.signoff.regress import (TOLERANCES_KEY, compare_results, read_baseline,
                                            summary_by_material, write_baseline)
 from clutch_judder.signoff.policy import load_policy
+from clutch_judder.archive.files import atomic_write_parquet
+from clutch_judder.archive.schema import failed_record, result_fields
 from tests.paths import BASELINE, REPO
 
 TOL = load_policy().regression
 
 
 def _row(material: str, driver: str = "normal", **scores) -> dict:
-    row = archive.failed_record(f"{material}__{driver}__base",
+    row = failed_record(f"{material}__{driver}__base",
                                 {"material": material, "driver": driver, "variant": "base"}, "")
     row.update(status="ok", error="", verdict="pass", amplitude_m_s2=0.1, damping_ratio=0.2,
                dmu_dv_s_m=0.0, growth_rate_1_s=-2.0, n_steps=100, n_rhs=900, n_events=3,
@@ -32,7 +33,7 @@ def _row(material: str, driver: str = "normal", **scores) -> dict:
 
 
 def _table(*rows: dict) -> pd.DataFrame:
-    return pd.DataFrame(list(rows), columns=list(archive.RESULT_COLUMNS))
+    return pd.DataFrame(list(rows), columns=list(result_fields()))
 
 
 BASE = _table(_row("a"), _row("b"), _row("b", "hasty"))
@@ -106,7 +107,7 @@ def test_update_reads_a_baseline_written_before_a_column_existed(tmp_path):
     its other columns are compared, and the new column is named, not a difference."""
     older = BASE.drop(columns=["judder_kind"])
     path = tmp_path / "old.parquet"
-    archive.atomic_write_parquet(pa.Table.from_pandas(older, preserve_index=False), path,
+    atomic_write_parquet(pa.Table.from_pandas(older, preserve_index=False), path,
                                  {TOLERANCES_KEY: TOL.to_dict()})
     with pytest.raises(InputError, match=r"lacks columns \['judder_kind'\]"):
         read_baseline(path)
@@ -124,12 +125,12 @@ def test_bad_baselines_are_input_errors(tmp_path):
     with pytest.raises(InputError, match="not a baseline"):
         read_baseline(plain)
     lacking = tmp_path / "lacking.parquet"
-    archive.atomic_write_parquet(pa.table({"run_id": ["x"]}), lacking,
+    atomic_write_parquet(pa.table({"run_id": ["x"]}), lacking,
                                  {TOLERANCES_KEY: TOL.to_dict()})
     with pytest.raises(InputError, match="lacks columns"):
         read_baseline(lacking)
     no_tol = tmp_path / "no_tol.parquet"
-    archive.atomic_write_parquet(BASE, no_tol, {"tool_version": "x"})
+    atomic_write_parquet(BASE, no_tol, {"tool_version": "x"})
     with pytest.raises(InputError, match="tolerances"):
         read_baseline(no_tol)
 

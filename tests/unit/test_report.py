@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from clutch_judder.archive.store import scoring_band_hz
+from clutch_judder.archive.provenance import scoring_band_hz
 from clutch_judder.errors import ArchiveError
 from clutch_judder.report import figures
 from clutch_judder.report.render import render_campaign_report, takeup_rows, takeup_spectrum
@@ -348,7 +348,9 @@ def test_overview_figures_accept_results_without_ok_runs():
 
 def test_an_interrupted_archive_of_the_real_writer_renders(tmp_path):
     """Records replayed through ``ArchiveWriter`` without ``finalize``: per-run files only."""
-    from clutch_judder.archive.store import ArchiveWriter, read_archive, read_provenance
+    from clutch_judder.archive.files import read_provenance
+    from clutch_judder.archive.reader import read_archive
+    from clutch_judder.archive.writer import ArchiveWriter
 
     source = write_synthetic_archive(tmp_path / "source", n_runs=3, with_failure=True)
     results = read_archive(source).results
@@ -370,7 +372,7 @@ def test_a_64_character_material_id_renders_a_report(tmp_path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from clutch_judder.archive.store import atomic_write_parquet, read_provenance
+    from clutch_judder.archive.files import atomic_write_parquet, read_provenance
 
     directory = write_synthetic_archive(tmp_path / "a", n_runs=4)
     long_ids = {}

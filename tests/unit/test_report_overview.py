@@ -3,7 +3,7 @@ figure function drew, whatever order the plots are drawn in."""
 
 from __future__ import annotations
 
-from clutch_judder.archive.store import read_archive
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.report import details, figures, render
 from tests.fixtures_archive import write_synthetic_archive
 

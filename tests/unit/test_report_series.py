@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from clutch_judder.campaign import robustness
-from clutch_judder.archive.store import read_archive
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.report import render
 from clutch_judder.report.robustness import condition_rows, robustness_context, sample_key
 from clutch_judder.report.series import (ALL_RUNS, BAND, condition_labels, kind_counts,

@@ -10,7 +10,6 @@ import pandas as pd
 import pytest
 import tomli_w
 
-from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
 from clutch_judder.materials.library import Material
 from clutch_judder.model.friction import ValidRange
@@ -19,6 +18,8 @@ from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMP
 from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, sanitise_id
 from clutch_judder.signoff.policy import (check_policy_against_campaign, default_policy_path,
                                           load_policy)
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import failed_record, result_fields
 from tests.fixtures_archive import write_synthetic_archive
 from tests.paths import REPO
 
@@ -140,7 +141,7 @@ def _row(material: str, driver: str, variant: str, **scores) -> dict:
     base = {"dmu_dv_s_m": 0.008, "dmu_dv_min_s_m": 0.008, "critical_dmu_dv_s_m": -0.001,
             "critical_margin_s_m": 0.009, "damping_ratio": 0.2, "amplitude_m_s2": 0.1,
             "peak_amplitude_m_s2": 0.1, "slip_speed_max_m_s": 16.9, "lockup_time_s": 3.7}
-    row = archive.failed_record(f"{material}__{driver}__{variant}",
+    row = failed_record(f"{material}__{driver}__{variant}",
                                 {"material": material, "driver": driver, "variant": variant},
                                 "")
     row.update(status="ok", error="", verdict="pass", **{**base, **scores})
@@ -148,7 +149,7 @@ def _row(material: str, driver: str, variant: str, **scores) -> dict:
 
 
 def _results(*rows: dict) -> pd.DataFrame:
-    return pd.DataFrame(list(rows), columns=list(archive.RESULT_COLUMNS))
+    return pd.DataFrame(list(rows), columns=list(result_fields()))
 
 
 FLAT = "paper-mu043-flat"
@@ -240,7 +241,7 @@ def test_missing_reference_run_makes_the_ratio_not_measurable():
 
 
 def test_nan_measure_and_failed_run_fail_on_missing_evidence():
-    failed = archive.failed_record("m__hasty__c1", {"material": "m", "driver": "hasty",
+    failed = failed_record("m__hasty__c1", {"material": "m", "driver": "hasty",
                                                     "variant": "c1"}, "SimulationError: boom")
     rows = [_row("m", "normal", "c1", damping_ratio=math.nan), failed]
     out = _by_id(evaluate_policy(_results(*rows, *_reference_rows()), POLICY, "m"))
@@ -342,7 +343,7 @@ def test_report_escapes_supplier_text_and_shows_verdict_and_policy(tmp_path):
 
     directory = write_synthetic_archive(tmp_path / "arch", n_runs=3, with_failure=False,
                                         material_name="<b>bold</b> lining")
-    results = archive.read_archive(directory).results
+    results = read_archive(directory).results
     material = Material(id="syn-m00", name="<i>x</i>", supplier="<script>alert(1)</script>",
                         grade="", revision="7", source="s", test_conditions="", notes="",
                         mu_static=None, speed_m_s=(0.0, 10.0), mu=(0.4, 0.41), sha256="ab" * 32)

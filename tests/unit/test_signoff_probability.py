@@ -19,7 +19,6 @@ import pytest
 import tomli_w
 from scipy import stats
 
-from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
 from clutch_judder.materials.library import Material
 from clutch_judder.signoff import probability
@@ -27,6 +26,8 @@ from clutch_judder.signoff.evaluate import FAIL, PASS, evaluate_policy, overall_
 from clutch_judder.signoff.explain import probability_sentence
 from clutch_judder.signoff.orchestrate import SignoffOutcome, outcome_json
 from clutch_judder.signoff.policy import default_policy_path, load_policy
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import failed_record, result_fields
 from tests.fixtures_archive import write_synthetic_archive
 from tests.paths import REPO
 
@@ -213,7 +214,7 @@ def _rows(n: int, material: str, amplitudes, drivers=("normal",)) -> list[dict]:
     rows = []
     for i in range(n):
         driver = drivers[i % len(drivers)]
-        row = archive.failed_record(f"{material}__{driver}__base__s{i + 1:04d}",
+        row = failed_record(f"{material}__{driver}__base__s{i + 1:04d}",
                                     {"material": material, "driver": driver,
                                      "variant": "base"}, "")
         row.update(status="ok", error="", verdict="pass", amplitude_m_s2=amplitudes[i],
@@ -224,7 +225,7 @@ def _rows(n: int, material: str, amplitudes, drivers=("normal",)) -> list[dict]:
 
 
 def _results(rows) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=list(archive.RESULT_COLUMNS))
+    return pd.DataFrame(rows, columns=list(result_fields()))
 
 
 def test_policy_evaluation_counts_the_materials_runs_and_a_failed_run(tmp_path):
@@ -262,7 +263,7 @@ def test_signoff_json_entry_and_report_row(tmp_path):
 
     policy, _ = _load(tmp_path, _with(p_max=0.9))
     directory = write_synthetic_archive(tmp_path / "arch", n_runs=3, with_failure=False)
-    results = archive.read_archive(directory).results
+    results = read_archive(directory).results
     material = Material(id="syn-m00", name="m", supplier="s", grade="", revision="1",
                         source="s", test_conditions="", notes="", mu_static=None,
                         speed_m_s=(0.0, 10.0), mu=(0.4, 0.41), sha256="ab" * 32)

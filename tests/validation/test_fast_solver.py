@@ -51,7 +51,7 @@ def _run(vehicle, material_id: str, driver: DriverProfile, solver: str):
                    driver=driver, variant="base", vehicle_source="reference",
                    vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
-    return eng, score_engagement(eng, vehicle, material.curve(), spec)
+    return eng, score_engagement(eng, spec)
 
 
 @pytest.mark.slow

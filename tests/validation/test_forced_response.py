@@ -180,7 +180,7 @@ def test_fast_and_reference_take_ups_with_runout_score_alike():
     vehicle = load_vehicle(overrides={"forcing.runout_tir": 0.1})
     driver = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
     fast_s, ref_s = (score_take_up(simulate(vehicle, curve, driver,
-                                            SimulationSettings(solver=solver)), vehicle, curve)
+                                            SimulationSettings(solver=solver)))
                      for solver in ("fast", "reference"))
     for key in ("amplitude_m_s2", "peak_amplitude_m_s2", "forced_amplitude_m_s2"):
         assert fast_s[key] == pytest.approx(ref_s[key], rel=1e-3)

@@ -38,7 +38,7 @@ def surface() -> FrictionSurface:
 def _run(law, temperature_c: float, solver: str = "fast"):
     vehicle = load_vehicle("reference", {"thermal.initial_temperature": temperature_c})
     eng = simulate(vehicle, law, NORMAL, SimulationSettings(solver=solver))
-    return eng, score_take_up(eng, vehicle, law)
+    return eng, score_take_up(eng)
 
 
 @pytest.fixture(scope="module")

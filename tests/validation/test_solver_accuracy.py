@@ -48,7 +48,7 @@ def _scores(vehicle, material_id: str, settings: SimulationSettings) -> dict:
                    driver=NORMAL, variant="base", vehicle_source="reference",
                    vehicle_text=read_vehicle_text("reference"), vehicle_overrides=(), simulation=settings, scoring=ScoringSettings(),
                    thresholds=Thresholds())
-    scores = score_engagement(eng, vehicle, curve, spec)
+    scores = score_engagement(eng, spec)
     scores["lockup_event_s"] = eng.final_lock_s
     scores["relative_residual"] = eng.energy_j["relative_residual"]
     return scores

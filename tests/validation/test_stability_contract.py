@@ -83,7 +83,7 @@ def _score(curve: FrictionCurve, campaign: str, run_id: str) -> dict:
                                 dict(spec.vehicle_overrides))
     eng = simulate(vehicle, curve, spec.driver, spec.simulation)
     return {"run_id": run_id, "status": "ok",
-            **score_take_up(eng, vehicle, curve, spec.scoring, spec.thresholds)}
+            **score_take_up(eng, spec.scoring, spec.thresholds)}
 
 
 def test_the_dip_lining_is_shown_self_excited_where_its_mean_slope_says_damped():

@@ -85,9 +85,10 @@ def _write_page(directory: Path, name: str, context: dict) -> Path:
 def _write_rows(path: Path, rows: list[dict], log) -> Path:
     import pyarrow as pa
 
-    from clutch_judder.archive.store import RESULT_SCHEMA, atomic_write_parquet
+    from clutch_judder.archive.schema import result_schema
+    from clutch_judder.archive.files import atomic_write_parquet
 
-    return atomic_write_parquet(pa.Table.from_pylist(rows, schema=RESULT_SCHEMA), path,
+    return atomic_write_parquet(pa.Table.from_pylist(rows, schema=result_schema()), path,
                                 {"log": str(log.path), "log_sha256": log.sha256,
                                  "channels": [use.line() for use in log.used]})
 

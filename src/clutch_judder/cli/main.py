@@ -21,7 +21,7 @@ app = typer.Typer(
 def version_text() -> str:
     """``clutch-judder <version> (git <revision>)``: the revision the archives record."""
     import clutch_judder
-    from clutch_judder.archive.store import git_revision
+    from clutch_judder.archive.provenance import git_revision
 
     return f"clutch-judder {clutch_judder.__version__} (git {git_revision() or 'unknown'})"
 

@@ -59,7 +59,7 @@ def runs_table(changes) -> str:
 
 def _print_outcome(outcome) -> int:
     """Print what the regression found; the exit code."""
-    from clutch_judder.archive.store import read_archive
+    from clutch_judder.archive.reader import read_archive
     from clutch_judder.signoff.regress import summary_by_material
 
     for note in outcome.notes:

@@ -39,7 +39,7 @@ SUMMARY_COLUMNS = (
 
 def _header(label: str, column: str) -> str:
     """``label [unit]`` with the column's registry unit; no bracket for a ratio ('1')."""
-    from clutch_judder.scoring.record import result_column
+    from clutch_judder.scoring.columns import result_column
 
     unit = result_column(column).unit
     return label if unit in ("", "1") else f"{label} [{unit}]"
@@ -64,9 +64,9 @@ AMPLITUDE_NOTE = ("amplitude: amplitude_m_s2, the mean of the fitted oscillation
 
 
 def worst_first(results):
-    """The rows worst first: runs that ended in an error, then ``archive.severity_key``
+    """The rows worst first: runs that ended in an error, then ``archive.writer.severity_key``
     (verdict 'fail', then the judder amplitude, then planned order)."""
-    from clutch_judder.archive.store import severity_key
+    from clutch_judder.archive.writer import severity_key
 
     rows = results.to_dict("records")
     order = {row["run_id"]: i for i, row in enumerate(rows)}
@@ -101,7 +101,7 @@ def summary_text(results, worst_n: int | None = None) -> str:
 def print_summary(archive_dir: Path, report_path: Path, verbose: bool) -> None:
     """The run's summary on stdout: the worst runs (every run with ``verbose``), the counts,
     a robustness study's answer, the archive and report paths."""
-    from clutch_judder.archive.store import read_archive
+    from clutch_judder.archive.reader import read_archive
     from clutch_judder.report.robustness import answer_lines
 
     results = read_archive(archive_dir).results

@@ -91,7 +91,7 @@ def friction_radius(options: dict, campaign) -> tuple[float, str]:
 
 def binding_text(outcome, options: dict, campaign) -> str:
     """The binding requirement in one sentence (``signoff.explain.binding_requirement``)."""
-    from clutch_judder.archive.store import read_archive
+    from clutch_judder.archive.reader import read_archive
     from clutch_judder.signoff.explain import binding_requirement
 
     radius_m, whose = friction_radius(options, campaign)

@@ -105,16 +105,16 @@ def timeseries_table(timeseries):
     descriptions."""
     import pyarrow as pa
 
-    from clutch_judder.archive.store import TIMESERIES_SCHEMA
+    from clutch_judder.archive.schema import timeseries_schema
     from clutch_judder.simulation.engagement import COLUMNS
 
-    schema = pa.schema([TIMESERIES_SCHEMA.field(name) for name in COLUMNS])
+    schema = pa.schema([timeseries_schema().field(name) for name in COLUMNS])
     return pa.Table.from_pandas(timeseries[list(COLUMNS)], schema=schema, preserve_index=False)
 
 
 def simulate_provenance(material, vehicle, driver, settings) -> dict:
     """Provenance of a single simulation: tool, git revision, input hashes and settings."""
-    from clutch_judder.archive.store import provenance
+    from clutch_judder.archive.provenance import provenance
     from clutch_judder.campaign.load import settings_to_dict
 
     record = provenance(campaign="simulate", vehicle_sha256=vehicle.sha256,
@@ -235,7 +235,7 @@ def simulate(
         solver: str = typer.Option("fast", "--solver", help="fast or reference."),
 ) -> None:
     """Simulate one take-up; write its time histories and plot, print a summary."""
-    from clutch_judder.archive.store import atomic_write_parquet
+    from clutch_judder.archive.files import atomic_write_parquet
     from clutch_judder.simulation.engagement import simulate as simulate_engagement
     from clutch_judder.model.vehicle import load_vehicle
     from clutch_judder.scoring.record import score_take_up
@@ -248,7 +248,7 @@ def simulate(
     directory = output_dir(out if out is not None else DEFAULT_OUT_ROOT / chosen.id)
     law = chosen.law()
     eng = simulate_engagement(car, law, driver, settings)
-    scores = score_take_up(eng, car, law)
+    scores = score_take_up(eng)
     directory.mkdir(parents=True, exist_ok=True)
     ts_path = atomic_write_parquet(timeseries_table(eng.timeseries), directory / TIMESERIES_NAME,
                                    simulate_provenance(chosen, car, driver, settings))

@@ -134,7 +134,7 @@ def replay(log: MeasuredLog, vehicle, law, solver: str = "fast",
     settings = SimulationSettings(duration_s=float(log.signals["time_s"][-1]),
                                   output_rate_hz=REPLAY_RATE_HZ, solver=solver)
     eng = simulate(vehicle, law, driver, settings)
-    row = score_take_up(eng, vehicle, law, scoring, thresholds)
+    row = score_take_up(eng, scoring, thresholds)
     return Replay(eng, row, operating_mode(eng, row, vehicle), driver, throttle)
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from clutch_judder.logs.reading import MeasuredLog
 from clutch_judder.logs.window import LOCK_SLIP_RPM, measured_window
 from clutch_judder.model.driveline import build_driveline
-from clutch_judder.scoring.record import RESULT_COLUMNS
+from clutch_judder.scoring.columns import RESULT_COLUMNS
 from clutch_judder.scoring.signals import (band_peak_amplitude, band_spectrum, judder_kind,
                                            score_signals)
 from clutch_judder.settings import ScoringSettings, Thresholds

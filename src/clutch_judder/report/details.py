@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from clutch_judder.archive.store import Archive, severity_key
+from clutch_judder.archive.reader import Archive
+from clutch_judder.archive.writer import severity_key
 from clutch_judder.errors import ArchiveError
 from clutch_judder.run.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.report import figures

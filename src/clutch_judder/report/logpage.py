@@ -14,7 +14,7 @@ import numpy as np
 
 from clutch_judder.report.figures import log_traces, spectrum
 from clutch_judder.report.formatting import format_number
-from clutch_judder.scoring.record import result_column
+from clutch_judder.scoring.columns import result_column
 
 def score_rows(row: dict, absent: dict) -> list[tuple[str, str, str, str]]:
     """(column, value, unit, why it is empty) of each score column of a log's row."""

@@ -19,7 +19,7 @@ import pandas as pd
 from clutch_judder.campaign import robustness
 from clutch_judder.report.figures import _WIDE_IN, _default_style, _new_figure, to_png_base64
 from clutch_judder.report.series import SERIES_ID, condition_labels
-from clutch_judder.scoring.record import result_column
+from clutch_judder.scoring.columns import result_column
 
 TOP_DRIVERS = 8
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from clutch_judder.scoring.record import result_column
+from clutch_judder.scoring.columns import result_column
 
 from clutch_judder.report.figures import (_LEGEND_OUT, _default_style, _limit_line,
                                           _summary_figure, to_png_base64)

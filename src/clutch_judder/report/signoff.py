@@ -17,7 +17,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import matplotlib.style
 
-from clutch_judder.archive.store import read_archive, scoring_band_hz
+from clutch_judder.archive.provenance import scoring_band_hz
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.report import figures
 from clutch_judder.report.details import run_figures, text_of
 from clutch_judder.atomicfile import atomic_write_text

@@ -22,7 +22,6 @@ from typing import Callable, Sequence
 import pandas as pd
 from threadpoolctl import ThreadpoolController
 
-from clutch_judder.archive import store as archive
 from clutch_judder.campaign import robustness
 from clutch_judder.campaign.load import (Campaign, RunSpec, launch_row_ids, planned_row_ids,
                                          samples_frame)
@@ -32,10 +31,14 @@ from clutch_judder.run.executor import make_executor
 from clutch_judder.inputs.fields import Document
 from clutch_judder.archive.locking import archive_lock
 from clutch_judder.model import thermal
-from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.memo import Memo, exact_key
 from clutch_judder.model.vehicle import load_vehicle_text
-from clutch_judder.scoring.record import result_column, score_take_up
+from clutch_judder.archive.provenance import plan_provenance, provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import failed_record
+from clutch_judder.archive.writer import ArchiveWriter, TimeseriesGate
+from clutch_judder.scoring.columns import result_column
+from clutch_judder.scoring.record import score_take_up
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ def execute_run(spec: RunSpec, keep: Keep | None = None) -> tuple[dict, pd.DataF
     Reads no file: the vehicle is built from the text the spec carries, so the run can go
     to a worker on another machine. BLAS is held to one thread so that a run gives the same
     bits in any process. ``keep(record)`` False: the run's time histories will not be kept
-    (``archive.TimeseriesGate.wants``), so their DataFrame is not built (None instead).
+    (``TimeseriesGate.wants``), so their DataFrame is not built (None instead).
     """
     start = time.perf_counter()
     with one_blas_thread():
@@ -76,10 +79,10 @@ def execute_run(spec: RunSpec, keep: Keep | None = None) -> tuple[dict, pd.DataF
             vehicle = _vehicle_of(spec)
             law = spec.material.law()
             eng = simulate(vehicle, law, spec.driver, spec.simulation)
-            scores = score_engagement(eng, vehicle, law, spec)
+            scores = score_engagement(eng, spec)
         except (ClutchJudderError, ValueError, ArithmeticError) as exc:
             error = f"{type(exc).__name__}: {exc}"
-            return archive.failed_record(spec.run_id, base_fields(spec), error), None
+            return failed_record(spec.run_id, base_fields(spec), error), None
     record = {**base_fields(spec), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
     return record, _histories(record, eng, keep)
@@ -128,10 +131,10 @@ def _launch(spec: RunSpec, launch: int, vehicle, temps_c, keep: Keep | None = No
         law = spec.material.law()
         eng = simulate(vehicle, law, spec.driver, spec.simulation,
                        initial_temperatures_c=temps_c)
-        scores = score_engagement(eng, vehicle, law, spec)
+        scores = score_engagement(eng, spec)
     except (ClutchJudderError, ValueError, ArithmeticError) as exc:
         fields = base_fields(spec, launch)
-        return archive.failed_record(fields["run_id"], fields,
+        return failed_record(fields["run_id"], fields,
                                      f"{type(exc).__name__}: {exc}"), None, None
     record = {**base_fields(spec, launch), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
@@ -143,7 +146,7 @@ def _failed_launches(spec: RunSpec, first: int, error: str) -> list[Pair]:
     rows = []
     for launch in range(first, spec.series.launches + 1):
         fields = base_fields(spec, launch)
-        rows.append((archive.failed_record(fields["run_id"], fields, error), None))
+        rows.append((failed_record(fields["run_id"], fields, error), None))
     return rows
 
 
@@ -180,9 +183,10 @@ def _vehicle_of(spec: RunSpec):
 VEHICLES = Memo(64)
 
 
-def score_engagement(eng: Engagement, vehicle, curve: FrictionCurve, spec: RunSpec) -> dict:
-    """Every score of one engagement (``scores.score_take_up``), with the run's settings."""
-    return score_take_up(eng, vehicle, curve, spec.scoring, spec.thresholds)
+def score_engagement(eng: Engagement, spec: RunSpec) -> dict:
+    """Every score of one engagement (``record.score_take_up``: from the model the run
+    integrated, ``Engagement.model``), with the run's settings."""
+    return score_take_up(eng, spec.scoring, spec.thresholds)
 
 
 def materials_frame(campaign: Campaign) -> pd.DataFrame:
@@ -195,7 +199,7 @@ def campaign_provenance(campaign: Campaign) -> dict:
     """Provenance of a campaign's archive: tool, git revision, input hashes, date."""
     vehicle = load_vehicle_text(campaign.vehicle_text, campaign.vehicle_source,
                                 dict(campaign.vehicle_overrides))
-    return archive.provenance(
+    return provenance(
         campaign=campaign.name, campaign_toml=campaign.toml_text,
         campaign_sha256=campaign.sha256, vehicle_sha256=vehicle.sha256,
         material_sha256={m.id: m.sha256 for m in campaign.materials},
@@ -221,12 +225,12 @@ def open_writer(campaign: Campaign, directory: Path, resume: bool):
     archive of the same campaign there."""
     planned = planned_row_ids(campaign.runs)
     if not resume:
-        return archive.ArchiveWriter(directory, planned, campaign_provenance(campaign),
+        return ArchiveWriter(directory, planned, campaign_provenance(campaign),
                                      campaign.archive)
     def rebuild():  # only if plan.json must be rebuilt: the provenance runs git
-        return planned, archive.plan_provenance(campaign_provenance(campaign), campaign.archive)
+        return planned, plan_provenance(campaign_provenance(campaign), campaign.archive)
 
-    writer = archive.ArchiveWriter.resume(directory, rebuild)
+    writer = ArchiveWriter.resume(directory, rebuild)
     if writer.provenance.get("campaign_sha256") != campaign.sha256 \
             or list(writer.planned_run_ids) != planned:
         raise InputError(directory, "campaign",
@@ -336,7 +340,7 @@ def write_robustness(campaign: Campaign, directory: Path) -> None:
     ``[robustness]`` (robustness.write_outputs), from its archived results."""
     if campaign.robustness is None:
         return
-    results = series_worst(archive.read_archive(directory).results, campaign.robustness.metric)
+    results = series_worst(read_archive(directory).results, campaign.robustness.metric)
     units = robustness.parameter_units([p.path for p in campaign.robustness.parameters],
                                        campaign.vehicle_text)
     robustness.write_outputs(directory, campaign.robustness, samples_frame(campaign), results,
@@ -373,9 +377,9 @@ class _GatedTasks(Sequence):
         return spec, self.writer.timeseries_gate(spec.run_id)
 
 
-def run_gated(execute: ExecuteFn, task: tuple[RunSpec, archive.TimeseriesGate]):
+def run_gated(execute: ExecuteFn, task: tuple[RunSpec, TimeseriesGate]):
     """``execute(spec)`` in a worker, without the time histories the archive cannot keep
-    (``archive.TimeseriesGate``): most runs of a "worst" archive send back their scores only.
+    (``TimeseriesGate``): most runs of a "worst" archive send back their scores only.
     The outcome keeps its shape: one (record, timeseries) pair or a list of pairs."""
     spec, gate = task
     # the package's own tasks skip building the frames the gate would drop
@@ -389,7 +393,7 @@ def run_gated(execute: ExecuteFn, task: tuple[RunSpec, archive.TimeseriesGate]):
 KEEP_AWARE = (execute_task, execute_run)
 
 
-def _gated(pair, gate: archive.TimeseriesGate):
+def _gated(pair, gate: TimeseriesGate):
     record, ts = pair
     return record, ts if ts is not None and gate.wants(record) else None
 
@@ -421,6 +425,6 @@ def _outcome_rows(spec: RunSpec, outcome) -> list[Pair]:
     """The rows of one executor outcome: a pair, a list of pairs, or failed rows for every
     row of the spec (its worker died or ran out of time)."""
     if not outcome.ok:
-        return [(archive.failed_record(row_id, base_fields(spec, launch), outcome.error), None)
+        return [(failed_record(row_id, base_fields(spec, launch), outcome.error), None)
                 for launch, row_id in enumerate(launch_row_ids(spec), start=1)]
     return outcome.value if isinstance(outcome.value, list) else [outcome.value]

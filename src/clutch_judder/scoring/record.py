@@ -1,264 +1,96 @@
-"""The scores of a run: the column registry and the assembly of one engagement's scores.
+"""The scores of one engagement: the registered score producers and their assembly.
 
-``RESULT_COLUMNS`` is the one declaration of every results column (name, kind, dtype, unit,
-description), in on-disk order. The archive schema (``archive.RESULT_SCHEMA``), the README
-table test, the report's units and ``regress`` read it; nothing else lists the columns.
-``TIMESERIES_UNITS`` gives the unit and description of each engagement signal
-(``engagement.COLUMNS``), from which the archive's time-series schema is derived.
+``score_take_up`` fills the ``score`` and ``solver`` columns of ``scoring.columns`` by running
+the registered producers in order (``SCORE_PRODUCERS``). Each producer declares the columns
+it fills and returns exactly those; it reads the take-up (``TakeUp``: the engagement, the
+model the run integrated, the judder window and what several producers share) and the
+record of the producers before it. The built-in producers: the reached friction gradients
+of the material's curve, the signal fits of ``scoring.signals`` (the judder band's
+oscillation), the band-passed peak amplitude, the take-up window, the linear analysis along
+the take-up (``stability``: the least stable instant, how long the mode was self-excited,
+the consistency contract) with the mean-slope figure of ``model.linear`` at the peak clamp
+load, the friction data's range and the interface temperatures, the solver counts, the kind
+of judder (``kind_scores``: the part of the oscillation the clamp-load forcing caused,
+against the take-up simulated without it), the verdict, the stability sentence and the fail
+reason.
 
-``score_take_up`` assembles the ``score`` and ``solver`` columns of one engagement from the
-signal fits of ``scoring`` (the judder band's oscillation), the reached friction gradients
-of the material's curve, the linear analysis along the take-up (``stability``: the least
-stable instant, how long the mode was self-excited, the consistency contract), the
-mean-slope figure of ``physics.linear`` at the peak clamp load, the part of the oscillation
-the vehicle's clamp-load forcing caused (against the take-up simulated without it) and the
-kind of judder (``kind_scores``: ``judder_kind``, ``forced_amplitude_m_s2``), and the verdict.
+A new score column: declare it (``columns.register_column`` or an entry in
+``RESULT_COLUMNS``, with its default for older archives) and register its producer
+(``register_score_producer``); neither ``score_take_up`` nor the archive changes.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from clutch_judder.simulation.engagement import COLUMNS as SIGNALS
-from clutch_judder.simulation.engagement import Engagement
-from clutch_judder.model.driveline import build_driveline, contact_pressure_mpa
-from clutch_judder.model.forcing import build_forcing
+from clutch_judder.model.driveline import Driveline, Model, contact_pressure_mpa
 from clutch_judder.model.friction import FrictionCurve
-from clutch_judder.model.friction_surface import FrictionSurface
 from clutch_judder.model.linear import TakeUpModes
+from clutch_judder.scoring.columns import SCORE, SOLVER, result_column
 from clutch_judder.scoring.signals import (band_peak_amplitude, fail_reason, forced_split,
                                            judder_kind, score_signals, takeup_window, verdict,
                                            verdict_limits)
-from clutch_judder.settings import ScoringSettings, Thresholds
-from clutch_judder.scoring.stability import (AGREEMENTS, stability_agreement,
+from clutch_judder.scoring.stability import (NAN_COLUMNS, stability_agreement,
                                              stability_explanation, take_up_stability)
-
-# Column kinds: who fills the column of a result record.
-RUN = "run"          # the inputs that distinguish a run (pipeline.base_fields)
-OUTCOME = "outcome"  # how the run ended (pipeline.execute_run, archive.failed_record)
-SCORE = "score"      # score_take_up: what the engagement measured
-SOLVER = "solver"    # score_take_up: the integration's counts
-KINDS = (RUN, OUTCOME, SCORE, SOLVER)
-DTYPES = ("string", "float64", "int64", "int8")
+from clutch_judder.settings import ScoringSettings, Thresholds
+from clutch_judder.simulation.engagement import Engagement
 
 # Points at which the local gradient is sampled over the reached slip range.
 GRADIENT_SAMPLES = 201
 
 
+# --------------------------------------------------------------------------- the take-up
+
 @dataclass(frozen=True)
-class Column:
-    """One column of a table the tool writes: name, kind, dtype, unit ('' for none), meaning."""
+class TakeUp:
+    """What a score producer reads: one engagement, the model it ran and the settings, with
+    the quantities several producers share, computed once (``take_up``).
 
-    name: str
-    kind: str
-    dtype: str
-    unit: str
-    description: str
-
-
-RESULT_COLUMNS: tuple[Column, ...] = (
-    Column("run_id", RUN, "string", "", "run identifier <material>__<driver>__<variant>; "
-           "a launch of a series: <series_id>__L01, __L02, ..."),
-    Column("series_id", RUN, "string", "", "the run id of the launch series the row belongs "
-           "to (= run_id for a single engagement)"),
-    Column("launch", RUN, "int64", "1", "1-based index of the launch within its series (1 "
-           "for a single engagement)"),
-    Column("campaign", RUN, "string", "", "campaign name"),
-    Column("material", RUN, "string", "", "material id"),
-    Column("material_name", RUN, "string", "", "material display name"),
-    Column("material_revision", RUN, "string", "", "material file revision"),
-    Column("material_sha256", RUN, "string", "", "SHA-256 of the material file"),
-    Column("driver", RUN, "string", "", "driver profile name"),
-    Column("driver_shape", RUN, "string", "", "pedal release shape"),
-    Column("variant", RUN, "string", "", "vehicle variant name"),
-    Column("pedal_release_s", RUN, "float64", "s", "pedal release duration"),
-    Column("throttle", RUN, "float64", "1", "accelerator held during take-up: 0 = governed "
-           "idle, 1 = maximum governed speed"),
-    Column("status", OUTCOME, "string", "", "'ok' or 'failed'"),
-    Column("error", OUTCOME, "string", "", "one-line failure reason, '' when ok"),
-    Column("dmu_dv_s_m", SCORE, "float64", "s/m",
-           "mean friction gradient dmu/dv over the slip range reached"),
-    Column("dmu_dv_min_s_m", SCORE, "float64", "s/m",
-           "most negative local dmu/dv within the slip range reached"),
-    Column("slip_speed_max_m_s", SCORE, "float64", "m/s", "largest slip speed of the take-up"),
-    Column("dominant_frequency_hz", SCORE, "float64", "Hz",
-           "dominant judder-band frequency of the primary signal"),
-    Column("amplitude_m_s2", SCORE, "float64", "m/s^2", "judder amplitude of the vehicle "
-           "acceleration: mean of the oscillation envelope over the slip window, at the "
-           "dominant frequency"),
-    Column("peak_amplitude_m_s2", SCORE, "float64", "m/s^2", "judder amplitude of the "
-           "vehicle acceleration as a driver feels it: half peak-to-peak of the signal "
-           "band-passed to the judder band (zero-phase Butterworth) over the take-up"),
-    Column("amplitude_end_m_s2", SCORE, "float64", "m/s^2",
-           "oscillation envelope at the end of the slip window"),
-    Column("gearbox_frequency_hz", SCORE, "float64", "Hz",
-           "dominant judder-band frequency of the gearbox speed"),
-    Column("gearbox_amplitude_rpm", SCORE, "float64", "rpm",
-           "judder amplitude of the gearbox input speed"),
-    Column("growth_rate_1_s", SCORE, "float64", "1/s",
-           "growth rate of the oscillation envelope during slip"),
-    Column("transient_amplitude_m_s2", SCORE, "float64", "m/s^2", "amplitude of the "
-           "oscillation excited at contact (first period of the slip window)"),
-    Column("takeup_start_s", SCORE, "float64", "s", "time of first transmitted torque"),
-    Column("lockup_time_s", SCORE, "float64", "s", "time of lock-up, NaN if never"),
-    Column("slip_window_s", SCORE, "float64", "s", "the slip window: lock-up minus the first "
-           "transmitted torque (NaN if never locked); shorter than "
-           "scoring.MIN_JUDDER_WINDOW_S it holds no judder and its envelope is not judged"),
-    Column("peak_clamp_load_n", SCORE, "float64", "N", "largest clamp load in the slip window "
-           "(the linear analysis uses it)"),
-    Column("min_clamp_load_n", SCORE, "float64", "N", "smallest clamp load during slip"),
-    Column("slip_energy_j", SCORE, "float64", "J",
-           "energy dissipated by clutch slip over the run"),
-    Column("linear_frequency_hz", SCORE, "float64", "Hz", "judder-mode frequency of the "
-           "linearised slipping driveline at peak_clamp_load_n and dmu_dv_s_m (the mode "
-           "frequency the forced split fits; it moves little along a take-up, while at a "
-           "strongly self-excited instant the mode can leave the band)"),
-    Column("damping_ratio", SCORE, "float64", "1", "judder-mode damping ratio at the least "
-           "stable of the slip window's instants, each linearised with its local dmu/dv, "
-           "interface temperature, contact pressure and clamp load (eq. 5 friction damping "
-           "included; scoring/stability.py); < 0 is self-excited"),
-    Column("critical_dmu_dv_s_m", SCORE, "float64", "s/m", "friction gradient at which the "
-           "judder mode is undamped, at peak_clamp_load_n (the strictest over the window: "
-           "-c/F_n is nearest zero at the largest clamp load)"),
-    Column("critical_margin_s_m", SCORE, "float64", "s/m", "smallest local margin over the "
-           "slip window's instants: local dmu/dv minus the critical gradient at that "
-           "instant's clamp load; < 0 is self-excited (exactly when damping_ratio < 0)"),
-    Column("least_stable_critical_dmu_dv_s_m", SCORE, "float64", "s/m", "critical gradient at "
-           "the clamp load of the least stable instant"),
-    Column("linear_growth_rate_1_s", SCORE, "float64", "1/s", "growth rate of the judder "
-           "mode at the least stable instant, Re(eigenvalue): the linear counterpart of "
-           "growth_rate_1_s"),
-    Column("least_stable_slip_speed_m_s", SCORE, "float64", "m/s",
-           "slip speed at the take-up's least stable instant"),
-    Column("least_stable_dmu_dv_s_m", SCORE, "float64", "s/m", "local dmu/dv of the friction "
-           "law at the least stable instant (its slip speed, temperature and pressure)"),
-    Column("least_stable_temperature_c", SCORE, "float64", "degC",
-           "friction-interface temperature at the least stable instant"),
-    Column("least_stable_pressure_mpa", SCORE, "float64", "MPa",
-           "contact pressure at the least stable instant"),
-    Column("self_excited_s", SCORE, "float64", "s", "how long during the slip window the "
-           "judder mode was self-excited (local critical margin < 0)"),
-    Column("self_excited_slip_min_m_s", SCORE, "float64", "m/s", "lowest slip speed at which "
-           "the mode was self-excited; NaN if never"),
-    Column("self_excited_slip_max_m_s", SCORE, "float64", "m/s", "highest slip speed at which "
-           "the mode was self-excited; NaN if never"),
-    Column("linear_buildup_np", SCORE, "float64", "Np", "largest envelope growth the linear "
-           "analysis predicts over any stretch of the slip window: the integral of the "
-           "local Re(eigenvalue) over time, maximised over intervals (1 Np = a factor e); 0 "
-           "if never self-excited"),
-    Column("mean_slope_damping_ratio", SCORE, "float64", "1", "informative: the judder-mode "
-           "damping ratio from the mean slope dmu_dv_s_m at peak_clamp_load_n (what "
-           "damping_ratio was before issue 18)"),
-    Column("stability_agreement", SCORE, "string", "", "whether the linear answer "
-           "(damping_ratio) and the simulated envelope (growth_rate_1_s) agree: " +
-           ", ".join(f"'{a}'" for a in AGREEMENTS) + "; '' when not analysed "
-           "(docs/stability.md)"),
-    Column("stability_explanation", SCORE, "string", "", "one sentence on what the stability "
-           "analysis found (stability.stability_explanation of the record)"),
-    Column("judder_kind", SCORE, "string", "", "which judder the take-up shows: "
-           "'self-excited' (the envelope grows, growth_rate_1_s > 0, while the judder mode "
-           "is self-excited where the take-up is least stable), 'forced' (the part the "
-           "clamp-load forcing caused, forced_amplitude_m_s2, is at least [thresholds] "
-           "judder_floor_m_s2), 'both', 'transient' (above the floor, neither: the contact "
-           "jolt decaying), 'none' (peak_amplitude_m_s2 below the floor); '' for a failed "
-           "run; docs/forcing.md"),
-    Column("forced_amplitude_m_s2", SCORE, "float64", "m/s^2", "judder the forcing caused: "
-           "half peak-to-peak over the take-up of the band-passed difference between the "
-           "vehicle acceleration and that of the same take-up simulated without the forcing; "
-           "proportional to the runout at small runout; NaN when the vehicle has no forcing"),
-    Column("temperature_beyond_data_c", SCORE, "float64", "degC", "how far the friction-"
-           "interface temperature lay outside the material's measured temperature range "
-           "(mu held at the end node there); 0 inside, or for a material without a "
-           "temperature axis"),
-    Column("pressure_beyond_data_mpa", SCORE, "float64", "MPa", "how far the contact "
-           "pressure at peak_clamp_load_n lay outside the material's measured pressure range "
-           "(mu held at the end node there); 0 inside, or for a material without a pressure "
-           "axis"),
-    Column("interface_temperature_max_c", SCORE, "float64", "degC", "peak friction-interface "
-           "temperature of the engagement: the hotter of the flywheel and pressure-plate faces "
-           "(model/thermal.py)"),
-    Column("interface_temperature_min_c", SCORE, "float64", "degC", "coldest friction-"
-           "interface temperature of the slip window"),
-    Column("contact_pressure_max_mpa", SCORE, "float64", "MPa", "contact pressure at "
-           "peak_clamp_load_n"),
-    Column("verdict", SCORE, "string", "", "'pass', 'fail', or '' when not scored"),
-    Column("fail_reason", SCORE, "string", "", "the verdict limits a run broke, with its "
-           "values (e.g. 'damping_ratio -0.18 < 0'; '; ' between two), from "
-           "scoring.fail_reason over every [thresholds] max_/min_ limit; '' when it passed "
-           "or was not scored"),
-    Column("n_steps", SOLVER, "int64", "1", "solver steps"),
-    Column("n_rhs", SOLVER, "int64", "1", "right-hand-side evaluations"),
-    Column("n_events", SOLVER, "int64", "1", "stick/slip events located"),
-    Column("wall_time_s", OUTCOME, "float64", "s",
-           "wall-clock time of the run (not deterministic)"),
-)
-
-# Unit and description of each engagement signal (engagement.COLUMNS); ``stuck`` is 0/1.
-TIMESERIES_UNITS: dict[str, tuple[str, str]] = {
-    "time_s": ("s", "time from the start of the run"),
-    "pedal_travel": ("1", "pedal travel, 1 = fully pressed"),
-    "throttle": ("1", "throttle position"),
-    "plate_lift_mm": ("mm", "pressure plate lift; 0 = lining touches the uncompressed "
-                            "cushion, < 0 = cushion compressed"),
-    "clamp_load_n": ("N", "clamp load"),
-    "engine_speed_rpm": ("rpm", "engine speed"),
-    "disc_speed_rpm": ("rpm", "clutch disc speed"),
-    "gearbox_speed_rpm": ("rpm", "gearbox input speed"),
-    "wheel_speed_rpm": ("rpm", "wheel speed"),
-    "vehicle_speed_m_s": ("m/s", "vehicle speed"),
-    "vehicle_accel_m_s2": ("m/s^2", "vehicle acceleration"),
-    "slip_speed_m_s": ("m/s", "slip speed at the mean friction radius"),
-    "friction_torque_nm": ("N m", "clutch friction torque"),
-    "engine_torque_nm": ("N m", "engine torque"),
-    "damper_torque_nm": ("N m", "torsional damper torque"),
-    "stuck": ("1", "1 while the clutch is locked up, else 0"),
-    "interface_temperature_c": ("degC", "friction-interface temperature: the hotter face "
-                                "(model/thermal.py)"),
-    "flywheel_face_temperature_c": ("degC", "flywheel friction-face temperature "
-                                    "(model/thermal.py)"),
-    "plate_face_temperature_c": ("degC", "pressure-plate friction-face temperature "
-                                 "(model/thermal.py)"),
-}
-INTEGER_SIGNALS = ("stuck",)
-
-
-def columns_of(*kinds: str) -> tuple[str, ...]:
-    """Names of the results columns of the given kinds, in on-disk order."""
-    return tuple(c.name for c in RESULT_COLUMNS if c.kind in kinds)
-
-
-def result_column(name: str) -> Column:
-    """The registry entry of one results column (KeyError if there is none)."""
-    for column in RESULT_COLUMNS:
-        if column.name == name:
-            return column
-    raise KeyError(name)
-
-
-def timeseries_columns() -> tuple[Column, ...]:
-    """The time-series columns: ``run_id`` then every ``engagement.COLUMNS`` signal."""
-    signals = tuple(Column(name, "signal", "int8" if name in INTEGER_SIGNALS else "float64",
-                           *TIMESERIES_UNITS[name]) for name in SIGNALS)
-    return (Column("run_id", RUN, "string", "", "run identifier"),) + signals
-
-
-# --------------------------------------------------------------------------- assembly
-
-def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurface,
-                  scoring: ScoringSettings = ScoringSettings(),
-                  thresholds: Thresholds = Thresholds()) -> dict:
-    """Every ``score`` and ``solver`` column of one engagement (README "Results columns").
-
-    ``vehicle`` is the run's ``physics.vehicle.Vehicle``; ``curve`` the friction law the run
-    used (the stability columns read it at each instant's slip speed, interface temperature
-    and contact pressure, ``stability.take_up_stability``; the mean slope at the interface
-    temperature and contact pressure of the peak clamp load); ``scoring`` gives the judder
-    band [Hz], ``thresholds`` the verdict's limits.
+    ``window``: (take-up start [s], lock-up or end [s], locked); ``inside``: the samples of
+    that window; ``slip`` [m/s], ``clamp`` [N], ``torque`` [N m]: the slip speed, clamp load
+    and friction torque inside it (magnitudes); ``v_lo``, ``v_hi``: the reached slip range
+    [m/s]; ``peak_clamp_n``: the largest clamp load inside it [N]; ``signals``:
+    ``score_signals``' fits; ``conditions``: ``friction_conditions``; ``modes``: the
+    ``TakeUpModes`` of the driveline at the peak clamp load.
     """
-    ts = eng.signals  # the time histories by name (arrays), not the DataFrame
+
+    eng: Engagement
+    model: Model
+    scoring: ScoringSettings
+    thresholds: Thresholds
+    window: tuple[float, float, bool]
+    inside: np.ndarray
+    slip: np.ndarray
+    clamp: np.ndarray
+    torque: np.ndarray
+    v_lo: float
+    v_hi: float
+    peak_clamp_n: float
+    signals: dict
+    conditions: dict
+    modes: TakeUpModes
+
+    @property
+    def ts(self) -> dict:
+        """The time histories by name (``Engagement.signals``: arrays)."""
+        return self.eng.signals
+
+    @property
+    def driveline(self) -> Driveline:
+        """The driveline the run integrated (``Engagement.model``)."""
+        return self.model.driveline
+
+
+def take_up(eng: Engagement, scoring: ScoringSettings, thresholds: Thresholds) -> TakeUp:
+    """The ``TakeUp`` of one engagement; ``eng.model`` is the model the run integrated."""
+    if eng.model is None:
+        raise ValueError("the engagement carries no model (Engagement.model): score an "
+                         "engagement that simulation.engagement.simulate returned")
+    ts = eng.signals
     t = ts["time_s"]
     start_s, end_s, locked = takeup_window(t, ts["friction_torque_nm"], ts["stuck"])
     signals = score_signals(t, ts["vehicle_accel_m_s2"], ts["gearbox_speed_rpm"],
@@ -266,47 +98,166 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurfa
     inside = (t >= start_s) & (t <= end_s) if math.isfinite(start_s) else np.zeros(t.size, bool)
     slip = np.abs(ts["slip_speed_m_s"][inside])
     clamp = ts["clamp_load_n"][inside]
-    torque = np.abs(ts["friction_torque_nm"][inside])
-    v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
-    v_hi = float(slip.max()) if slip.size else math.nan
     peak_clamp = float(clamp.max()) if clamp.size else math.nan
-    driveline = build_driveline(vehicle)
-    conditions = friction_conditions(curve, driveline, peak_clamp,
-                                     _window_temperatures(ts, inside, clamp, vehicle))
-    gradient, gradient_min = _reached_gradients(conditions["slice"], v_lo, v_hi)
-    local = stability_scores(ts, (start_s, end_s, locked), curve, TakeUpModes(
-        driveline, peak_clamp), (gradient, float(torque.mean()) if torque.size else 0.0),
-        signals, vehicle)
-    peak = band_peak_amplitude(t, ts["vehicle_accel_m_s2"], (start_s, end_s, locked),
-                               scoring.band_hz)
-    record = {
-        "dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min, "slip_speed_max_m_s": v_hi,
-        **{name: signals[name] for name in _SIGNAL_SCORES},
-        "peak_amplitude_m_s2": peak,
-        "takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
-        "slip_window_s": end_s - start_s if locked else math.nan,
-        "peak_clamp_load_n": peak_clamp,
-        "min_clamp_load_n": float(clamp.min()) if clamp.size else math.nan,
-        "slip_energy_j": eng.energy_j["clutch_friction_j"],
-        **local,
-        "temperature_beyond_data_c": conditions["temperature_beyond_data_c"],
-        "pressure_beyond_data_mpa": conditions["pressure_beyond_data_mpa"],
-        "interface_temperature_max_c": _skipna_max(ts["interface_temperature_c"]),
-        "interface_temperature_min_c": conditions["coldest_c"],
-        "contact_pressure_max_mpa": conditions["pressure_mpa"],
-        **solver_counts(eng),
-    }
-    record.update(kind_scores(eng, (start_s, end_s, locked), record, scoring, thresholds))
-    record["verdict"] = verdict(record, thresholds)
-    record["stability_explanation"] = stability_explanation(record)
-    record["fail_reason"] = fail_reason(record, verdict_limits(thresholds))
+    model = eng.model
+    conditions = friction_conditions(model.law, model.driveline, peak_clamp,
+                                     _window_temperatures(ts, inside, clamp, model))
+    return TakeUp(
+        eng=eng, model=model, scoring=scoring, thresholds=thresholds,
+        window=(start_s, end_s, locked), inside=inside, slip=slip, clamp=clamp,
+        torque=np.abs(ts["friction_torque_nm"][inside]),
+        v_lo=0.0 if locked else float(slip.min()) if slip.size else math.nan,
+        v_hi=float(slip.max()) if slip.size else math.nan, peak_clamp_n=peak_clamp,
+        signals=signals, conditions=conditions, modes=TakeUpModes(model.driveline, peak_clamp))
+
+
+# --------------------------------------------------------------------------- the registry
+
+@dataclass(frozen=True)
+class ScoreProducer:
+    """A registered score producer: ``fill(take_up, record)`` returns exactly ``columns``
+    (``record``: the columns of the producers before it, by name)."""
+
+    name: str
+    columns: tuple[str, ...]
+    fill: Callable[[TakeUp, dict], dict]
+
+
+SCORE_PRODUCERS: list[ScoreProducer] = []
+
+
+def register_score_producer(name: str, columns, fill: Callable[[TakeUp, dict], dict],
+                            before: str | None = None) -> ScoreProducer:
+    """Register ``fill`` as the producer of ``columns`` (each a ``score`` or ``solver``
+    column of ``RESULT_COLUMNS`` that no other producer fills); it runs after the producers
+    registered so far, or just before the one named ``before``. Returns the entry
+    (``unregister_score_producer`` removes it). A bad declaration is a ``ValueError``."""
+    columns = tuple(columns)
+    for column in columns:
+        try:
+            kind = result_column(column).kind
+        except KeyError:
+            raise ValueError(f"producer {name!r}: {column!r} is not a results column "
+                             "(register the Column first)") from None
+        if kind not in (SCORE, SOLVER):
+            raise ValueError(f"producer {name!r}: {column!r} is a {kind} column, not a "
+                             "score or solver column")
+    taken = {c: p.name for p in SCORE_PRODUCERS for c in p.columns}
+    clash = [f"{c} ({taken[c]})" for c in columns if c in taken]
+    if clash or any(p.name == name for p in SCORE_PRODUCERS) or len(set(columns)) < len(columns):
+        raise ValueError(f"producer {name!r}: name or columns already registered {clash}")
+    producer = ScoreProducer(name, columns, fill)
+    names = [p.name for p in SCORE_PRODUCERS]
+    SCORE_PRODUCERS.insert(names.index(before) if before is not None else len(names), producer)
+    return producer
+
+
+def unregister_score_producer(name: str) -> None:
+    """Remove the producer registered as ``name`` (a test's toy producer); KeyError if none."""
+    for producer in SCORE_PRODUCERS:
+        if producer.name == name:
+            SCORE_PRODUCERS.remove(producer)
+            return
+    raise KeyError(name)
+
+
+def score_take_up(eng: Engagement, scoring: ScoringSettings = ScoringSettings(),
+                  thresholds: Thresholds = Thresholds()) -> dict:
+    """Every ``score`` and ``solver`` column of one engagement (README "Results columns"):
+    the registered producers' columns, in their order.
+
+    ``eng``: the engagement, carrying the model the run integrated (``Engagement.model``:
+    its driveline, forcing, thermal network and friction law, which the stability columns
+    read at each instant's slip speed, interface temperature and contact pressure);
+    ``scoring`` gives the judder band [Hz], ``thresholds`` the verdict's limits.
+    """
+    context = take_up(eng, scoring, thresholds)
+    record: dict = {}
+    for producer in SCORE_PRODUCERS:
+        values = producer.fill(context, record)
+        if values.keys() != set(producer.columns):
+            raise ValueError(f"score producer {producer.name!r} returned "
+                             f"{sorted(values)}, declared {sorted(producer.columns)}")
+        record.update(values)
     return record
+
+
+# --------------------------------------------------------------------------- the producers
+
+def _gradients(tu: TakeUp, record: dict) -> dict:
+    """The friction gradients over the reached slip range, and its top."""
+    gradient, gradient_min = _reached_gradients(tu.conditions["slice"], tu.v_lo, tu.v_hi)
+    return {"dmu_dv_s_m": gradient, "dmu_dv_min_s_m": gradient_min,
+            "slip_speed_max_m_s": tu.v_hi}
 
 
 # The columns that are ``scoring.score_signals`` values under the same name.
 _SIGNAL_SCORES = ("dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
                   "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
                   "transient_amplitude_m_s2")
+
+
+def _signal_fit(tu: TakeUp, record: dict) -> dict:
+    """The judder band's oscillation fits (``score_signals``)."""
+    return {name: tu.signals[name] for name in _SIGNAL_SCORES}
+
+
+def _peak_amplitude(tu: TakeUp, record: dict) -> dict:
+    """The band-passed peak amplitude of the vehicle acceleration [m/s^2]."""
+    return {"peak_amplitude_m_s2": band_peak_amplitude(
+        tu.ts["time_s"], tu.ts["vehicle_accel_m_s2"], tu.window, tu.scoring.band_hz)}
+
+
+def _window(tu: TakeUp, record: dict) -> dict:
+    """The take-up window, its clamp loads and the slip energy."""
+    start_s, end_s, locked = tu.window
+    return {"takeup_start_s": start_s, "lockup_time_s": end_s if locked else math.nan,
+            "slip_window_s": end_s - start_s if locked else math.nan,
+            "peak_clamp_load_n": tu.peak_clamp_n,
+            "min_clamp_load_n": float(tu.clamp.min()) if tu.clamp.size else math.nan,
+            "slip_energy_j": tu.eng.energy_j["clutch_friction_j"]}
+
+
+STABILITY_COLUMNS = (*NAN_COLUMNS, "self_excited_s", "linear_buildup_np",
+                     "linear_frequency_hz", "critical_dmu_dv_s_m", "mean_slope_damping_ratio",
+                     "stability_agreement")
+
+
+def _stability(tu: TakeUp, record: dict) -> dict:
+    """The stability columns (``stability_scores``) at the mean gradient of ``record``."""
+    mean_torque = float(tu.torque.mean()) if tu.torque.size else 0.0
+    return stability_scores(tu.ts, tu.window, tu.model, tu.modes,
+                            (record["dmu_dv_s_m"], mean_torque), tu.signals)
+
+
+def _friction_data(tu: TakeUp, record: dict) -> dict:
+    """How far the run lay outside the friction data, and its interface temperatures."""
+    conditions = tu.conditions
+    return {"temperature_beyond_data_c": conditions["temperature_beyond_data_c"],
+            "pressure_beyond_data_mpa": conditions["pressure_beyond_data_mpa"],
+            "interface_temperature_max_c": _skipna_max(tu.ts["interface_temperature_c"]),
+            "interface_temperature_min_c": conditions["coldest_c"],
+            "contact_pressure_max_mpa": conditions["pressure_mpa"]}
+
+
+def _solver(tu: TakeUp, record: dict) -> dict:
+    return solver_counts(tu.eng)
+
+
+def _kind(tu: TakeUp, record: dict) -> dict:
+    return kind_scores(tu.eng, tu.window, record, tu.scoring, tu.thresholds)
+
+
+def _verdict(tu: TakeUp, record: dict) -> dict:
+    return {"verdict": verdict(record, tu.thresholds)}
+
+
+def _explanation(tu: TakeUp, record: dict) -> dict:
+    return {"stability_explanation": stability_explanation(record)}
+
+
+def _fail_reason(tu: TakeUp, record: dict) -> dict:
+    return {"fail_reason": fail_reason(record, verdict_limits(tu.thresholds))}
 
 
 def least_stable_damping_ratio(record) -> float:
@@ -340,13 +291,14 @@ def kind_scores(eng: Engagement, window, record, scoring: ScoringSettings,
     return {"judder_kind": kind, "forced_amplitude_m_s2": forced}
 
 
-def stability_scores(ts, window, law, shared: TakeUpModes, mean_slope: tuple[float, float],
-                     signals: dict, vehicle) -> dict:
+def stability_scores(ts, window, model: Model, shared: TakeUpModes,
+                     mean_slope: tuple[float, float], signals: dict) -> dict:
     """The stability columns of one take-up: the linear analysis along it
-    (``stability.take_up_stability``), the mean-slope figures at the peak clamp load
-    (``mean_slope`` = (mean dmu/dv [s/m], mean transmitted torque [N m])) and the agreement
-    with the envelope's growth (``signals``: ``score_signals``' result)."""
-    local = take_up_stability(ts, window, law, shared, vehicle["thermal.initial_temperature"])
+    (``stability.take_up_stability`` with the model's friction law and initial interface
+    temperature), the mean-slope figures at the peak clamp load (``mean_slope`` = (mean
+    dmu/dv [s/m], mean transmitted torque [N m])) and the agreement with the envelope's
+    growth (``signals``: ``score_signals``' result; the model's forcing)."""
+    local = take_up_stability(ts, window, model.law, shared, model.thermal.initial_c)
     mean = mean_slope_assessment(shared, mean_slope[0], shared.reference_clamp_n,
                                  mean_slope[1])
     return {**local,
@@ -355,7 +307,7 @@ def stability_scores(ts, window, law, shared: TakeUpModes, mean_slope: tuple[flo
             "mean_slope_damping_ratio": mean["damping_ratio"],
             "stability_agreement": stability_agreement(
                 local["damping_ratio"], signals["growth_rate_1_s"], local["linear_buildup_np"],
-                signals["n_cycles"], build_forcing(vehicle).active)}
+                signals["n_cycles"], model.forcing.active)}
 
 
 def mean_slope_assessment(shared: TakeUpModes, dmu_dv_s_m: float, peak_clamp_n: float,
@@ -384,17 +336,17 @@ def solver_counts(eng: Engagement) -> dict:
     return {"n_steps": stats.n_steps, "n_rhs": stats.n_rhs, "n_events": stats.n_events}
 
 
-def _window_temperatures(ts, inside, clamp, vehicle) -> tuple[float, float, float]:
+def _window_temperatures(ts, inside, clamp, model: Model) -> tuple[float, float, float]:
     """Interface temperature [degC] at the slip window's peak clamp load, and its minimum
-    and maximum over the window (the vehicle's initial temperature when it is empty)."""
+    and maximum over the window (the model's initial temperature when it is empty)."""
     temps = ts["interface_temperature_c"][inside]
-    start = vehicle["thermal.initial_temperature"]
+    start = model.thermal.initial_c
     if not temps.size:
         return start, start, start
     # No node can cool below both its start and the ambient (heat only flows down to it):
     # a coldest value under that is the solver's tolerance (~1e-8 K), not a temperature the
     # lining saw, and must not flag a cold start at the data's lowest temperature.
-    floor = min(start, vehicle["thermal.ambient_temperature"])
+    floor = min(start, model.thermal.ambient_c)
     return (float(temps[int(np.argmax(clamp))]), max(float(temps.min()), floor),
             float(temps.max()))
 
@@ -431,3 +383,24 @@ def _reached_gradients(curve: FrictionCurve, v_lo: float, v_hi: float) -> tuple[
         return math.nan, math.nan
     v = np.linspace(v_lo, max(v_hi, v_lo), GRADIENT_SAMPLES)
     return curve.mean_gradient(v_lo, v_hi), float(np.min(curve.dmu_dv_at(v)))
+
+
+# The built-in producers, in the order they run (and their columns' order in a record).
+for _name, _columns, _fill in (
+        ("friction gradients", ("dmu_dv_s_m", "dmu_dv_min_s_m", "slip_speed_max_m_s"),
+         _gradients),
+        ("signal fit", _SIGNAL_SCORES, _signal_fit),
+        ("peak amplitude", ("peak_amplitude_m_s2",), _peak_amplitude),
+        ("window", ("takeup_start_s", "lockup_time_s", "slip_window_s", "peak_clamp_load_n",
+                    "min_clamp_load_n", "slip_energy_j"), _window),
+        ("stability", STABILITY_COLUMNS, _stability),
+        ("friction data", ("temperature_beyond_data_c", "pressure_beyond_data_mpa",
+                           "interface_temperature_max_c", "interface_temperature_min_c",
+                           "contact_pressure_max_mpa"), _friction_data),
+        ("solver counts", ("n_steps", "n_rhs", "n_events"), _solver),
+        ("judder kind", ("judder_kind", "forced_amplitude_m_s2"), _kind),
+        ("verdict", ("verdict",), _verdict),
+        ("stability explanation", ("stability_explanation",), _explanation),
+        ("fail reason", ("fail_reason",), _fail_reason)):
+    register_score_producer(_name, _columns, _fill)
+del _name, _columns, _fill

@@ -14,7 +14,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
-from clutch_judder.archive import store as archive
 from clutch_judder.campaign.load import (RUN_ID_SEPARATOR, Campaign, _apply_sample,
                                          planned_row_ids, with_material)
 from clutch_judder.inputs.fields import Document
@@ -28,6 +27,10 @@ from clutch_judder.settings import ArchiveSettings
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
 from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import PLAN_NAME
+from clutch_judder.archive.writer import ArchiveWriter
+from clutch_judder.atomicfile import atomic_write_text
 
 # --------------------------------------------------------------------------- the material
 
@@ -126,7 +129,7 @@ def with_sampled_material(campaign: Campaign, material: Material) -> Campaign:
 
 def check_resumable(archive_dir: Path, material: Material, policy: Policy) -> None:
     """An archive to resume must be a sign-off of the same material data and policy."""
-    plan_path = Path(archive_dir) / archive.PLAN_NAME
+    plan_path = Path(archive_dir) / PLAN_NAME
     try:
         provenance = json.loads(plan_path.read_text(encoding="utf-8"))["provenance"]
     except (OSError, ValueError, KeyError, TypeError):
@@ -145,7 +148,7 @@ def check_resumable(archive_dir: Path, material: Material, policy: Policy) -> No
 def _done_rows(archive_dir: Path) -> set[str]:
     """The run ids an archive holds already (results.parquet and committed runs)."""
     try:
-        return set(archive.read_archive(archive_dir).results["run_id"])
+        return set(read_archive(archive_dir).results["run_id"])
     except ArchiveError:  # interrupted before its first results: nothing is done
         return set()
 
@@ -180,12 +183,12 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     else:
         # every history kept: the sign-off report draws the candidate's worst run, which need
         # not be among the campaign's worst N
-        archive.ArchiveWriter(archive_dir, planned_row_ids(campaign.runs),
+        ArchiveWriter(archive_dir, planned_row_ids(campaign.runs),
                               signoff_provenance(campaign, material, policy),
                               ArchiveSettings(timeseries="all"))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
                  backend=backend, progress=progress, address=address, notify=notify)
-    results = archive.read_archive(archive_dir).results
+    results = read_archive(archive_dir).results
     curve = material.curve()
     table_range = (curve.v_min_m_s, curve.v_max_m_s)
     criteria = evaluate_policy(results, policy, material.id, table_range,
@@ -194,7 +197,7 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
     outcome = SignoffOutcome(overall_verdict(criteria), material, policy, tuple(criteria),
                              tuple(extrapolation_rows(results, material.id, table_range)),
                              archive_dir)
-    archive.atomic_write_text(archive_dir / "signoff.json", outcome_json(outcome))
+    atomic_write_text(archive_dir / "signoff.json", outcome_json(outcome))
     return outcome
 
 

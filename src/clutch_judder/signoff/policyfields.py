@@ -11,10 +11,10 @@ from typing import Any
 
 import pyarrow as pa
 
-from clutch_judder.archive import store as archive
 from clutch_judder.inputs.fields import Document, child
+from clutch_judder.archive.schema import result_fields
 
-FLOAT_COLUMNS = tuple(c for c, (t, _, _) in archive.RESULT_COLUMNS.items()
+FLOAT_COLUMNS = tuple(c for c, (t, _, _) in result_fields().items()
                       if t == pa.float64())
 
 
@@ -31,6 +31,6 @@ def column_list(doc: Document, value: Any, where: tuple) -> tuple[str, ...]:
     """An array of results column names (any type of column)."""
     items = doc.array(value, where, "an array of results column names")
     for i, item in enumerate(items):
-        if item not in archive.RESULT_COLUMNS:
+        if item not in result_fields():
             doc.fail(child(where, i), f"{item!r} is not a results column")
     return tuple(items)

@@ -24,17 +24,19 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from clutch_judder.archive import store as archive
-from clutch_judder.scoring import record as scores
 from clutch_judder.campaign.load import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.inputs.files import require_file
 from clutch_judder.run.pipeline import run_campaign
 from clutch_judder.signoff.policy import Policy
 from clutch_judder.signoff.tolerances import RegressionTolerances
+from clutch_judder.archive.files import atomic_write_parquet, read_provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import result_schema
+from clutch_judder.scoring.columns import RESULT_COLUMNS
 
 TOLERANCES_KEY = "regression_tolerances"
-RESULT_NAMES = tuple(c.name for c in scores.RESULT_COLUMNS)  # the registry, in order
+RESULT_NAMES = tuple(c.name for c in RESULT_COLUMNS)  # the registry, in order
 NON_DETERMINISTIC = ("wall_time_s",)  # blanked in the baseline so it holds only results
 
 
@@ -103,7 +105,7 @@ def read_baseline(path: str | Path, require_all_columns: bool = True) -> Baselin
     existed); faults are InputErrors."""
     path = require_file(Path(path), missing="baseline not found; create it with regress --update")
     try:
-        provenance = archive.read_provenance(path)
+        provenance = read_provenance(path)
         table = pq.read_table(path)
     except (ArchiveError, OSError, pa.ArrowException) as exc:
         raise InputError(path, None, f"not a baseline: {' '.join(str(exc).split())}") from None
@@ -121,9 +123,9 @@ def write_baseline(results: pd.DataFrame, path: str | Path, provenance: dict,
     frame = results[list(RESULT_NAMES)].copy()
     for column in NON_DETERMINISTIC:
         frame[column] = math.nan
-    table = pa.Table.from_pandas(frame, schema=archive.RESULT_SCHEMA, preserve_index=False)
+    table = pa.Table.from_pandas(frame, schema=result_schema(), preserve_index=False)
     meta = {**provenance, TOLERANCES_KEY: tolerances.to_dict()}
-    return archive.atomic_write_parquet(table, path, meta)
+    return atomic_write_parquet(table, path, meta)
 
 
 # --------------------------------------------------------------------------- comparison
@@ -285,7 +287,7 @@ def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Po
     campaign = load_campaign(campaign_path, database_dir, allow_large=allow_large)
     done = run_campaign(campaign, Path(out_root), jobs=jobs, backend=backend, address=address,
                         notify=notify)
-    current = archive.read_archive(done.archive_dir)
+    current = read_archive(done.archive_dir)
     current_provenance = {**current.provenance, "policy_sha256": policy.sha256}
     tolerances = policy.regression if update else baseline.tolerances
     changes = compare_results(current.results, baseline.results, tolerances) if baseline \

@@ -62,6 +62,9 @@ class Engagement:
             clamp-load forcing off (``forcing.without_forcing``: same driver, same initial
             state, same output grid), or None when the vehicle has no forcing. The forced
             part of the judder is the difference (``scoring.forced_split``).
+        model: the model the run integrated (``driveline.model_for``: the driveline,
+            actuation chain, engine, thermal network, forcing and friction law), which the
+            scores read (``scoring.record.score_take_up``) instead of building it again.
 
     ``timeseries`` is the same signals as a pandas DataFrame, built on first use: most runs
     of a campaign never keep their histories, and the frame costs ~1 ms to build.
@@ -76,6 +79,7 @@ class Engagement:
     wall_time_s: float
     final_temperatures_c: tuple = ()
     unforced_accel_m_s2: np.ndarray | None = None
+    model: dv.Model | None = field(default=None, repr=False, compare=False)
     _frame: pd.DataFrame | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -140,7 +144,7 @@ def simulate(vehicle, curve: FrictionCurve | FrictionSurface, driver: DriverProf
         final_temperatures_c=tuple(float(v) for v in
                                    traj.final_y[dv.TEMP:dv.TEMP + thermal.N_NODES]),
         unforced_accel_m_s2=_unforced_accel(vehicle, curve, driver, settings, y0, t_out)
-        if model.forcing.active else None)
+        if model.forcing.active else None, model=model)
 
 
 def output_times(duration_s: float, rate_hz: float) -> np.ndarray:
