@@ -136,7 +136,7 @@ def _running_archive(root: Path, record: dict, n_adds: int):
     histories when given them; results.parquet rewritten at most every 2 s)."""
     ids = [f"{record['run_id']}-{i:03d}" for i in range(n_adds + 1)]
     writer = ArchiveWriter(root / "running", ids, provenance(campaign="bench"),
-                                   ArchiveSettings("all"))
+                           ArchiveSettings("all"))
     writer.add({**record, "run_id": ids[0]})
     fresh = iter(ids[1:])
     return lambda ts: writer.add({**record, "run_id": next(fresh)}, ts)

@@ -16,7 +16,9 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.archive.files import NewerSchemaError, TIMESERIES_SHA256_KEY, file_sha256, recorded_timeseries_sha256, run_file, timeseries_file
+from clutch_judder.archive.files import (TIMESERIES_SHA256_KEY, NewerSchemaError, file_sha256,
+                                         recorded_timeseries_sha256, run_file,
+                                         timeseries_file)
 from clutch_judder.archive.provenance import plan_provenance
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import MATERIALS_NAME, PLAN_NAME, RESULTS_NAME

@@ -119,7 +119,7 @@ def test_a_commit_marker_is_one_small_row_with_the_run_provenance(tmp_path):
     pd.testing.assert_frame_equal(marker, read_archive(tmp_path / "a").results,
                                   check_exact=True)
     assert read_provenance(path) == run_provenance(writer.provenance,
-                                                           marker["material"][0])
+                                                   marker["material"][0])
 
 
 # --- the time-series gate ------------------------------------------------------------------

@@ -24,7 +24,7 @@ TOL = load_policy().regression
 
 def _row(material: str, driver: str = "normal", **scores) -> dict:
     row = failed_record(f"{material}__{driver}__base",
-                                {"material": material, "driver": driver, "variant": "base"}, "")
+                        {"material": material, "driver": driver, "variant": "base"}, "")
     row.update(status="ok", error="", verdict="pass", amplitude_m_s2=0.1, damping_ratio=0.2,
                dmu_dv_s_m=0.0, growth_rate_1_s=-2.0, n_steps=100, n_rhs=900, n_events=3,
                wall_time_s=3.0, lockup_time_s=3.7)
@@ -108,7 +108,7 @@ def test_update_reads_a_baseline_written_before_a_column_existed(tmp_path):
     older = BASE.drop(columns=["judder_kind"])
     path = tmp_path / "old.parquet"
     atomic_write_parquet(pa.Table.from_pandas(older, preserve_index=False), path,
-                                 {TOLERANCES_KEY: TOL.to_dict()})
+                         {TOLERANCES_KEY: TOL.to_dict()})
     with pytest.raises(InputError, match=r"lacks columns \['judder_kind'\]"):
         read_baseline(path)
     old = read_baseline(path, require_all_columns=False)
@@ -126,7 +126,7 @@ def test_bad_baselines_are_input_errors(tmp_path):
         read_baseline(plain)
     lacking = tmp_path / "lacking.parquet"
     atomic_write_parquet(pa.table({"run_id": ["x"]}), lacking,
-                                 {TOLERANCES_KEY: TOL.to_dict()})
+                         {TOLERANCES_KEY: TOL.to_dict()})
     with pytest.raises(InputError, match="lacks columns"):
         read_baseline(lacking)
     no_tol = tmp_path / "no_tol.parquet"

@@ -142,8 +142,8 @@ def _row(material: str, driver: str, variant: str, **scores) -> dict:
             "critical_margin_s_m": 0.009, "damping_ratio": 0.2, "amplitude_m_s2": 0.1,
             "peak_amplitude_m_s2": 0.1, "slip_speed_max_m_s": 16.9, "lockup_time_s": 3.7}
     row = failed_record(f"{material}__{driver}__{variant}",
-                                {"material": material, "driver": driver, "variant": variant},
-                                "")
+                        {"material": material, "driver": driver, "variant": variant},
+                        "")
     row.update(status="ok", error="", verdict="pass", **{**base, **scores})
     return row
 
@@ -242,7 +242,7 @@ def test_missing_reference_run_makes_the_ratio_not_measurable():
 
 def test_nan_measure_and_failed_run_fail_on_missing_evidence():
     failed = failed_record("m__hasty__c1", {"material": "m", "driver": "hasty",
-                                                    "variant": "c1"}, "SimulationError: boom")
+                                            "variant": "c1"}, "SimulationError: boom")
     rows = [_row("m", "normal", "c1", damping_ratio=math.nan), failed]
     out = _by_id(evaluate_policy(_results(*rows, *_reference_rows()), POLICY, "m"))
     assert out[RUNS_COMPLETED].verdict == FAIL and "boom" in out[RUNS_COMPLETED].detail

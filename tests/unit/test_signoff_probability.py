@@ -215,8 +215,8 @@ def _rows(n: int, material: str, amplitudes, drivers=("normal",)) -> list[dict]:
     for i in range(n):
         driver = drivers[i % len(drivers)]
         row = failed_record(f"{material}__{driver}__base__s{i + 1:04d}",
-                                    {"material": material, "driver": driver,
-                                     "variant": "base"}, "")
+                            {"material": material, "driver": driver,
+                             "variant": "base"}, "")
         row.update(status="ok", error="", verdict="pass", amplitude_m_s2=amplitudes[i],
                    damping_ratio=0.1, dmu_dv_s_m=0.005, slip_speed_max_m_s=10.0,
                    lockup_time_s=2.0, dominant_frequency_hz=7.0, peak_clamp_load_n=5000.0)

@@ -124,25 +124,30 @@ class ArchiveWriter:
         read, or whose time-series file fails its checksum, is redone: its files are removed
         and the reason is in ``notes``, as is every file rebuilt.
         """
-        directory = Path(directory)
+        self = cls.__new__(cls)  # an alternative constructor: ``_reopen`` is its __init__
+        self._reopen(Path(directory), rebuild_plan)
+        return self
+
+    def _reopen(self, directory: Path,
+                rebuild_plan: Callable[[], tuple[list[str], Mapping[str, Any]]] | None) -> None:
+        """``resume``'s construction: the plan (``repair.plan_or_rebuilt``), the committed runs
+        as read back (a damaged one dropped, to be redone), the kept set, the materials."""
         notes: list[str] = []
         ids, prov = plan_or_rebuilt(directory, rebuild_plan, notes)
-        writer = cls.__new__(cls)
-        writer._attach(directory, ids, prov)
-        writer.notes = notes
+        self._attach(directory, ids, prov)
+        self.notes = notes
         for folder in (directory / RUNS_DIR, directory / TIMESERIES_DIR):
             folder.mkdir(exist_ok=True)
         for folder in (directory, directory / RUNS_DIR, directory / TIMESERIES_DIR):
             remove_stale_temp_files(folder)
         for run_id in ids:
-            writer._load_run(run_id)
-        writer._stored = {i for i in ids if timeseries_file(directory, i).exists()}
-        for run_id in sorted(writer._stored & set(writer._rows), key=writer._order.get):
-            writer._check_stored(run_id)
-        writer._kept = kept_run_ids(writer._rows.values(), writer.keep, writer._order)
-        writer._materials = writer._stored_materials()
-        writer._write_results()
-        return writer
+            self._load_run(run_id)
+        self._stored = {i for i in ids if timeseries_file(directory, i).exists()}
+        for run_id in sorted(self._stored & set(self._rows), key=self._order.get):
+            self._check_stored(run_id)
+        self._kept = kept_run_ids(self._rows.values(), self.keep, self._order)
+        self._materials = self._stored_materials()
+        self._write_results()
 
     def _load_run(self, run_id: str) -> None:
         if not run_file(self.directory, run_id, "result").exists():

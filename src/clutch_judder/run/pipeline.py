@@ -135,7 +135,7 @@ def _launch(spec: RunSpec, launch: int, vehicle, temps_c, keep: Keep | None = No
     except (ClutchJudderError, ValueError, ArithmeticError) as exc:
         fields = base_fields(spec, launch)
         return failed_record(fields["run_id"], fields,
-                                     f"{type(exc).__name__}: {exc}"), None, None
+                             f"{type(exc).__name__}: {exc}"), None, None
     record = {**base_fields(spec, launch), **scores, "status": "ok", "error": "",
               "wall_time_s": time.perf_counter() - start}
     return record, _histories(record, eng, keep), eng.final_temperatures_c
@@ -226,7 +226,7 @@ def open_writer(campaign: Campaign, directory: Path, resume: bool):
     planned = planned_row_ids(campaign.runs)
     if not resume:
         return ArchiveWriter(directory, planned, campaign_provenance(campaign),
-                                     campaign.archive)
+                             campaign.archive)
     def rebuild():  # only if plan.json must be rebuilt: the provenance runs git
         return planned, plan_provenance(campaign_provenance(campaign), campaign.archive)
 

@@ -184,8 +184,8 @@ def run_signoff(material: Material, campaign: Campaign, policy: Policy, archive_
         # every history kept: the sign-off report draws the candidate's worst run, which need
         # not be among the campaign's worst N
         ArchiveWriter(archive_dir, planned_row_ids(campaign.runs),
-                              signoff_provenance(campaign, material, policy),
-                              ArchiveSettings(timeseries="all"))
+                      signoff_provenance(campaign, material, policy),
+                      ArchiveSettings(timeseries="all"))
     run_campaign(campaign, archive_dir.parent, jobs=jobs, resume_dir=archive_dir,
                  backend=backend, progress=progress, address=address, notify=notify)
     results = read_archive(archive_dir).results
