@@ -82,7 +82,7 @@ class Archive:
         if self.schema_version < 2:
             return _legacy_timeseries(self.path, ids, run_id)
         tables = [read_checked(verified_timeseries_file(self.path, i),
-                                stored_timeseries_schema())
+                               stored_timeseries_schema())
                   for i in ids if timeseries_file(self.path, i).exists()]
         stored = pa.concat_tables([stored_timeseries_schema().empty_table(), *tables])
         return stored.cast(timeseries_schema()).to_pandas()

@@ -12,19 +12,18 @@ import json
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from clutch_judder.archive.files import marker_ids
+from clutch_judder.archive.files import check_schema_version, marker_ids
 from clutch_judder.archive.provenance import CAMPAIGN_WIDE_KEYS, metadata_bytes
 from clutch_judder.archive.reader import stored_provenance
 from clutch_judder.archive.schema import (ARCHIVE_SCHEMA_VERSION, PLAN_NAME, RESULTS_NAME,
                                           one_line, validate_run_id)
-from clutch_judder.archive.files import check_schema_version
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import ArchiveError
 
 
 def plan_or_rebuilt(directory: Path,
-                     rebuild_plan: Callable[[], tuple[list[str], Mapping[str, Any]]] | None,
-                     notes: list[str]) -> tuple[list[str], dict[str, Any]]:
+                    rebuild_plan: Callable[[], tuple[list[str], Mapping[str, Any]]] | None,
+                    notes: list[str]) -> tuple[list[str], dict[str, Any]]:
     """``read_plan``, or, when ``plan.json`` is missing or unreadable in a folder that holds
     committed runs or results, the plan ``rebuild_plan()`` gives, written back atomically."""
     path = directory / PLAN_NAME

@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from clutch_judder.archive.files import (atomic_write_parquet, plain_child,
+from clutch_judder.archive.files import (NewerSchemaError, atomic_write_parquet, plain_child,
                                          read_checked, read_marker_checked,
                                          recorded_timeseries_sha256, run_file,
                                          timeseries_file, verified_timeseries_file,
@@ -53,7 +53,6 @@ from clutch_judder.archive.schema import (ARCHIVE_SCHEMA_VERSION, FLOAT64, MATER
                                           check_record, results_table,
                                           stored_timeseries_schema, timeseries_table,
                                           validate_run_id)
-from clutch_judder.archive.files import NewerSchemaError
 from clutch_judder.atomicfile import atomic_write_text, fsync_dir, remove_stale_temp_files
 from clutch_judder.errors import ArchiveError
 from clutch_judder.settings import ArchiveSettings

@@ -241,22 +241,27 @@ def _friction_data(tu: TakeUp, record: dict) -> dict:
 
 
 def _solver(tu: TakeUp, record: dict) -> dict:
+    """The integration's counts (``solver_counts``)."""
     return solver_counts(tu.eng)
 
 
 def _kind(tu: TakeUp, record: dict) -> dict:
+    """The kind of judder and its forced part (``kind_scores``)."""
     return kind_scores(tu.eng, tu.window, record, tu.scoring, tu.thresholds)
 
 
 def _verdict(tu: TakeUp, record: dict) -> dict:
+    """'pass' or 'fail' against the run's limits (``signals.verdict``)."""
     return {"verdict": verdict(record, tu.thresholds)}
 
 
 def _explanation(tu: TakeUp, record: dict) -> dict:
+    """One sentence on the stability (``stability.stability_explanation``)."""
     return {"stability_explanation": stability_explanation(record)}
 
 
 def _fail_reason(tu: TakeUp, record: dict) -> dict:
+    """The limits the run broke, with values (``signals.fail_reason``)."""
     return {"fail_reason": fail_reason(record, verdict_limits(tu.thresholds))}
 
 
