@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from clutch_judder.archive import store as archive
-from clutch_judder.campaign.load import RunSpec, load_campaign
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.spec import RunSpec
 from clutch_judder.simulation.engagement import initial_state, signal_columns, simulate
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driveline import build_driveline

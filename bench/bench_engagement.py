@@ -43,7 +43,8 @@ import agreement
 import big_campaign as big
 from threadpoolctl import threadpool_limits
 
-from clutch_judder.campaign.load import RunSpec, load_campaign
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.spec import RunSpec
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.library import load_material
 from clutch_judder.model.driveline import N_STATES

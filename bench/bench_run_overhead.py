@@ -27,7 +27,7 @@ from big_campaign import campaign_text  # noqa: E402
 from clutch_judder.materials import library as materials  # noqa: E402
 from clutch_judder.run import pipeline
 from clutch_judder.archive.store import TimeseriesGate  # noqa: E402
-from clutch_judder.campaign.load import load_campaign  # noqa: E402
+from clutch_judder.campaign.expand import load_campaign  # noqa: E402
 from clutch_judder.simulation.engagement import prepare_solver  # noqa: E402
 from clutch_judder.model import driveline, vehicle  # noqa: E402
 from clutch_judder.solve import fast  # noqa: E402

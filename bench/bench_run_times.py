@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.run.pipeline import execute_run
 
 

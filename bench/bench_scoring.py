@@ -258,7 +258,7 @@ def big_campaign_specs(n_runs: int = 40) -> list:
     """``n_runs`` specs spread over big_campaign.py's 1,000: run 25 i + (7 i mod 25), i.e.
     every material and driver in turn, each at another clamp load."""
     import big_campaign
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench-1000.toml"

@@ -12,7 +12,8 @@ import pandas as pd
 import pytest
 
 from clutch_judder.campaign import robustness
-from clutch_judder.campaign.load import load_campaign, samples_frame
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.sampling import samples_frame
 
 from tests.integration.cli_support import archive_dir_of, comparable_results, invoke
 from tests.paths import CAMPAIGNS, MATERIALS

@@ -15,7 +15,8 @@ import pytest
 
 from clutch_judder.run import pipeline
 from clutch_judder.archive.store import read_archive, run_file, timeseries_file
-from clutch_judder.campaign.load import LaunchSeries, launch_row_ids, load_campaign
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.spec import LaunchSeries, launch_row_ids
 from clutch_judder.errors import SimulationError
 from clutch_judder.run.pipeline import execute_task, run_campaign, series_worst
 from tests.paths import DATA

@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from clutch_judder.archive.store import read_archive
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError
 from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
 from clutch_judder.run.pipeline import run_campaign

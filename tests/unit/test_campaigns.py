@@ -10,13 +10,15 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from clutch_judder.campaign import load as campaigns
+from clutch_judder.campaign import drivers, parse, vehicles
 from clutch_judder.inputs import files as textfile
 from clutch_judder.model.vehicle import load_vehicle as real_load_vehicle
 from clutch_judder.inputs.files import MAX_FILE_BYTES
-from clutch_judder.campaign.load import (Campaign, campaign_dry_run_table, load_campaign,
-                                         settings_to_dict, with_material)
+from clutch_judder.campaign.expand import load_campaign, with_material
+from clutch_judder.campaign.spec import Campaign, campaign_dry_run_table, settings_to_dict
 from clutch_judder.errors import InputError
+from clutch_judder.model.driver import DriverProfile
+from clutch_judder.settings import ArchiveSettings, SimulationSettings
 
 REPO = Path(__file__).resolve().parents[2]
 MATERIAL_IDS = ("paper-flat", "paper-n008", "paper-p008", "stribeck")
@@ -68,7 +70,7 @@ def fake_vehicle(monkeypatch):
                 raise InputError("reference.toml", key, "must be positive")
         return object()
 
-    monkeypatch.setattr(campaigns, "load_vehicle", load_vehicle)
+    monkeypatch.setattr(vehicles, "load_vehicle", load_vehicle)
     return calls
 
 
@@ -166,10 +168,10 @@ def test_defaults_when_optional_tables_missing(tree):
     campaign = load_campaign(write(tree, doc))
     assert [r.run_id for r in campaign.runs] == [f"{m}__normal__base" for m in MATERIAL_IDS]
     assert campaign.variants == {"base": ()}
-    assert campaign.simulation == campaigns.SimulationSettings()
-    assert campaign.archive == campaigns.ArchiveSettings("worst", 20)
+    assert campaign.simulation == SimulationSettings()
+    assert campaign.archive == ArchiveSettings("worst", 20)
     doc["archive"] = {"timeseries": "failing"}
-    assert load_campaign(write(tree, doc)).archive == campaigns.ArchiveSettings("failing")
+    assert load_campaign(write(tree, doc)).archive == ArchiveSettings("failing")
 
 
 def test_database_dir_argument_overrides_file(tree, tmp_path_factory):
@@ -448,30 +450,30 @@ def test_contradicting_min_max_thresholds(tree, monkeypatch):
         min_frequency_hz: float = 5.0
         max_frequency_hz: float = 20.0
 
-    monkeypatch.setattr(campaigns, "Thresholds", Limits)
+    monkeypatch.setattr(parse, "Thresholds", Limits)
     doc = mutated(_set("thresholds", {"min_frequency_hz": 12.0, "max_frequency_hz": 8.0}))
     expect_error(write(tree, doc), "thresholds.min_frequency_hz", "exceeds max_frequency_hz")
 
 
 def test_new_settings_field_is_accepted(tree, monkeypatch):
     @dataclasses.dataclass(frozen=True)
-    class Settings(campaigns.SimulationSettings):
+    class Settings(SimulationSettings):
         max_step_s: float = 0.01
 
-    monkeypatch.setattr(campaigns, "SimulationSettings", Settings)
+    monkeypatch.setattr(parse, "SimulationSettings", Settings)
     doc = mutated(_set("simulation", "max_step_s", 0.002))
     assert load_campaign(write(tree, doc)).simulation.max_step_s == 0.002
 
 
 def test_driver_profile_value_error_becomes_input_error(tree, monkeypatch):
     @dataclasses.dataclass(frozen=True)
-    class Strict(campaigns.DriverProfile):
+    class Strict(DriverProfile):
         def __post_init__(self):
             super().__post_init__()
             if self.throttle_ramp_s > 2.0:
                 raise ValueError("throttle_ramp_s is too long for this test")
 
-    monkeypatch.setattr(campaigns, "DriverProfile", Strict)
+    monkeypatch.setattr(drivers, "DriverProfile", Strict)
     doc = mutated(_set("drivers", "normal", "throttle_ramp_s", 3.0))
     expect_error(write(tree, doc), "drivers.normal.throttle_ramp_s", "too long")
 
@@ -605,7 +607,7 @@ def test_driver_and_settings_dicts_are_json_ready(tree):
     assert settings_to_dict(campaign.scoring)["band_hz"] == [5.0, 20.0]
     assert settings_to_dict(campaign.simulation)["duration_s"] == 6.0
     json.dumps([record, settings_to_dict(campaign.thresholds)])
-    rebuilt = campaigns.DriverProfile(**{k: tuple(v) if isinstance(v, list) else v
+    rebuilt = DriverProfile(**{k: tuple(v) if isinstance(v, list) else v
                                          for k, v in record.items()})
     assert rebuilt == campaign.drivers["tab"]
 
@@ -695,7 +697,7 @@ def _load_with_stand_in(name: str, tmp_path: Path) -> Campaign:
 def test_shipped_campaign_with_real_materials_and_vehicle(name, monkeypatch):
     if not _shipped_materials_present(name):
         pytest.skip(f"materials/ does not hold every material {name}.toml names yet")
-    monkeypatch.setattr(campaigns, "load_vehicle", real_load_vehicle)
+    monkeypatch.setattr(vehicles, "load_vehicle", real_load_vehicle)
     campaign = load_campaign(REPO / "campaigns" / f"{name}.toml")
     assert campaign.runs and all(r.material.path is not None for r in campaign.runs)
 
@@ -706,10 +708,10 @@ def test_a_choice_setting_is_checked_against_its_declared_set(tree, monkeypatch)
     from clutch_judder import settings
 
     @dataclasses.dataclass(frozen=True)
-    class WithSolver(campaigns.SimulationSettings):
+    class WithSolver(SimulationSettings):
         solver: str = "reference"
 
-    monkeypatch.setattr(campaigns, "SimulationSettings", WithSolver)
+    monkeypatch.setattr(parse, "SimulationSettings", WithSolver)
     monkeypatch.setattr(settings, "SOLVERS", ("reference", "fast"), raising=False)
     doc = mutated(_set("simulation", "solver", "fast"))
     assert load_campaign(write(tree, doc)).simulation.solver == "fast"
@@ -722,11 +724,11 @@ def test_a_choice_setting_is_checked_against_its_declared_set(tree, monkeypatch)
 
 def test_a_value_the_settings_dataclass_rejects_names_its_field(tree, monkeypatch):
     @dataclasses.dataclass(frozen=True)
-    class Strict(campaigns.SimulationSettings):
+    class Strict(SimulationSettings):
         def __post_init__(self):
             if self.atol > 1e-3:
                 raise ValueError("atol is too loose for this test")
 
-    monkeypatch.setattr(campaigns, "SimulationSettings", Strict)
+    monkeypatch.setattr(parse, "SimulationSettings", Strict)
     expect_error(write(tree, mutated(_set("simulation", "atol", 0.1))), "simulation.atol",
                  "too loose")

@@ -12,7 +12,8 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.campaign.load import Campaign, load_campaign
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.spec import Campaign
 from clutch_judder.errors import InputError
 
 from test_campaigns import BASE, MATERIAL_IDS, _material_toml

@@ -132,7 +132,7 @@ def test_jacobian_pattern_gains_the_angles_only_when_forced():
 
 
 def test_the_shipped_runout_campaign_turns_the_forcing_on_per_variant():
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from tests.paths import CAMPAIGNS
 
     campaign = load_campaign(CAMPAIGNS / "runout.toml")
@@ -150,7 +150,7 @@ def test_the_shipped_runout_campaign_turns_the_forcing_on_per_variant():
 @pytest.mark.parametrize("value, match", [("0.0", "must be positive"),
                                           ('"high"', "must be a number")])
 def test_a_bad_peak_amplitude_limit_is_a_campaign_error(tmp_path, value, match):
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from tests.paths import CAMPAIGNS
 
     text = (CAMPAIGNS / "runout.toml").read_text().replace(
@@ -189,7 +189,7 @@ def test_the_counterfactual_is_the_same_take_up_without_the_forcing():
 
 
 def test_a_negative_judder_floor_is_a_campaign_error(tmp_path):
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from tests.paths import CAMPAIGNS
 
     text = (CAMPAIGNS / "runout.toml").read_text().replace(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 from clutch_judder.archive import store as archive
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from tests.paths import MATERIALS, QUICK
 

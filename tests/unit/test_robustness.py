@@ -15,7 +15,8 @@ import pytest
 from scipy import stats
 
 from clutch_judder.campaign import robustness as rb
-from clutch_judder.campaign.load import load_campaign, samples_frame
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.campaign.sampling import samples_frame
 from clutch_judder.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]

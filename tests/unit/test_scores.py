@@ -11,7 +11,7 @@ import pytest
 
 from clutch_judder.archive import store as archive
 from clutch_judder.scoring import record as scores
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.simulation.engagement import COLUMNS, simulate
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.run.pipeline import base_fields, execute_run

@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import InputError
 from clutch_judder.run.executor import DEFAULT_RUN_TIMEOUT_S
 from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text, reference_vehicle_path

@@ -316,7 +316,7 @@ def test_resolve_material_by_id_toml_and_csv(tmp_path):
 
 
 def test_policy_reference_must_be_in_the_campaign():
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
 
     campaign = load_campaign(REPO / "campaigns" / "signoff.toml")
     check_policy_against_campaign(POLICY, campaign)  # the shipped pair agrees

@@ -295,7 +295,7 @@ def test_no_runs_is_json_safe_and_fails(tmp_path):
 # --------------------------------------------------------------------------- sampled candidate
 
 def test_in_a_robustness_campaign_the_material_under_test_runs_once_per_sample():
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material
     from tests.paths import CAMPAIGNS, MATERIALS
 

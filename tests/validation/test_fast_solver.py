@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.campaign.load import RunSpec
+from clutch_judder.campaign.spec import RunSpec
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.library import load_material
 from clutch_judder.model.driver import DriverProfile

@@ -126,7 +126,7 @@ def test_a_cold_start_at_the_lowest_measured_temperature_is_not_flagged():
     """The shipped study's cold series starts at organic-vtp's lowest measured 20 C; in its
     sample s0016 the interface dips ~3e-8 K below the start at the take-up's onset (the
     solver's tolerance), which flagged it as an extrapolation before the floor."""
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from clutch_judder.run.pipeline import execute_run
     from tests.paths import CAMPAIGNS
 

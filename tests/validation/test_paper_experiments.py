@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.run.pipeline import run_campaign
 
 REPO = Path(__file__).resolve().parents[2]

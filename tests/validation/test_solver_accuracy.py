@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.campaign.load import RunSpec
+from clutch_judder.campaign.spec import RunSpec
 from clutch_judder.simulation.engagement import SimulationSettings, initial_state, simulate
 from clutch_judder.materials.library import load_material
 from clutch_judder.model import driveline as dv

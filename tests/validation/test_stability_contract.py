@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from clutch_judder.scoring import stability as st
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.simulation.engagement import simulate
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.vehicle import load_vehicle_text

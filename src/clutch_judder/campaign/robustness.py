@@ -1,7 +1,7 @@
 """Robustness: parameter distributions, reproducible sampling, and the statistics of a
 sampled campaign (issue 12).
 
-A campaign's ``[robustness]`` table (campaign/load.py validates it) declares distributions of
+A campaign's ``[robustness]`` table (campaign/sampling.py validates it) declares distributions of
 driver parameters, vehicle part tolerances (vehicle override keys, in the vehicle file's
 unit) and a material scatter ``material.mu_scale`` (mu(v) x scale, dimensionless). The
 samples come from a scrambled Sobol sequence or Latin hypercube (``scipy.stats.qmc``)

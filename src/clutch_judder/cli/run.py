@@ -25,7 +25,7 @@ from clutch_judder.inputs.files import check_path
 from clutch_judder.report.formatting import counts_text, format_number, outcome_counts
 
 if TYPE_CHECKING:  # the campaign layer (materials, scipy) is imported when a command runs
-    from clutch_judder.campaign.load import Campaign
+    from clutch_judder.campaign.spec import Campaign
 
 DEFAULT_OUT = Path("reports")
 
@@ -47,7 +47,7 @@ def _header(label: str, column: str) -> str:
 
 def dry_run_text(campaign: Campaign) -> str:
     """The expanded run matrix of ``run --dry-run``."""
-    from clutch_judder.campaign.load import campaign_dry_run_table
+    from clutch_judder.campaign.spec import campaign_dry_run_table
 
     rows = campaign_dry_run_table(campaign)
     header = ["run_id", "material", "driver", "shape", "pedal_release_s", "throttle", "variant"]
@@ -253,7 +253,7 @@ def run(
             help=f"List every run (default: the {TERMINAL_WORST_N} worst)."),
 ) -> None:
     """Run a campaign: simulate every run, archive the results, render the report."""
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
 
     backend = check_backend_options(backend, dask_address)
     loaded = with_solver(load_campaign(campaign, allow_large=allow_large), solver)

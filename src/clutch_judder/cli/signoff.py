@@ -21,7 +21,7 @@ DEFAULT_OUT_ROOT = Path("reports/signoff")
 
 def _campaign_database(campaign_path: Path) -> Path:
     """The ``[materials] database`` of a campaign file, resolved (read by the input layer)."""
-    from clutch_judder.campaign.load import campaign_database_dir
+    from clutch_judder.campaign.database import campaign_database_dir
 
     return campaign_database_dir(campaign_path)
 
@@ -166,7 +166,7 @@ def _target(out: Path | None, resume: Path | None, material_id: str) -> Path:
 
 def _inputs(material: str, options: dict):
     """(material under test, prepared campaign, policy) from the command's options."""
-    from clutch_judder.campaign.load import load_campaign
+    from clutch_judder.campaign.expand import load_campaign
     from clutch_judder.cli.materials import columns_message, rig_read_options
     from clutch_judder.inputs.rigcsv import read_rig_csv
     from clutch_judder.signoff.orchestrate import prepare_signoff, resolve_material

@@ -115,7 +115,7 @@ def timeseries_table(timeseries):
 def simulate_provenance(material, vehicle, driver, settings) -> dict:
     """Provenance of a single simulation: tool, git revision, input hashes and settings."""
     from clutch_judder.archive.store import provenance
-    from clutch_judder.campaign.load import settings_to_dict
+    from clutch_judder.campaign.spec import settings_to_dict
 
     record = provenance(campaign="simulate", vehicle_sha256=vehicle.sha256,
                         material_sha256={material.id: material.sha256})

@@ -8,8 +8,8 @@
   reason``), declarative :class:`Spec` s of a table's keys, typed value checks.
 
 The file formats themselves live with their loaders: ``materials/library.py`` (material TOML and
-CSV), ``campaign/load.py``, ``model/vehicle.py``, the policy parser, ``regress.read_baseline``
-and ``archive.read_archive``.
+CSV), ``campaign/`` (``campaign/schema.py`` declares its keys), ``model/vehicle.py``, the policy
+parser, ``regress.read_baseline`` and ``archive.read_archive``.
 """
 
 from clutch_judder.inputs.fields import Document, Spec, optional, type_name  # noqa: F401

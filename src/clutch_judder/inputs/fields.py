@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -23,15 +23,19 @@ from clutch_judder.errors import InputError
 from clutch_judder.inputs.locate import FieldPath, locate_line, parse_field, render_field
 
 MAX_LISTED = 12  # known keys listed when no close match exists
-KINDS = ("text", "nonempty", "number", "integer", "boolean", "table", "array", "any")
+KINDS = ("text", "nonempty", "number", "integer", "boolean", "table", "array", "numbers",
+         "any")
 
 
 @dataclass(frozen=True)
 class Spec:
     """One key of a table: its name, value kind, whether it is required, unit and range.
 
-    ``kind``: one of ``KINDS``. ``low`` / ``high`` bound a number (None: unbounded);
+    ``kind``: one of ``KINDS`` (``numbers``: an array of finite numbers, of ``length``
+    items when given). ``low`` / ``high`` bound a number or an integer (None: unbounded);
     ``low_open`` / ``high_open`` exclude the bound itself (``low=0, low_open=True``: positive).
+    ``limit``: a further bound of a number, a function giving the reason a value breaks it
+    in the value's unit (``settings.duration_reason``), or None when it holds.
     ``unit`` and ``description`` document the key (shown in docs, not checked here).
     """
 
@@ -44,6 +48,8 @@ class Spec:
     high: float | None = None
     low_open: bool = False
     high_open: bool = False
+    limit: Callable[[float], str | None] | None = None
+    length: int | None = None
 
 
 def optional(name: str, kind: str = "any", **kwargs) -> Spec:
@@ -86,6 +92,9 @@ def range_reason(value: float, spec: Spec) -> str | None:
     above = high is not None and (value > high or (spec.high_open and value == high))
     if not (below or above):
         return None
+    if spec.kind == "integer" and low is not None and low != 0:
+        return (f"must be at least {low:g}, got {value:g}" if high is None else
+                f"must be a whole number in [{low:g}, {high:g}], got {value:g}")
     if high is None and low == 0.0:
         return f"must be positive, got {value:g}" if spec.low_open else \
             f"must not be negative, got {value:g}"
@@ -95,6 +104,14 @@ def range_reason(value: float, spec: Spec) -> str | None:
         return f"must be {'<' if spec.high_open else '<='} {high:g}, got {value:g}"
     return (f"must lie in {'(' if spec.low_open else '['}{low:g}, {high:g}"
             f"{')' if spec.high_open else ']'}, got {value:g}")
+
+
+def bound_reason(value: float, spec: Spec) -> str | None:
+    """Why ``value`` breaks the range of ``spec`` or then its ``limit`` (None: it holds)."""
+    reason = range_reason(value, spec)
+    if reason is None and spec.limit is not None:
+        reason = spec.limit(value)
+    return reason
 
 
 @dataclass(frozen=True)
@@ -144,12 +161,15 @@ class Document:
             return default
         at = where + (spec.name,)
         value = table[spec.name]
-        checker = {"text": self.text_value, "nonempty": self.nonempty_text, "number": self.number, "integer": self.integer,
+        if spec.kind == "numbers":
+            return self.numbers(value, at, spec.length)
+        checker = {"text": self.text_value, "nonempty": self.nonempty_text,
+                   "number": self.number, "integer": self.integer,
                    "boolean": self.boolean, "table": self.table, "array": self.array}
         if spec.kind in checker:
             value = checker[spec.kind](value, at)
-        if spec.kind == "number":
-            reason = range_reason(value, spec)
+        if spec.kind in ("number", "integer"):
+            reason = bound_reason(value, spec)
             if reason:
                 self.fail(at, reason)
         return value
@@ -206,7 +226,10 @@ class Document:
                               f"{version})")
         return value
 
-    def numbers(self, value: Any, where: FieldPath) -> tuple[float, ...]:
-        """An array of finite numbers."""
-        return tuple(self.number(item, child(where, i))
-                     for i, item in enumerate(self.array(value, where)))
+    def numbers(self, value: Any, where: FieldPath, length: int | None = None
+                ) -> tuple[float, ...]:
+        """An array of finite numbers (of ``length`` items when given)."""
+        items = self.array(value, where)
+        if length is not None and len(items) != length:
+            self.fail(where, f"must be an array of {length} values, got {len(items)}")
+        return tuple(self.number(item, child(where, i)) for i, item in enumerate(items))

@@ -24,8 +24,8 @@ from threadpoolctl import ThreadpoolController
 
 from clutch_judder.archive import store as archive
 from clutch_judder.campaign import robustness
-from clutch_judder.campaign.load import (Campaign, RunSpec, launch_row_ids, planned_row_ids,
-                                         samples_frame)
+from clutch_judder.campaign.sampling import samples_frame
+from clutch_judder.campaign.spec import Campaign, RunSpec, launch_row_ids, planned_row_ids
 from clutch_judder.simulation.engagement import Engagement, prepare_solver, simulate
 from clutch_judder.errors import ClutchJudderError, InputError
 from clutch_judder.run.executor import make_executor

@@ -1,7 +1,7 @@
 """Sign-off orchestration: resolve the material under test, run the campaign, evaluate.
 
 ``run_signoff`` runs the sign-off campaign with the material under test added
-(``campaigns.with_material``) and evaluates the policy on its archive.
+(``campaign.expand.with_material``) and evaluates the policy on its archive.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Callable
 
 from clutch_judder.archive import store as archive
-from clutch_judder.campaign.load import (RUN_ID_SEPARATOR, Campaign, _apply_sample,
-                                         planned_row_ids, with_material)
+from clutch_judder.campaign.expand import with_material
+from clutch_judder.campaign.sampling import apply_sample
+from clutch_judder.campaign.spec import RUN_ID_SEPARATOR, Campaign, planned_row_ids
 from clutch_judder.inputs.fields import Document
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.run.executor import make_executor
@@ -113,9 +114,9 @@ def with_sampled_material(campaign: Campaign, material: Material) -> Campaign:
             points.setdefault(run.run_id.rsplit(RUN_ID_SEPARATOR, 1)[-1], run.sample)
     existing = {run.run_id for run in campaign.runs}
     ctx = Document(campaign.path, campaign.toml_text)
-    # campaigns._apply_sample is the one place a sample is applied to a run (driver fields,
-    # vehicle overrides, mu scale); the lead may make it public when merging.
-    sampled = [_apply_sample(ctx, run, point, label) for run in added
+    # sampling.apply_sample is the one place a sample is applied to a run (driver fields,
+    # vehicle overrides, mu scale).
+    sampled = [apply_sample(ctx, run, point, label) for run in added
                for label, point in sorted(points.items())]
     runs = tuple(r for r in sampled if r.run_id not in existing) + campaign.runs
     used = {m.id: m for m in campaign.materials}

@@ -18,7 +18,7 @@ from pathlib import Path
 from importlib import resources
 from typing import Any
 
-from clutch_judder.campaign.load import Campaign
+from clutch_judder.campaign.spec import Campaign
 from clutch_judder.errors import InputError
 from clutch_judder.materials.library import ID_PATTERN
 from clutch_judder.inputs.fields import Document, Spec, optional

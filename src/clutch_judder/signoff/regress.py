@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 
 from clutch_judder.archive import store as archive
 from clutch_judder.scoring import record as scores
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.inputs.files import require_file
 from clutch_judder.run.pipeline import run_campaign
