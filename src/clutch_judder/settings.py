@@ -145,7 +145,7 @@ class ArchiveSettings:
 
 
 # ------------------------------------------------------------------------ bounds before work
-# Limits checked where a campaign file (``campaigns.load_campaign``) or a command's options
+# Limits checked where a campaign file (``campaign.expand.load_campaign``) or a command's options
 # (``simulate``) are read, so that work that can only end in a MemoryError, or a campaign far
 # beyond any measured one, is refused in one error line before anything is created. Each
 # limit states its reason; README "Limits" lists them.

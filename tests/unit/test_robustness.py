@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from clutch_judder.campaign import robustness as rb
+from clutch_judder.campaign import robustness
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.campaign.sampling import samples_frame
 from clutch_judder.errors import InputError
@@ -23,20 +23,20 @@ ROOT = Path(__file__).resolve().parents[2]
 N_KS = 2000
 
 
-def _settings(parameters, n=N_KS, method="sobol", seed=7) -> rb.RobustnessSettings:
-    params = tuple(rb.Parameter(f"driver.p{i}", d) for i, d in enumerate(parameters))
-    return rb.RobustnessSettings(n, seed, method, 0.9, "amplitude_m_s2", 0.3, params)
+def _settings(parameters, n=N_KS, method="sobol", seed=7) -> robustness.RobustnessSettings:
+    params = tuple(robustness.Parameter(f"driver.p{i}", d) for i, d in enumerate(parameters))
+    return robustness.RobustnessSettings(n, seed, method, 0.9, "amplitude_m_s2", 0.3, params)
 
 
 # --------------------------------------------------------------------------- sampler
 
-@pytest.mark.parametrize("method", rb.METHODS)
+@pytest.mark.parametrize("method", robustness.METHODS)
 def test_samples_follow_their_distributions(method):
     """KS at n = 2000 against scipy's own CDFs, moments, truncation respected."""
-    normal = rb.Distribution("normal", mean=5.0, sd=0.8)
-    uniform = rb.Distribution("uniform", low=0.1, high=0.25)
-    trunc = rb.Distribution("normal", mean=1.0, sd=0.5, low=0.6, high=2.0)
-    values = rb.draw(_settings([normal, uniform, trunc], method=method))
+    normal = robustness.Distribution("normal", mean=5.0, sd=0.8)
+    uniform = robustness.Distribution("uniform", low=0.1, high=0.25)
+    trunc = robustness.Distribution("normal", mean=1.0, sd=0.5, low=0.6, high=2.0)
+    values = robustness.draw(_settings([normal, uniform, trunc], method=method))
     assert values.shape == (N_KS, 3)
     a, b = (0.6 - 1.0) / 0.5, (2.0 - 1.0) / 0.5
     cdfs = [stats.norm(5.0, 0.8).cdf, stats.uniform(0.1, 0.15).cdf,
@@ -55,52 +55,52 @@ def test_samples_follow_their_distributions(method):
 
 
 def test_one_sided_truncation_only_cuts_that_side():
-    values = rb.draw(_settings([rb.Distribution("normal", mean=0.0, sd=1.0, low=0.0)]))
+    values = robustness.draw(_settings([robustness.Distribution("normal", mean=0.0, sd=1.0, low=0.0)]))
     assert values.min() >= 0.0
     assert stats.kstest(values[:, 0], stats.halfnorm().cdf).pvalue > 0.01
 
 
 def test_same_seed_same_bits_other_seed_other_samples():
-    dists = [rb.Distribution("normal", mean=5.0, sd=0.8), rb.Distribution("uniform", low=0, high=1)]
-    for method in rb.METHODS:
-        first = rb.draw(_settings(dists, n=64, method=method))
-        again = rb.draw(_settings(dists, n=64, method=method))
+    dists = [robustness.Distribution("normal", mean=5.0, sd=0.8), robustness.Distribution("uniform", low=0, high=1)]
+    for method in robustness.METHODS:
+        first = robustness.draw(_settings(dists, n=64, method=method))
+        again = robustness.draw(_settings(dists, n=64, method=method))
         assert first.tobytes() == again.tobytes()
-        assert not np.array_equal(first, rb.draw(_settings(dists, n=64, method=method, seed=8)))
+        assert not np.array_equal(first, robustness.draw(_settings(dists, n=64, method=method, seed=8)))
 
 
 def test_sample_labels_are_stable_and_sortable():
-    assert rb.sample_label(0, 200) == "s0001"
-    assert rb.sample_label(199, 200) == "s0200"
-    assert rb.sample_label(0, 12000) == "s00001"
+    assert robustness.sample_label(0, 200) == "s0001"
+    assert robustness.sample_label(199, 200) == "s0200"
+    assert robustness.sample_label(0, 12000) == "s00001"
 
 
 @pytest.mark.parametrize("dist, field", [
-    (rb.Distribution("gamma", mean=1, sd=1), "dist"),
-    (rb.Distribution("normal", mean=1, sd=0), "sd"),
-    (rb.Distribution("normal", mean=1, sd=-1), "sd"),
-    (rb.Distribution("normal", mean=1), "sd"),
-    (rb.Distribution("normal", mean=1, sd=1, low=2, high=1), "low"),
-    (rb.Distribution("uniform", low=1, high=1), "low"),
-    (rb.Distribution("uniform", low=1), "high"),
-    (rb.Distribution("uniform", low=0, high=1, sd=1), "sd"),
+    (robustness.Distribution("gamma", mean=1, sd=1), "dist"),
+    (robustness.Distribution("normal", mean=1, sd=0), "sd"),
+    (robustness.Distribution("normal", mean=1, sd=-1), "sd"),
+    (robustness.Distribution("normal", mean=1), "sd"),
+    (robustness.Distribution("normal", mean=1, sd=1, low=2, high=1), "low"),
+    (robustness.Distribution("uniform", low=1, high=1), "low"),
+    (robustness.Distribution("uniform", low=1), "high"),
+    (robustness.Distribution("uniform", low=0, high=1, sd=1), "sd"),
 ])
 def test_bad_distributions_name_their_field(dist, field):
-    assert rb.distribution_problem(dist)[0] == field
+    assert robustness.distribution_problem(dist)[0] == field
 
 
 # --------------------------------------------------------------------------- statistics
 
 def test_clopper_pearson_closed_forms():
     """x = 0: the upper bound is 1 - (1-c)^(1/n) (one-sided) and 1 - ((1-c)/2)^(1/n)."""
-    assert rb.clopper_pearson_upper(0, 230, 0.9) == pytest.approx(1 - 0.1 ** (1 / 230), rel=1e-9)
-    assert rb.clopper_pearson_upper(0, 230, 0.9) == pytest.approx(0.00996, abs=5e-5)
-    low, high = rb.clopper_pearson(0, 50, 0.95)
+    assert robustness.clopper_pearson_upper(0, 230, 0.9) == pytest.approx(1 - 0.1 ** (1 / 230), rel=1e-9)
+    assert robustness.clopper_pearson_upper(0, 230, 0.9) == pytest.approx(0.00996, abs=5e-5)
+    low, high = robustness.clopper_pearson(0, 50, 0.95)
     assert low == 0.0 and high == pytest.approx(1 - 0.025 ** (1 / 50), rel=1e-9)
-    low, high = rb.clopper_pearson(50, 50, 0.95)
+    low, high = robustness.clopper_pearson(50, 50, 0.95)
     assert high == 1.0 and low == pytest.approx(0.025 ** (1 / 50), rel=1e-9)
     # x = 1, n = 2: the lower bound solves 1 - (1-p)^2 = a/2 (P(X >= 1) at the bound)
-    low, high = rb.clopper_pearson(1, 2, 0.9)
+    low, high = robustness.clopper_pearson(1, 2, 0.9)
     assert 1 - (1 - low) ** 2 == pytest.approx(0.05, rel=1e-9)
     assert 1 - high ** 2 == pytest.approx(0.05, rel=1e-9)  # P(X <= 1) at the upper bound
 
@@ -108,7 +108,7 @@ def test_clopper_pearson_closed_forms():
 def test_clopper_pearson_matches_scipy_binomtest():
     for x, n in [(0, 10), (3, 17), (12, 40), (99, 100)]:
         ci = stats.binomtest(x, n).proportion_ci(confidence_level=0.9, method="exact")
-        assert rb.clopper_pearson(x, n, 0.9) == pytest.approx((ci.low, ci.high), rel=1e-9)
+        assert robustness.clopper_pearson(x, n, 0.9) == pytest.approx((ci.low, ci.high), rel=1e-9)
 
 
 @pytest.mark.parametrize("p", [0.02, 0.2, 0.5])
@@ -117,16 +117,16 @@ def test_clopper_pearson_covers_at_least_its_confidence(p):
     rng = np.random.default_rng(12)
     n, confidence, trials = 60, 0.9, 2000
     xs = rng.binomial(n, p, size=trials)
-    bounds = {x: rb.clopper_pearson(int(x), n, confidence) for x in set(xs.tolist())}
+    bounds = {x: robustness.clopper_pearson(int(x), n, confidence) for x in set(xs.tolist())}
     covered = np.mean([bounds[x][0] <= p <= bounds[x][1] for x in xs])
-    upper_covered = np.mean([p <= rb.clopper_pearson_upper(int(x), n, confidence) for x in xs])
+    upper_covered = np.mean([p <= robustness.clopper_pearson_upper(int(x), n, confidence) for x in xs])
     slack = 3 * math.sqrt(confidence * (1 - confidence) / trials)
     assert covered >= confidence - slack
     assert upper_covered >= confidence - slack
 
 
 def test_exceedances_count_finite_values_strictly_above():
-    assert rb.exceedances(np.array([0.1, 0.3, 0.31, np.nan, 1.0]), 0.3) == (2, 4)
+    assert robustness.exceedances(np.array([0.1, 0.3, 0.31, np.nan, 1.0]), 0.3) == (2, 4)
 
 
 def test_spearman_finds_the_monotone_driver_among_noise():
@@ -135,7 +135,7 @@ def test_spearman_finds_the_monotone_driver_among_noise():
     samples = pd.DataFrame({f"noise{i}": rng.normal(size=n) for i in range(4)})
     samples["release"] = rng.uniform(1, 10, size=n)
     metric = np.exp(-samples["release"].to_numpy()) + 0.002 * rng.normal(size=n)
-    drivers = rb.rank_drivers(samples, metric)
+    drivers = robustness.rank_drivers(samples, metric)
     assert drivers[0]["parameter"] == "release"
     assert drivers[0]["spearman_rho"] < -0.9 and drivers[0]["p_value"] < 1e-10
     assert all(abs(d["spearman_rho"]) < 0.25 for d in drivers[1:])
@@ -144,40 +144,40 @@ def test_spearman_finds_the_monotone_driver_among_noise():
 
 
 def test_constant_parameter_has_no_correlation():
-    drivers = rb.rank_drivers(pd.DataFrame({"a": [1.0] * 5, "b": [1, 2, 3, 4, 5.0]}),
+    drivers = robustness.rank_drivers(pd.DataFrame({"a": [1.0] * 5, "b": [1, 2, 3, 4, 5.0]}),
                               np.array([1, 2, 3, 4, 5.0]))
     assert drivers[0]["parameter"] == "b" and drivers[1]["spearman_rho"] is None
 
 
 def test_probability_requirement_uses_the_one_sided_upper_bound():
-    assert rb.probability_requirement(0, 230, 0.01, 0.9)["passed"]
-    assert not rb.probability_requirement(0, 200, 0.01, 0.9)["passed"]
-    assert not rb.probability_requirement(1, 230, 0.01, 0.9)["passed"]
-    assert not rb.probability_requirement(0, 0, 0.01, 0.9)["passed"]
+    assert robustness.probability_requirement(0, 230, 0.01, 0.9)["passed"]
+    assert not robustness.probability_requirement(0, 200, 0.01, 0.9)["passed"]
+    assert not robustness.probability_requirement(1, 230, 0.01, 0.9)["passed"]
+    assert not robustness.probability_requirement(0, 0, 0.01, 0.9)["passed"]
 
 
 def test_requirement_from_results_counts_failed_and_nan_runs_against_it():
     ok = pd.DataFrame({"run_id": [f"r{i}" for i in range(230)], "status": ["ok"] * 230,
                        "amplitude_m_s2": np.linspace(0.0, 0.29, 230)})
-    assert rb.requirement_from_results(ok, "amplitude_m_s2", 0.3, 0.01, 0.9)["passed"]
+    assert robustness.requirement_from_results(ok, "amplitude_m_s2", 0.3, 0.01, 0.9)["passed"]
     for change in ({"status": "failed"}, {"amplitude_m_s2": np.nan}, {"amplitude_m_s2": 0.5}):
         worse = ok.copy()
         for column, value in change.items():
             worse.loc[7, column] = value
-        check = rb.requirement_from_results(worse, "amplitude_m_s2", 0.3, 0.01, 0.9)
+        check = robustness.requirement_from_results(worse, "amplitude_m_s2", 0.3, 0.01, 0.9)
         assert check["x"] == 1 and not check["passed"]
 
 
 def test_summary_counts_ok_runs_only_and_has_exactly_the_keys():
-    settings = _settings([rb.Distribution("uniform", low=0, high=1)])
+    settings = _settings([robustness.Distribution("uniform", low=0, high=1)])
     samples = pd.DataFrame({"driver.p0": [0.1, 0.2, 0.3, 0.4]}, index=list("abcd"))
     results = pd.DataFrame({"run_id": list("abcde"), "status": ["ok", "ok", "failed", "ok", "ok"],
                             "amplitude_m_s2": [0.1, 0.5, np.nan, 0.6, 9.0]})  # e: unsampled
-    out = rb.summary(settings, samples, results)
+    out = robustness.summary(settings, samples, results)
     assert set(out) == {"p_exceed", "ci_low", "ci_high", "confidence", "n", "x", "threshold",
                         "metric", "drivers"}  # "requirement" only when p_max is stated
     assert out["n"] == 3 and out["x"] == 2 and out["p_exceed"] == pytest.approx(2 / 3)
-    assert (out["ci_low"], out["ci_high"]) == pytest.approx(rb.clopper_pearson(2, 3, 0.9))
+    assert (out["ci_low"], out["ci_high"]) == pytest.approx(robustness.clopper_pearson(2, 3, 0.9))
     assert out["drivers"][0]["spearman_rho"] == pytest.approx(1.0)
 
 
@@ -265,19 +265,19 @@ def test_bad_robustness_tables_are_one_line_errors(tmp_path, old, new, field, re
 # --------------------------------------------------------------------------- outputs
 
 def test_write_outputs_writes_both_files(tmp_path):
-    settings = _settings([rb.Distribution("uniform", low=0, high=1)])
+    settings = _settings([robustness.Distribution("uniform", low=0, high=1)])
     samples = pd.DataFrame({"run_id": list("abc"), "sample": ["s0001", "s0002", "s0003"],
                             "driver.p0": [0.1, 0.2, 0.3]})
     results = pd.DataFrame({"run_id": list("abc"), "status": ["ok"] * 3,
                             "amplitude_m_s2": [0.1, 0.2, 0.4]})
-    path = rb.write_outputs(tmp_path, settings, samples, results)
+    path = robustness.write_outputs(tmp_path, settings, samples, results)
     content = json.loads(path.read_text())
     assert content["n"] == 3 and content["p_exceed"] == pytest.approx(1 / 3)
-    read = rb.read_outputs(tmp_path)
+    read = robustness.read_outputs(tmp_path)
     assert read is not None and read[1].equals(samples)
     assert not list(tmp_path.glob(".*.tmp"))
     shutil.rmtree(tmp_path)
-    assert rb.read_outputs(tmp_path) is None
+    assert robustness.read_outputs(tmp_path) is None
 
 
 def test_the_shipped_robustness_study_is_cold_warm_hot_series_with_runout():

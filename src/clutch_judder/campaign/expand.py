@@ -25,7 +25,6 @@ import hashlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from clutch_judder import settings as settings_module
 from clutch_judder.campaign import database, drivers, parse, sampling, vehicles
 from clutch_judder.campaign.robustness import RobustnessSettings
 from clutch_judder.campaign.schema import TOP_SPECS
@@ -33,7 +32,7 @@ from clutch_judder.campaign.spec import (Campaign, LaunchSeries, MatrixBlock, Ru
                                          launch_row_ids, run_id)
 from clutch_judder.inputs.fields import Document
 from clutch_judder.inputs.files import read_toml
-from clutch_judder.settings import ScoringSettings, Thresholds
+from clutch_judder.settings import MAX_CAMPAIGN_ROWS, MAX_RUN_ID_CHARS, ScoringSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
     from clutch_judder.materials.library import Material
@@ -127,7 +126,7 @@ def _check_campaign_size(ctx: Document, blocks: list[MatrixBlock], materials: di
     The blocks' union is at least its largest block: a block over the limit is refused at
     once; otherwise the union holds at most one limit's cells per block, cheap to list.
     """
-    limit = settings_module.MAX_CAMPAIGN_ROWS
+    limit = MAX_CAMPAIGN_ROWS
     if allow_large or not blocks:
         return
     samples = robustness.samples if robustness is not None else 1
@@ -146,7 +145,7 @@ def _check_campaign_size(ctx: Document, blocks: list[MatrixBlock], materials: di
 
 def _check_run_id_lengths(ctx: Document, runs: tuple[RunSpec, ...]) -> None:
     """Every result row id fits ``settings.MAX_RUN_ID_CHARS`` (its archive file names)."""
-    limit = settings_module.MAX_RUN_ID_CHARS
+    limit = MAX_RUN_ID_CHARS
     for spec in runs:
         longest = max(launch_row_ids(spec), key=len)
         if len(longest) > limit:

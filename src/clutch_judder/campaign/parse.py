@@ -14,14 +14,13 @@ import dataclasses
 import functools
 from typing import Any
 
-from clutch_judder import settings as settings_module
 from clutch_judder.campaign.schema import (CAMPAIGN_SPECS, MATRIX_SPECS, build, check_name,
                                            settings_values)
 from clutch_judder.campaign.spec import MatrixBlock
 from clutch_judder.inputs.fields import Document, type_name, unknown_key_reason
 from clutch_judder.inputs.locate import FieldPath
 from clutch_judder.settings import (ArchiveSettings, ExecutionSettings, ScoringSettings,
-                                    SimulationSettings, Thresholds)
+                                    SimulationSettings, Thresholds, samples_reason)
 
 
 def parse_header(ctx: Document, doc: dict) -> tuple[str, str]:
@@ -48,7 +47,7 @@ def parse_simulation(ctx: Document, table: Any, where: FieldPath,
     settings = build(ctx, functools.partial(dataclasses.replace, base), kwargs, where)
     if settings.rtol >= 1.0:
         raise ctx.error(where + ("rtol",), f"must be below 1, got {settings.rtol:g}")
-    too_many = settings_module.samples_reason(settings.duration_s, settings.output_rate_hz)
+    too_many = samples_reason(settings.duration_s, settings.output_rate_hz)
     if too_many is not None:
         key = "duration_s" if "duration_s" in kwargs and "output_rate_hz" not in kwargs \
             else "output_rate_hz"
@@ -122,7 +121,8 @@ def _name_list(ctx: Document, value: Any, where: FieldPath, known: dict, what: s
     for i, item in enumerate(value):
         name = ctx.text_value(item, where + (i,))
         if name not in known:
-            raise ctx.error(where, unknown_key_reason(name, sorted(known), what, f"defined {what}s"))
+            raise ctx.error(where, unknown_key_reason(name, sorted(known), what,
+                                                      f"defined {what}s"))
     return tuple(dict.fromkeys(value))
 
 

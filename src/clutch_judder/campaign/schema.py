@@ -15,7 +15,7 @@ import types
 import typing
 from typing import Any
 
-from clutch_judder import settings as settings_module
+from clutch_judder import settings
 from clutch_judder.campaign.spec import MAX_LAUNCHES, NAME_PATTERN, RUN_ID_SEPARATOR
 from clutch_judder.inputs.fields import (Document, Spec, bound_reason, optional, type_name,
                                          unknown_key_reason)
@@ -60,19 +60,19 @@ _SECONDS = {"unit": "s"}
 # giving the reason a value is beyond its bound (settings.py "bounds before work" states
 # each limit and why).
 FIELD_RULES: dict[str, dict[str, Any]] = {
-    "duration_s": {**_POSITIVE, **_SECONDS, "limit": settings_module.duration_reason},
-    "output_rate_hz": {**_POSITIVE, "unit": "Hz", "limit": settings_module.output_rate_reason},
+    "duration_s": {**_POSITIVE, **_SECONDS, "limit": settings.duration_reason},
+    "output_rate_hz": {**_POSITIVE, "unit": "Hz", "limit": settings.output_rate_reason},
     "rtol": {**_POSITIVE, "unit": "1"},
     "atol": _POSITIVE,
     "max_amplitude_m_s2": {**_POSITIVE, "unit": "m/s^2"},
     "max_peak_amplitude_m_s2": {**_POSITIVE, "unit": "m/s^2"},
     "judder_floor_m_s2": {**_NON_NEGATIVE, "unit": "m/s^2"},
     "run_timeout_s": {**_POSITIVE, **_SECONDS},
-    "pedal_release_s": {**_POSITIVE, **_SECONDS, "limit": settings_module.transition_reason},
-    "throttle_ramp_s": {**_POSITIVE, **_SECONDS, "limit": settings_module.transition_reason},
-    "start_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings_module.duration_reason},
-    "throttle_start_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings_module.duration_reason},
-    "dwell_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings_module.duration_reason},
+    "pedal_release_s": {**_POSITIVE, **_SECONDS, "limit": settings.transition_reason},
+    "throttle_ramp_s": {**_POSITIVE, **_SECONDS, "limit": settings.transition_reason},
+    "start_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings.duration_reason},
+    "throttle_start_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings.duration_reason},
+    "dwell_s": {**_NON_NEGATIVE, **_SECONDS, "limit": settings.duration_reason},
     "rest_s": {**_NON_NEGATIVE, **_SECONDS},
     "hill_hold_release_s": {**_NON_NEGATIVE, **_SECONDS},
     "hill_hold_ramp_s": {**_POSITIVE, **_SECONDS},
@@ -143,7 +143,7 @@ def check_choice(ctx: Document, name: str, value: Any, where: FieldPath) -> None
     the dataclass checks the value itself)."""
     if name not in CHOICE_FIELDS:
         return
-    choices = tuple(getattr(settings_module, CHOICE_FIELDS[name], ()))
+    choices = tuple(getattr(settings, CHOICE_FIELDS[name], ()))
     if choices and value not in choices:
         raise ctx.error(where, unknown_key_reason(value, choices, name, "choose one of"))
 

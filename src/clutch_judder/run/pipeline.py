@@ -2,7 +2,7 @@
 
 ``execute_run`` turns one ``RunSpec`` into a result record and its time histories;
 ``execute_task`` (what the executors send to worker processes by default) turns a spec into
-the list of its rows: one, or one per launch of a series (``campaigns.LaunchSeries``). Both
+the list of its rows: one, or one per launch of a series (``campaign.spec.LaunchSeries``). Both
 load nothing they are not given and never raise for a run that fails (the failure becomes
 the record). ``run_campaign`` plans
 the archive, runs what is missing and archives each result as it arrives; rendering the

@@ -274,7 +274,7 @@ def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Po
     """Run the regression campaign; compare with, or (``update``) rewrite, the baseline.
 
     ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``;
-    ``allow_large`` that of ``campaigns.load_campaign``.
+    ``allow_large`` that of ``campaign.expand.load_campaign``.
 
     Comparison uses the tolerances stored in the baseline; ``update`` stores those of
     ``policy`` and reports what changed against the previous baseline, if there was one.
