@@ -732,3 +732,47 @@ def test_a_value_the_settings_dataclass_rejects_names_its_field(tree, monkeypatc
     monkeypatch.setattr(parse, "SimulationSettings", Strict)
     expect_error(write(tree, mutated(_set("simulation", "atol", 0.1))), "simulation.atol",
                  "too loose")
+
+
+# --------------------------------------------------------------------------- the package
+
+def test_a_settings_table_is_checked_by_specs_from_its_dataclass_fields():
+    """Every field of a settings dataclass is one optional Spec, its kind from the type hint
+    and its rules from FIELD_RULES (a wrong kind or a lost limit would let a bad value in)."""
+    from clutch_judder import settings
+    from clutch_judder.campaign.schema import field_specs
+    from clutch_judder.settings import ScoringSettings, Thresholds
+
+    simulation = {s.name: s for s in field_specs(SimulationSettings)}
+    assert list(simulation) == [f.name for f in dataclasses.fields(SimulationSettings)]
+    assert not any(s.required for s in simulation.values())
+    assert (simulation["duration_s"].kind, simulation["duration_s"].limit) == \
+        ("number", settings.duration_reason)
+    assert simulation["duration_s"].low == 0.0 and simulation["duration_s"].low_open
+    assert simulation["solver"].kind == "text"
+    band = field_specs(ScoringSettings)[0]
+    assert (band.name, band.kind, band.length) == ("band_hz", "numbers", 2)
+    peak = {s.name: s for s in field_specs(Thresholds)}["max_peak_amplitude_m_s2"]
+    assert peak.kind == "number"  # float | None: off unless given, a number when given
+    driver = {s.name: s for s in field_specs(DriverProfile, ("name",))}
+    assert "name" not in driver and (driver["table_time_s"].kind,
+                                     driver["table_time_s"].length) == ("numbers", None)
+    assert (driver["throttle"].low, driver["throttle"].high) == (0.0, 1.0)
+
+
+def test_no_private_campaign_name_crosses_a_module_and_no_module_is_long():
+    """Issue 17: sign-off applies samples through the public ``sampling.apply_sample``; no
+    module imports a ``_name`` from the campaign package, and none of its files exceeds 800
+    lines (the split of the 1,071-line loader must not grow back)."""
+    import ast
+
+    package = REPO / "src" / "clutch_judder"
+    for path in package.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and \
+                    (node.module or "").startswith("clutch_judder.campaign"):
+                private = [alias.name for alias in node.names if alias.name.startswith("_")]
+                assert not private, f"{path} imports {private} from {node.module}"
+    assert not (package / "campaign" / "load.py").exists()
+    for path in (package / "campaign").glob("*.py"):
+        assert len(path.read_text(encoding="utf-8").splitlines()) <= 800, path

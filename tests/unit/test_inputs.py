@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from clutch_judder.errors import InputError
-from clutch_judder.inputs.fields import (Document, Spec, optional, range_reason, type_name,
-                                         unknown_key_reason)
+from clutch_judder.inputs.fields import (Document, Spec, bound_reason, optional, range_reason,
+                                         type_name, unknown_key_reason)
 from clutch_judder.inputs.locate import locate_line, parse_field, render_field
 
 TEXT = """\
@@ -123,6 +123,41 @@ def test_values_inside_their_range_pass_and_absent_ones_default():
     assert doc.value({"ratio": 0.5}, (), SPECS[4]) == 0.5
     assert doc.value({}, (), SPECS[3], default=7.0) == 7.0
     assert range_reason(-0.0, Spec("x", "number", low=0.0)) is None
+
+
+def _at_most_ten_s(value: float) -> str | None:
+    return f"{value:g} s exceeds the limit of 10 s" if value > 10.0 else None
+
+
+LIMITED = optional("duration_s", "number", low=0.0, low_open=True, limit=_at_most_ten_s)
+SAMPLES = optional("samples", "integer", low=1)
+LAUNCHES = optional("launches", "integer", low=1, high=1000)
+BAND = optional("band_hz", "numbers", length=2)
+
+
+@pytest.mark.parametrize("spec, value, reason", [
+    (LIMITED, -1.0, "must be positive, got -1"),           # the range is checked first
+    (LIMITED, 11.0, "11 s exceeds the limit of 10 s"),      # then the limit, in its unit
+    (SAMPLES, 0, "must be at least 1, got 0"),              # an integer's range in whole words
+    (LAUNCHES, 1001, "must be a whole number in [1, 1000], got 1001"),
+    (BAND, [5.0, 20.0, 30.0], "must be an array of 2 values, got 3"),
+    (BAND, [5.0, "x"], "must be a number, got a string"),
+    (BAND, 5.0, "must be an array, got a float")])
+def test_limits_integer_ranges_and_number_arrays(spec, value, reason):
+    """The Spec extensions the campaign's settings use: a limit after the range, integer
+    ranges, arrays of numbers of a fixed length (each item named by its index)."""
+    with pytest.raises(InputError) as info:
+        Document("f.toml").value({spec.name: value}, ("t",), spec)
+    assert info.value.reason == reason
+    assert info.value.field == ("t.band_hz[1]" if value == [5.0, "x"] else f"t.{spec.name}")
+
+
+def test_limited_values_inside_pass_and_arrays_become_tuples():
+    doc = Document("f.toml")
+    assert doc.value({"duration_s": 10.0}, (), LIMITED) == 10.0
+    assert doc.value({"launches": 1000}, (), LAUNCHES) == 1000
+    assert doc.value({"band_hz": [5, 20.0]}, (), BAND) == (5.0, 20.0)
+    assert bound_reason(0.5, LIMITED) is None and bound_reason(12.0, LIMITED) is not None
 
 
 @pytest.mark.parametrize("value, reason", [(None, "missing required key"), ("1", "a string"),

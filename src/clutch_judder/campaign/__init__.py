@@ -1,1 +1,5 @@
-"""Campaign files: loading and validation, expansion to run specs, robustness sampling."""
+"""Campaign files: loading and validation, expansion to run specs, robustness sampling.
+
+``expand.load_campaign`` is the entry point; ``spec`` holds what it returns (``Campaign``,
+``RunSpec``), ``schema`` the file's keys and value rules as ``inputs.fields.Spec`` s.
+"""

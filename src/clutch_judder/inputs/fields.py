@@ -86,7 +86,8 @@ def child(where: FieldPath | str, part: str | int) -> FieldPath | str:
 
 
 def range_reason(value: float, spec: Spec) -> str | None:
-    """Why ``value`` is outside the range of ``spec`` (None when inside)."""
+    """Why ``value`` is outside the range of ``spec`` (None when inside); an integer's
+    range reads in whole numbers (``must be at least 1``)."""
     low, high = spec.low, spec.high
     below = low is not None and (value < low or (spec.low_open and value == low))
     above = high is not None and (value > high or (spec.high_open and value == high))
