@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pandas as pd
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from clutch_judder.archive.provenance import scoring_band_hz
 from clutch_judder.archive.reader import read_archive

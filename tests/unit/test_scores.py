@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import pytest
 
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.simulation.engagement import COLUMNS, simulate
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.run.pipeline import base_fields, execute_run
