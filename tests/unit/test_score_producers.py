@@ -11,7 +11,7 @@ import pytest
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import result_fields, result_schema
 from clutch_judder.archive.writer import ArchiveWriter
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.run.pipeline import execute_run
 from clutch_judder.scoring.columns import (RESULT_COLUMNS, SCORE, SOLVER, Column, columns_of,
                                            register_column, unregister_column)
@@ -101,3 +101,12 @@ def test_an_archive_written_before_the_toy_column_reads_it_with_its_default(
     finally:
         unregister_column(TOY.name)
     assert TOY not in RESULT_COLUMNS and TOY.name not in result_fields()
+
+
+def test_a_producer_registered_before_another_runs_before_it(toy_column):
+    """``before=``: a score the verdict should see runs ahead of the verdict's producer."""
+    unregister_score_producer("toy")
+    register_score_producer("toy", (TOY.name,), _toy_fill, before="verdict")
+    names = [p.name for p in SCORE_PRODUCERS]
+    assert names.index("toy") == names.index("verdict") - 1
+    assert names[-1] == "fail reason"
