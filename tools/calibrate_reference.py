@@ -34,7 +34,7 @@ PEDAL_KEY = "actuation.pedal_travel"
 
 def first_slipping_mode_hz(factor: float) -> float:
     """Undamped first elastic mode [Hz] of the slipping driveline for a stiffness factor."""
-    dl = build_driveline(load_vehicle(overrides={KEY: factor}))
+    dl = build_driveline(load_vehicle(overrides={KEY: factor}).parameters)
     M, K, _ = mass_stiffness_damping(dl, dl.damper.k2_pos, locked=False)
     freqs = undamped_frequencies_hz(M, K)
     return float(freqs[freqs > 0.05][0])
@@ -42,7 +42,8 @@ def first_slipping_mode_hz(factor: float) -> float:
 
 def plate_travel_mm(pedal_travel_mm: float) -> float:
     """Static plate travel [mm] between pedal fully pressed and released."""
-    chain = build_axial_chain(load_vehicle(overrides={PEDAL_KEY: pedal_travel_mm}))
+    chain = build_axial_chain(
+        load_vehicle(overrides={PEDAL_KEY: pedal_travel_mm}).parameters.actuation)
     pressed = chain.static_state(chain.stroke_m)[1]
     released = chain.static_state(0.0)[1]
     return (pressed - released) * 1e3

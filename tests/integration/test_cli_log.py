@@ -31,6 +31,7 @@ from clutch_judder.simulation.engagement import simulate
 from clutch_judder.logs.scoring import ABSENT
 from clutch_judder.materials.library import load_material_file
 from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import SimulationSettings
@@ -234,13 +235,13 @@ def test_calibration_recovers_a_vehicle_made_to_judder_at_8_2_hz(tmp_path, clamp
     assert "converged" in result.output and "NOT converged" not in result.output
     fitted = load_vehicle(out)
     keys = list(true)
-    assert fitted[keys[0]] == pytest.approx(true[keys[0]], rel=0.02)
-    assert fitted[keys[1]] == pytest.approx(TRUE_ZETA, abs=0.005)
-    assert fitted[keys[2]] == pytest.approx(clamp_n, rel=0.02)
+    assert parameter(fitted.parameters, keys[0]) == pytest.approx(true[keys[0]], rel=0.02)
+    assert parameter(fitted.parameters, keys[1]) == pytest.approx(TRUE_ZETA, abs=0.005)
+    assert parameter(fitted.parameters, keys[2]) == pytest.approx(clamp_n, rel=0.02)
     for truth, throttle in zip(truths, throttles):
         driver = DriverProfile(name="log", shape="linear", pedal_release_s=1.0,
                                throttle=throttle, throttle_ramp_s=0.3)
-        _, again = launch("paper-mu043-flat", {k: fitted[k] for k in keys}, driver)
+        _, again = launch("paper-mu043-flat", {k: parameter(fitted.parameters, k) for k in keys}, driver)
         assert abs(again["linear_frequency_hz"] - truth["linear_frequency_hz"]) <= 0.1
         assert abs(again["dominant_frequency_hz"] - truth["dominant_frequency_hz"]) <= 0.1
         assert abs(again["lockup_time_s"] - truth["lockup_time_s"]) <= 0.01
@@ -248,7 +249,7 @@ def test_calibration_recovers_a_vehicle_made_to_judder_at_8_2_hz(tmp_path, clamp
     import hashlib
     assert all(hashlib.sha256(log.read_bytes()).hexdigest() in source for log in logs)
     assert "residuals" in source and "prior value 1.3747" in out.read_text(encoding="utf-8")
-    changed = {k for k in keys if fitted[k] != load_vehicle()[k]}
+    changed = {k for k in keys if parameter(fitted.parameters, k) != parameter(load_vehicle().parameters, k)}
     assert (keys[2] in changed) == (clamp_n != 5000.0)
 
 

@@ -23,7 +23,7 @@ PEDAL_FRACTIONS = np.linspace(0.0, 1.0, 81)
 
 @pytest.fixture(scope="module")
 def chain(vehicle):
-    return build_axial_chain(vehicle)
+    return build_axial_chain(vehicle.parameters.actuation)
 
 
 def _static(chain, pedal_fraction, torque_nm=0.0):
@@ -88,7 +88,7 @@ def test_almen_laszlo_maximum_for_h_over_t_2_2():
 # --- compilation ----------------------------------------------------------------------------
 
 def test_compiled_chain_refers_pedal_and_cable_to_the_bearing(vehicle, chain):
-    a = lambda key: vehicle[f"actuation.{key}"]  # noqa: E731
+    a = lambda key: getattr(vehicle.parameters.actuation, key)  # noqa: E731
     assert chain.stroke_m == pytest.approx(
         a("pedal_travel") / (a("pedal_ratio") * a("lever_ratio")))
     assert chain.k_cable == pytest.approx(a("cable_stiffness") * a("lever_ratio") ** 2)
@@ -97,10 +97,10 @@ def test_compiled_chain_refers_pedal_and_cable_to_the_bearing(vehicle, chain):
 
 
 def test_installed_plate_position_compresses_the_cushion_to_the_nominal_load(vehicle, chain):
-    cushion = PchipInterpolator(vehicle["actuation.cushion_compression"],
-                                vehicle["actuation.cushion_force"])
-    nominal = vehicle["actuation.clamp_load_nominal"]
-    c_top = vehicle["actuation.cushion_compression"][-1]
+    cushion = PchipInterpolator(vehicle.parameters.actuation.cushion_compression,
+                                vehicle.parameters.actuation.cushion_force)
+    nominal = vehicle.parameters.actuation.clamp_load_nominal
+    c_top = vehicle.parameters.actuation.cushion_compression[-1]
     c_nom = brentq(lambda c: cushion(c) - nominal, 0.0, c_top)
     assert chain.x_p_inst == pytest.approx(-c_nom, rel=1e-9)
 
@@ -123,7 +123,7 @@ def test_clamp_load_is_zero_off_the_cushion_and_never_negative(chain):
 
 def test_released_pedal_gives_the_nominal_clamp_load(vehicle, chain):
     *_, clamp = _static(chain, 0.0)
-    assert clamp == pytest.approx(vehicle["actuation.clamp_load_nominal"], abs=1e-6)
+    assert clamp == pytest.approx(vehicle.parameters.actuation.clamp_load_nominal, abs=1e-6)
 
 
 def test_pressed_pedal_lifts_the_plate_off_the_disc(chain):
@@ -175,13 +175,13 @@ def test_torque_flows_only_in_the_last_0_7_mm_of_plate_travel(chain):
 
 
 def _part_released_clamp(overrides, torque_nm):
-    chain = build_axial_chain(load_vehicle(overrides=overrides))
+    chain = build_axial_chain(load_vehicle(overrides=overrides).parameters.actuation)
     return _static(chain, 0.3, torque_nm)[3]
 
 
 def test_drive_torque_through_tensioned_straps_lowers_the_clamp_load(vehicle):
     without = _part_released_clamp({}, 0.0)
-    assert 0.0 < without < vehicle["actuation.clamp_load_nominal"]     # part released
+    assert 0.0 < without < vehicle.parameters.actuation.clamp_load_nominal     # part released
     assert _part_released_clamp({}, 200.0) < without
     assert _part_released_clamp({"actuation.strap_torque_sign": -1.0}, 200.0) > without
     assert _part_released_clamp({"actuation.strap_angle": 0.0}, 200.0) == pytest.approx(

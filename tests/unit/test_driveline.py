@@ -36,17 +36,17 @@ def _state(model, lift_m: float) -> np.ndarray:
 
 def test_inertias_are_referred_to_the_input_shaft(vehicle, model):
     v, dl = vehicle, model.driveline
-    i_g = v["driveline.gear_ratio"]
-    i_all = i_g * v["driveline.final_drive_ratio"]
+    i_g = v.parameters.driveline.gear_ratio
+    i_all = i_g * v.parameters.driveline.final_drive_ratio
     expected = [
-        v["inertia.crankshaft"] + v["inertia.flywheel"] + v["inertia.cover"]
-        + v["inertia.pressure_plate"],
-        v["inertia.friction_disc"],
-        v["inertia.hub"] + v["inertia.input_shaft"],
-        v["inertia.gearbox"],
-        v["inertia.differential"] / i_g**2,          # eq. 21
-        v["inertia.wheels"] / i_all**2,              # eq. 22
-        v["vehicle.mass"] * v.wheel_radius_m**2 / i_all**2,
+        v.parameters.inertia.crankshaft + v.parameters.inertia.flywheel + v.parameters.inertia.cover
+        + v.parameters.inertia.pressure_plate,
+        v.parameters.inertia.friction_disc,
+        v.parameters.inertia.hub + v.parameters.inertia.input_shaft,
+        v.parameters.inertia.gearbox,
+        v.parameters.inertia.differential / i_g**2,          # eq. 21
+        v.parameters.inertia.wheels / i_all**2,              # eq. 22
+        v.parameters.vehicle.mass * v.parameters.wheel_radius_m**2 / i_all**2,
     ]
     np.testing.assert_allclose(dl.inertia, expected, rtol=1e-12)
     assert dl.overall_ratio == pytest.approx(i_all)
@@ -54,33 +54,33 @@ def test_inertias_are_referred_to_the_input_shaft(vehicle, model):
 
 def test_stiffnesses_are_referred_to_the_input_shaft(vehicle, model):
     v, dl = vehicle, model.driveline
-    i_g = v["driveline.gear_ratio"]
-    i_all = i_g * v["driveline.final_drive_ratio"]
-    kappa = v["calibration.post_gearbox_stiffness_factor"]
+    i_g = v.parameters.driveline.gear_ratio
+    i_all = i_g * v.parameters.driveline.final_drive_ratio
+    kappa = v.parameters.calibration.post_gearbox_stiffness_factor
     per_deg = 180.0 / math.pi
     # the file's N m/deg, converted here independently of the loader
-    assert v["stiffness.gearbox"] == pytest.approx(150.0 * per_deg)
+    assert v.parameters.stiffness.gearbox == pytest.approx(150.0 * per_deg)
     expected = [
-        v["stiffness.gearbox"],
-        kappa * v["stiffness.driveshaft"] / i_g**2,
-        kappa * v["stiffness.half_shafts"] / i_all**2,
-        kappa * v["stiffness.tyres"] / i_all**2,
+        v.parameters.stiffness.gearbox,
+        kappa * v.parameters.stiffness.driveshaft / i_g**2,
+        kappa * v.parameters.stiffness.half_shafts / i_all**2,
+        kappa * v.parameters.stiffness.tyres / i_all**2,
     ]
     np.testing.assert_allclose(dl.shaft_k, expected, rtol=1e-12)
-    beta = v["damping.modal_damping_ratio"] / (math.pi * v["damping.reference_frequency"])
+    beta = v.parameters.damping.modal_damping_ratio / (math.pi * v.parameters.damping.reference_frequency)
     np.testing.assert_allclose(dl.shaft_c, [beta * k for k in expected], rtol=1e-12)
 
 
 def test_friction_and_road_parameters(vehicle, model):
     v, dl = vehicle, model.driveline
     assert dl.radius_m == pytest.approx(
-        mean_friction_radius(v["lining.outer_radius"], v["lining.inner_radius"]))
+        mean_friction_radius(v.parameters.lining.outer_radius, v.parameters.lining.inner_radius))
     assert dl.faces == 2
     assert dl.wheel_over_ratio_m == pytest.approx(
-        math.sqrt(v["inertia.vehicle"] / v["vehicle.mass"]) / v.overall_ratio)
+        math.sqrt(v.parameters.inertia.vehicle / v.parameters.vehicle.mass) / v.parameters.overall_ratio)
     assert dl.grade_n == 0.0
     assert dl.rolling_n == pytest.approx(
-        v["vehicle.mass"] * v["vehicle.gravity"] * v["vehicle.rolling_resistance_coefficient"])
+        v.parameters.vehicle.mass * v.parameters.vehicle.gravity * v.parameters.vehicle.rolling_resistance_coefficient)
 
 
 # --- linear matrices ----------------------------------------------------------------------
@@ -201,21 +201,21 @@ def test_road_load_is_zero_at_rest_and_odd_in_speed(model):
 
 def test_road_load_closed_form(vehicle, model):
     dl = model.driveline
-    r_over_i = vehicle.wheel_radius_m / vehicle.overall_ratio
+    r_over_i = vehicle.parameters.wheel_radius_m / vehicle.parameters.overall_ratio
     for w in (0.3, 10.0, 120.0):
         v = w * r_over_i
-        force = vehicle["vehicle.mass"] * vehicle["vehicle.gravity"] \
-            * vehicle["vehicle.rolling_resistance_coefficient"] \
-            * math.tanh(v / vehicle["vehicle.rolling_resistance_speed"]) \
-            + 0.5 * vehicle["vehicle.air_density"] * vehicle["vehicle.drag_area"] * v * v
+        force = vehicle.parameters.vehicle.mass * vehicle.parameters.vehicle.gravity \
+            * vehicle.parameters.vehicle.rolling_resistance_coefficient \
+            * math.tanh(v / vehicle.parameters.vehicle.rolling_resistance_speed) \
+            + 0.5 * vehicle.parameters.vehicle.air_density * vehicle.parameters.vehicle.drag_area * v * v
         assert dv.road_load_nm(dl, w) == pytest.approx(force * r_over_i, rel=1e-12)
 
 
 def test_grade_adds_a_constant_load():
     v = load_vehicle(overrides={"vehicle.grade": 0.1})
-    dl = dv.build_driveline(v)
-    r_over_i = v.wheel_radius_m / v.overall_ratio
-    grade_nm = v["vehicle.mass"] * v["vehicle.gravity"] * math.sin(math.atan(0.1)) * r_over_i
+    dl = dv.build_driveline(v.parameters)
+    r_over_i = v.parameters.wheel_radius_m / v.parameters.overall_ratio
+    grade_nm = v.parameters.vehicle.mass * v.parameters.vehicle.gravity * math.sin(math.atan(0.1)) * r_over_i
     assert dv.road_load_nm(dl, 0.0) == pytest.approx(grade_nm, rel=1e-12)
 
 

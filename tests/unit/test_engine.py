@@ -15,17 +15,17 @@ from clutch_judder.model.vehicle import load_vehicle
 
 @pytest.fixture(scope="module")
 def engine(vehicle):
-    return build_engine(vehicle)
+    return build_engine(vehicle.parameters.engine)
 
 
 def _full_load(vehicle):
-    return PchipInterpolator(vehicle["engine.full_load_speed"], vehicle["engine.full_load_torque"])
+    return PchipInterpolator(vehicle.parameters.engine.full_load_speed, vehicle.parameters.engine.full_load_torque)
 
 
 def test_compiled_engine_carries_the_vehicle_values(vehicle, engine):
-    assert engine.w_idle == vehicle["engine.idle_speed"]
-    assert engine.w_max == vehicle["engine.max_governed_speed"]
-    assert engine.ripple_order == vehicle["engine.cylinders"] / 2.0   # four-stroke
+    assert engine.w_idle == vehicle.parameters.engine.idle_speed
+    assert engine.w_max == vehicle.parameters.engine.max_governed_speed
+    assert engine.ripple_order == vehicle.parameters.engine.cylinders / 2.0   # four-stroke
 
 
 def test_idle_state_is_a_steady_state(engine):
@@ -38,13 +38,13 @@ def test_idle_state_is_a_steady_state(engine):
 def test_idle_speed_is_the_governor_droop_below_the_set_speed(vehicle, engine):
     w, _ = engine.idle_state()
     # written out: K (w_i - w) / w_i * T_full(w) = (T_0 + c w) tanh(w / w_f)
-    w_i, gain = vehicle["engine.idle_speed"], vehicle["engine.governor_gain"]
+    w_i, gain = vehicle.parameters.engine.idle_speed, vehicle.parameters.engine.governor_gain
     full = _full_load(vehicle)
 
     def net(x):
-        friction = (vehicle["engine.friction_torque_idle"]
-                    + vehicle["engine.friction_torque_slope"] * x) \
-            * math.tanh(x / vehicle["engine.friction_speed"])
+        friction = (vehicle.parameters.engine.friction_torque_idle
+                    + vehicle.parameters.engine.friction_torque_slope * x) \
+            * math.tanh(x / vehicle.parameters.engine.friction_speed)
         return gain * (w_i - x) / w_i * float(full(x)) - friction
 
     assert w == pytest.approx(brentq(net, 0.5 * w_i, w_i, xtol=1e-13), rel=1e-9)
@@ -88,13 +88,13 @@ def test_friction_torque_is_odd_and_fades_in_near_standstill(engine):
 
 def test_full_load_torque_is_the_pchip_table(vehicle, engine):
     full = _full_load(vehicle)
-    speeds = np.linspace(vehicle["engine.full_load_speed"][0],
-                         vehicle["engine.full_load_speed"][-1], 157)
+    speeds = np.linspace(vehicle.parameters.engine.full_load_speed[0],
+                         vehicle.parameters.engine.full_load_speed[-1], 157)
     for w in speeds:
         w = float(w)
         assert engine.torque(w, 1.0) + engine.friction_torque(w) == pytest.approx(
             float(full(w)), abs=1e-9)
-    for w, t in zip(vehicle["engine.full_load_speed"], vehicle["engine.full_load_torque"]):
+    for w, t in zip(vehicle.parameters.engine.full_load_speed, vehicle.parameters.engine.full_load_torque):
         assert engine.torque(w, 1.0) + engine.friction_torque(w) == pytest.approx(t, abs=1e-9)
 
 
@@ -102,14 +102,14 @@ def test_torque_scales_with_fuel_and_is_held_flat_beyond_the_table(vehicle, engi
     w = 200.0
     t_full = engine.torque(w, 1.0) + engine.friction_torque(w)
     assert engine.torque(w, 0.25) + engine.friction_torque(w) == pytest.approx(0.25 * t_full)
-    beyond = vehicle["engine.full_load_speed"][-1] * 1.5
+    beyond = vehicle.parameters.engine.full_load_speed[-1] * 1.5
     assert engine.torque(beyond, 1.0) + engine.friction_torque(beyond) == pytest.approx(
-        vehicle["engine.full_load_torque"][-1], abs=1e-12)
+        vehicle.parameters.engine.full_load_torque[-1], abs=1e-12)
 
 
 def test_ripple_adds_the_firing_order_sine():
     v = load_vehicle(overrides={"engine.ripple_amplitude": 10.0})
-    engine = build_engine(v)
+    engine = build_engine(v.parameters.engine)
     w, fuel = 90.0, 0.3
     smooth = engine.torque(w, fuel, 0.0)
     for angle in (0.1, 0.7, 2.0):

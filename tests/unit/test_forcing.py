@@ -3,6 +3,7 @@ clamp load, the frozen lock-up angle, and the vehicle keys that set it."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -106,9 +107,9 @@ def test_a_vehicle_file_without_the_forcing_table_loads_with_forcing_off():
     text = read_vehicle_text("reference")
     without = text[:text.index("[forcing]")]
     vehicle = load_vehicle_text(without, "reference")
-    assert vehicle["forcing.runout_tir"] == 0.0
-    assert vehicle["forcing.engine_order_tir"] == (0.0, 0.0)
-    assert vehicle.si == load_vehicle().si
+    assert vehicle.parameters.forcing.runout_tir == 0.0
+    assert vehicle.parameters.forcing.engine_order_tir == (0.0, 0.0)
+    assert vehicle.parameters == load_vehicle().parameters
 
 
 @pytest.mark.parametrize("overrides, field, words", [
@@ -141,7 +142,7 @@ def test_the_shipped_runout_campaign_turns_the_forcing_on_per_variant():
     for spec in campaign.runs:
         vehicle = load_vehicle_text(spec.vehicle_text, spec.vehicle_source,
                                     dict(spec.vehicle_overrides))
-        tir[spec.variant] = vehicle["forcing.runout_tir"]
+        tir[spec.variant] = vehicle.parameters.forcing.runout_tir
     assert tir == {"base": 0.0, "runout-005": pytest.approx(5e-5), "runout-010": pytest.approx(1e-4)}
     assert campaign.thresholds.judder_floor_m_s2 == 0.05
     assert campaign.thresholds.max_peak_amplitude_m_s2 == 0.15      # forced judder judged
@@ -177,9 +178,11 @@ def test_the_counterfactual_is_the_same_take_up_without_the_forcing():
     forced_vehicle = load_vehicle(overrides={"forcing.runout_tir": 0.1,
                                              "forcing.engine_order_tir": [0.0, 0.02]})
     plain = without_forcing(forced_vehicle)
-    assert plain["forcing.runout_tir"] == 0.0 and plain["forcing.engine_order_tir"] == (0.0, 0.0)
-    assert {k: v for k, v in plain.si.items() if not k.endswith("_tir")} == \
-        {k: v for k, v in forced_vehicle.si.items() if not k.endswith("_tir")}
+    off = plain.parameters.forcing
+    assert off.runout_tir == 0.0 and off.engine_order_tir == (0.0, 0.0)
+    # every other parameter is the forced vehicle's (the two amplitudes put back: equal)
+    assert dataclasses.replace(plain.parameters, forcing=forced_vehicle.parameters.forcing) \
+        == forced_vehicle.parameters
     forced = simulate(forced_vehicle, curve, driver, settings)
     perfect = simulate(load_vehicle(), curve, driver, settings)
     assert perfect.unforced_accel_m_s2 is None

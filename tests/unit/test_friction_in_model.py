@@ -45,8 +45,8 @@ def _slipping_state(lift_m: float, temperature_c: float) -> np.ndarray:
 
 def test_contact_pressure_is_the_clamp_load_over_the_lining_area():
     vehicle = load_vehicle()
-    dl = dv.build_driveline(vehicle)
-    area = math.pi * (vehicle["lining.outer_radius"] ** 2 - vehicle["lining.inner_radius"] ** 2)
+    dl = dv.build_driveline(vehicle.parameters)
+    area = math.pi * (vehicle.parameters.lining.outer_radius ** 2 - vehicle.parameters.lining.inner_radius ** 2)
     assert dv.contact_pressure_mpa(3322.0, dl) == pytest.approx(3322.0 / area / 1e6, rel=1e-15)
     assert dv.contact_pressure_mpa(0.0, dl) == 0.0
 
@@ -104,10 +104,10 @@ def test_a_vehicle_file_without_thermal_loads_with_the_reference_temperature(tmp
     old = tmp_path / "old.toml"
     old.write_text(text[:text.index("[thermal]")], encoding="utf-8")
     vehicle = load_vehicle(old)
-    assert vehicle["thermal.initial_temperature"] == load_vehicle()["thermal.initial_temperature"]
+    assert vehicle.parameters.thermal.initial_temperature == load_vehicle().parameters.thermal.initial_temperature
     assert vehicle.sources["thermal.initial_temperature"].startswith("packaged reference")
-    assert load_vehicle(old, {"thermal.initial_temperature": 90.0})[
-        "thermal.initial_temperature"] == 90.0
+    warm = load_vehicle(old, {"thermal.initial_temperature": 90.0})
+    assert warm.parameters.thermal.initial_temperature == 90.0
 
 
 @pytest.mark.parametrize("value, reason", [(-100.0, "must lie in"), (900.0, "must lie in"),

@@ -21,7 +21,7 @@ CLAMP_N = 2500.0
 
 @pytest.fixture(scope="module")
 def driveline(vehicle):
-    return dv.build_driveline(vehicle)
+    return dv.build_driveline(vehicle.parameters)
 
 
 @pytest.fixture(scope="module")
@@ -134,9 +134,10 @@ def test_judder_mode_is_the_first_elastic_slipping_mode(driveline, k_drive):
 
 def test_reference_damping_ratio_is_the_modal_ratio_plus_a_little_hysteresis(vehicle,
                                                                              driveline):
-    modal = vehicle["damping.modal_damping_ratio"]
+    modal = vehicle.parameters.damping.modal_damping_ratio
     with_hysteresis = lin.assess_judder(driveline, 0.0, CLAMP_N, DRIVE_TORQUE_NM).damping_ratio
-    dl_no_hyst = dv.build_driveline(load_vehicle(overrides={"damper.hysteresis_torque": 0.0}))
+    dl_no_hyst = dv.build_driveline(
+        load_vehicle(overrides={"damper.hysteresis_torque": 0.0}).parameters)
     without = lin.assess_judder(dl_no_hyst, 0.0, CLAMP_N, DRIVE_TORQUE_NM).damping_ratio
     # Rayleigh damping sits in the shafts only: the damper's share of the strain energy is
     # undamped without its hysteresis, so the ratio is at most the modal one

@@ -152,12 +152,12 @@ def test_the_calibrated_file_changes_only_the_fitted_entries_and_loads():
     changed = [(a, b) for a, b in zip(text.splitlines(), new.splitlines()) if a != b]
     assert len(changed) == 2 and len(new.splitlines()) == len(text.splitlines())
     vehicle = load_vehicle_text(new, "reference")
-    assert vehicle["calibration.post_gearbox_stiffness_factor"] == pytest.approx(1.9)
-    assert vehicle["damping.modal_damping_ratio"] == pytest.approx(0.05)
+    assert vehicle.parameters.calibration.post_gearbox_stiffness_factor == pytest.approx(1.9)
+    assert vehicle.parameters.damping.modal_damping_ratio == pytest.approx(0.05)
     assert 'run \\"1\\".mf4' in new and "ab" * 32 in vehicle.sources[
         "damping.modal_damping_ratio"]
-    assert load_vehicle()["actuation.clamp_load_nominal"] == \
-        vehicle["actuation.clamp_load_nominal"]
+    assert load_vehicle().parameters.actuation.clamp_load_nominal == \
+        vehicle.parameters.actuation.clamp_load_nominal
 
 
 def test_a_throttle_blip_is_kept_in_the_table_not_fitted_away():

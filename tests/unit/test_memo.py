@@ -87,7 +87,9 @@ def test_a_changed_vehicle_or_law_never_gets_a_stale_model():
     heavier = load_vehicle("reference", {"actuation.clamp_load_nominal": 5500.0})
     assert dv.model_for(heavier, law).chain.clamp_nominal_n == 5500.0
     # the same file hash, other values (a vehicle changed in code): its own model
-    changed = dataclasses.replace(vehicle, si={**vehicle.si, "vehicle.mass": 2000.0})
+    p = vehicle.parameters
+    changed = dataclasses.replace(vehicle, parameters=dataclasses.replace(
+        p, vehicle=dataclasses.replace(p.vehicle, mass=2000.0)))
     assert dv.model_for(changed, law).driveline.mass_kg == 2000.0
     assert dv.model_for(vehicle, law).driveline == model.driveline
     steeper = FrictionCurve((0.0, 10.0), (0.43, 0.30))
@@ -115,7 +117,7 @@ def test_a_vehicle_text_parsed_once_loads_as_it_would_parsed_again():
     assert again == fresh and again.sources == fresh.sources and again.sha256 == fresh.sha256
     assert vh.load_vehicle_text(text, "reference") == load_vehicle("reference")
     # an override changes its own load only, not the memoised entries
-    assert vh.load_vehicle_text(text, "reference")["vehicle.mass"] != 1900.0
+    assert vh.load_vehicle_text(text, "reference").parameters.vehicle.mass != 1900.0
     broken = text.replace('[vehicle]', '[vehicle]\nmass_typo = 1', 1)
     for _ in range(2):  # a faulty file fails every time, naming its line
         with pytest.raises(InputError, match="mass_typo"):

@@ -38,7 +38,7 @@ def test_the_vehicle_from_its_text_equals_the_vehicle_from_its_file():
     overrides = {"actuation.clamp_load_nominal_n": 4250.0, "driveline.gear_ratio": 3.89}
     from_file, from_text = load_vehicle("reference", overrides), load_vehicle_text(
         text, "reference", overrides)
-    assert from_text.si == from_file.si and from_text.sources == from_file.sources
+    assert from_text.parameters == from_file.parameters and from_text.sources == from_file.sources
     assert (from_text.sha256, from_text.path, from_text.name) == (
         from_file.sha256, from_file.path, from_file.name)
 

@@ -18,7 +18,7 @@ DRIVE_TORQUE_NM = 100.0
 
 @pytest.fixture(scope="module")
 def driveline(vehicle):
-    return dv.build_driveline(vehicle)
+    return dv.build_driveline(vehicle.parameters)
 
 
 def test_local_stability_equals_the_direct_analysis_at_each_clamp_load(driveline):

@@ -20,15 +20,15 @@ from clutch_judder.model.vehicle import load_vehicle
 
 @pytest.fixture(scope="module")
 def driveline():
-    return dv.build_driveline(load_vehicle())
+    return dv.build_driveline(load_vehicle().parameters)
 
 
 def test_grip_is_the_road_friction_times_the_driven_axle_load(driveline):
     v = load_vehicle()
-    axle_n = v["vehicle.mass"] * v["vehicle.gravity"] * v["tyre.driven_axle_load_share"]
+    axle_n = v.parameters.vehicle.mass * v.parameters.vehicle.gravity * v.parameters.tyre.driven_axle_load_share
     assert driveline.grip.grip_nm == pytest.approx(
-        v["road.friction_coefficient"] * axle_n * driveline.wheel_over_ratio_m, rel=1e-12)
-    steep = dv.build_driveline(load_vehicle(overrides={"vehicle.grade": 0.2}))
+        v.parameters.road.friction_coefficient * axle_n * driveline.wheel_over_ratio_m, rel=1e-12)
+    steep = dv.build_driveline(load_vehicle(overrides={"vehicle.grade": 0.2}).parameters)
     assert steep.grip.grip_nm == pytest.approx(driveline.grip.grip_nm / math.hypot(1.0, 0.2),
                                                rel=1e-12)   # the load normal to the road
 
@@ -93,7 +93,7 @@ def test_steady_rolling_settles_at_the_steady_slip(driveline):
 
 
 def _held(grade=0.12, **driver):
-    dl = dv.build_driveline(load_vehicle(overrides={"vehicle.grade": grade}))
+    dl = dv.build_driveline(load_vehicle(overrides={"vehicle.grade": grade}).parameters)
     return dl.grip, DriverProfile(**driver)
 
 

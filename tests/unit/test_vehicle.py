@@ -12,6 +12,7 @@ import tomli_w
 from clutch_judder.errors import InputError
 from clutch_judder.model.driveline import build_model
 from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import (SCHEMA, TABLE_KEYS, Vehicle, load_vehicle,
                                          reference_vehicle_path)
 from clutch_judder.inputs.files import MAX_FILE_BYTES
@@ -59,7 +60,7 @@ def test_reference_loads_with_a_source_for_every_key():
     vehicle = load_vehicle()
     expected = {f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys}
     assert isinstance(vehicle, Vehicle)
-    assert set(vehicle.si) == expected == set(vehicle.sources)
+    assert expected == set(vehicle.sources)
     assert all(isinstance(s, str) and s.strip() and "override" not in s
                for s in vehicle.sources.values())
     assert vehicle.name.startswith("Centea 1999") and vehicle.overrides == ()
@@ -74,12 +75,12 @@ def test_reference_builds_into_the_model():
 
 def test_a_path_and_the_name_reference_load_the_same_vehicle():
     by_name, by_path = load_vehicle("reference"), load_vehicle(reference_vehicle_path())
-    assert by_name.si == by_path.si and by_name.sha256 == by_path.sha256
+    assert by_name.parameters == by_path.parameters and by_name.sha256 == by_path.sha256
 
 
 def test_written_copy_of_the_reference_loads(tmp_path):
     vehicle = load_vehicle(write_doc(tmp_path, reference_doc()))
-    assert vehicle.si == load_vehicle().si
+    assert vehicle.parameters == load_vehicle().parameters
 
 
 # --------------------------------------------------------------------------- units
@@ -102,24 +103,24 @@ def file_value(key: str):
 ])
 def test_scalars_are_converted_to_si(key, factor):
     assert factor != 1.0 or REFERENCE_DOC["inertia"]["flywheel"]["unit"] == "kg m^2"
-    assert load_vehicle()[key] == pytest.approx(file_value(key) * factor, rel=1e-12)
+    assert parameter(load_vehicle().parameters, key) == pytest.approx(file_value(key) * factor, rel=1e-12)
 
 
 def test_tables_are_converted_to_si():
     vehicle = load_vehicle()
-    assert vehicle["actuation.cushion_compression"] == pytest.approx(
+    assert vehicle.parameters.actuation.cushion_compression == pytest.approx(
         tuple(c * 1e-3 for c in file_value("actuation.cushion_compression")))
-    assert vehicle["engine.full_load_speed"] == pytest.approx(
+    assert vehicle.parameters.engine.full_load_speed == pytest.approx(
         tuple(n * math.pi / 30.0 for n in file_value("engine.full_load_speed")))
-    assert vehicle["engine.full_load_torque"] == tuple(file_value("engine.full_load_torque"))
-    assert all(isinstance(vehicle[k], tuple) for k in TABLE_KEYS)
+    assert vehicle.parameters.engine.full_load_torque == tuple(file_value("engine.full_load_torque"))
+    assert all(isinstance(parameter(vehicle.parameters, k), tuple) for k in TABLE_KEYS)
 
 
 def test_derived_quantities():
     vehicle = load_vehicle()
-    assert vehicle.wheel_radius_m == pytest.approx(
+    assert vehicle.parameters.wheel_radius_m == pytest.approx(
         math.sqrt(file_value("inertia.vehicle") / file_value("vehicle.mass")))
-    assert vehicle.overall_ratio == pytest.approx(
+    assert vehicle.parameters.overall_ratio == pytest.approx(
         file_value("driveline.gear_ratio") * file_value("driveline.final_drive_ratio"))
 
 
@@ -128,8 +129,8 @@ def test_derived_quantities():
 def test_override_changes_the_si_value_the_source_and_the_digest():
     base = load_vehicle()
     changed = load_vehicle("reference", {"stiffness.gearbox": 100.0})
-    assert changed["stiffness.gearbox"] == pytest.approx(100.0 * 180.0 / math.pi)
-    assert changed["stiffness.driveshaft"] == base["stiffness.driveshaft"]
+    assert changed.parameters.stiffness.gearbox == pytest.approx(100.0 * 180.0 / math.pi)
+    assert changed.parameters.stiffness.driveshaft == base.parameters.stiffness.driveshaft
     assert changed.sources["stiffness.gearbox"].startswith("override")
     assert changed.overrides == (("stiffness.gearbox", 100.0),)
     assert changed.sha256 != base.sha256
@@ -142,9 +143,9 @@ def test_override_of_a_table_and_the_si_suffixed_alias():
     vehicle = load_vehicle("reference", {"engine.full_load_speed": speeds,
                                          "engine.full_load_torque": [0.0, 150.0, 100.0],
                                          "actuation.clamp_load_nominal_n": 4000.0})
-    assert vehicle["engine.full_load_speed"] == pytest.approx(
+    assert vehicle.parameters.engine.full_load_speed == pytest.approx(
         tuple(s * math.pi / 30.0 for s in speeds))
-    assert vehicle["actuation.clamp_load_nominal"] == 4000.0
+    assert vehicle.parameters.actuation.clamp_load_nominal == 4000.0
 
 
 def test_override_of_an_unknown_key_suggests_the_closest():
@@ -316,13 +317,14 @@ def test_non_positive_value_names_the_file_unit(tmp_path):
 @pytest.mark.parametrize("key", ["inertia.hub", "damper.hysteresis_torque",
                                  "actuation.cushion_damping", "engine.ripple_amplitude"])
 def test_may_be_zero_but_not_negative(tmp_path, key):
-    assert load_vehicle(write_doc(tmp_path, with_value(key, 0.0)))[key] == 0.0
+    assert parameter(load_vehicle(write_doc(tmp_path, with_value(key, 0.0))).parameters,
+                     key) == 0.0
     expect_error(write_doc(tmp_path, with_value(key, -0.5)), key, "must not be negative")
 
 
 def test_grade_takes_either_sign(tmp_path):
-    assert load_vehicle(write_doc(tmp_path, with_value("vehicle.grade", -0.05)))[
-        "vehicle.grade"] == -0.05
+    downhill = load_vehicle(write_doc(tmp_path, with_value("vehicle.grade", -0.05)))
+    assert downhill.parameters.vehicle.grade == -0.05
 
 
 @pytest.mark.parametrize("key, value, fragment", [
@@ -529,11 +531,10 @@ def test_a_file_without_thermal_takes_the_reference_values_with_their_sources(tm
     ref = load_vehicle("reference")
     for name in SCHEMA["thermal"]:
         key = f"thermal.{name}"
-        assert old[key] == ref[key]
+        assert parameter(old.parameters, key) == parameter(ref.parameters, key)
         assert old.sources[key].startswith("packaged reference vehicle (the file has no "
                                            "[thermal])")
-    assert {k: v for k, v in old.si.items() if not k.startswith("thermal.")} == \
-        {k: v for k, v in ref.si.items() if not k.startswith("thermal.")}
+    assert old.parameters == ref.parameters
 
 
 def test_thermal_unit_and_temperature_checks(tmp_path):
@@ -543,7 +544,7 @@ def test_thermal_unit_and_temperature_checks(tmp_path):
     expect_error(write_doc(tmp_path, with_value("thermal.initial_temperature", -300.0)),
                  "thermal.initial_temperature", "must lie in [-60, 600]")
     cold = load_vehicle(write_doc(tmp_path, with_value("thermal.initial_temperature", -25.0)))
-    assert cold["thermal.initial_temperature"] == -25.0
+    assert cold.parameters.thermal.initial_temperature == -25.0
     expect_error(write_doc(tmp_path, with_value("thermal.disc_convection", -1.0)),
                  "thermal.disc_convection", "must not be negative")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+from functools import partial
 
 import pytest
 import tomli_w
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 from clutch_judder.errors import InputError
 from clutch_judder.model.driveline import build_model
 from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import (SCHEMA, TABLE_KEYS, UNIT_TO_SI, Vehicle, load_vehicle,
                                          reference_vehicle_path)
 
@@ -44,7 +46,7 @@ def outcome(path, overrides=None):
         assert exc.source == str(path)
         return exc
     assert isinstance(vehicle, Vehicle)
-    assert all(math.isfinite(v) for value in vehicle.si.values()
+    assert all(math.isfinite(v) for value in map(partial(parameter, vehicle.parameters), KEYS)
                for v in (value if isinstance(value, tuple) else (value,)))
     build_model(vehicle, CURVE)
     return vehicle

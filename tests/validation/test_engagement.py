@@ -62,7 +62,7 @@ def test_after_lockup_slip_is_exactly_zero_below_capacity(vehicle, normal_flat):
     assert stuck[after].all()                          # it stays locked to the end
     assert (ts.loc[stuck, "slip_speed_m_s"] == 0.0).all()
     assert (ts.loc[stuck, "engine_speed_rpm"] == ts.loc[stuck, "disc_speed_rpm"]).all()
-    dl = build_driveline(vehicle)
+    dl = build_driveline(vehicle.parameters)
     capacity = dl.faces * 0.43 * ts.loc[stuck, "clamp_load_n"] * dl.radius_m
     assert (ts.loc[stuck, "friction_torque_nm"].abs() <= capacity).all()
     # and the slip before lock-up came down to zero continuously (no jump at the event)
@@ -77,7 +77,7 @@ def test_breakaway_when_clamp_load_falls_below_the_needed_torque(vehicle, re_pre
     t_break = next(t for t, k in re_pressed.switches if k == "break")
     assert t_lock < 2.5 < t_break < 2.7 + 0.5         # locked while held, broke on re-press
     ts = re_pressed.timeseries
-    dl = build_driveline(vehicle)
+    dl = build_driveline(vehicle.parameters)
     held = ts[(ts["time_s"] > t_lock) & (ts["time_s"] < t_break)]
     assert (held["stuck"] == 1).all()
     # just before the break the needed torque is at the capacity (event located, not sampled)
@@ -110,7 +110,7 @@ def test_torque_is_transmitted_only_in_the_last_0_7_mm_of_plate_travel(normal_fl
 @pytest.mark.calibration
 def test_calibration_reference_vehicle_judder_mode_is_7_hz(vehicle):
     """Calibration check: ``post_gearbox_stiffness_factor`` was fitted to this 7 Hz."""
-    dl = build_driveline(vehicle)
+    dl = build_driveline(vehicle.parameters)
     M, K, _ = mass_stiffness_damping(dl, dl.damper.k2_pos, locked=False)
     elastic = undamped_frequencies_hz(M, K)
     elastic = elastic[elastic > 0.05]

@@ -48,9 +48,9 @@ def _travel_m(eng) -> np.ndarray:
 
 
 def _grip_accel_m_s2(vehicle) -> float:
-    grade = math.atan(vehicle["vehicle.grade"])
-    return (vehicle["road.friction_coefficient"] * vehicle["vehicle.gravity"] * math.cos(grade)
-            * vehicle["tyre.driven_axle_load_share"])
+    grade = math.atan(vehicle.parameters.vehicle.grade)
+    return (vehicle.parameters.road.friction_coefficient * vehicle.parameters.vehicle.gravity * math.cos(grade)
+            * vehicle.parameters.tyre.driven_axle_load_share)
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_a_hill_start_does_not_roll_back_and_slips_within_the_engines_reach(law,
 def eng_radius_m(vehicle) -> float:
     """The lining's mean friction radius R [m] (eq. 2)."""
     from clutch_judder.model.friction import mean_friction_radius
-    return mean_friction_radius(vehicle["lining.outer_radius"], vehicle["lining.inner_radius"])
+    return mean_friction_radius(vehicle.parameters.lining.outer_radius, vehicle.parameters.lining.inner_radius)
 
 
 def test_while_held_the_vehicle_creeps_as_the_regularised_brake_says(hill12):
@@ -90,10 +90,10 @@ def test_while_held_the_vehicle_creeps_as_the_regularised_brake_says(hill12):
     s = eng.signals
     held = (s["time_s"] > 0.3) & (s["clamp_load_n"] == 0.0)
     assert held.sum() > 500
-    radius = math.sqrt(vehicle["inertia.vehicle"] / vehicle["vehicle.mass"])
-    grade = math.atan(vehicle["vehicle.grade"])
-    load_nm = vehicle["vehicle.mass"] * vehicle["vehicle.gravity"] * math.sin(grade) * radius
-    creep = -vehicle["brake.hold_speed"] * math.atanh(load_nm / vehicle["brake.hold_torque"])
+    radius = math.sqrt(vehicle.parameters.inertia.vehicle / vehicle.parameters.vehicle.mass)
+    grade = math.atan(vehicle.parameters.vehicle.grade)
+    load_nm = vehicle.parameters.vehicle.mass * vehicle.parameters.vehicle.gravity * math.sin(grade) * radius
+    creep = -vehicle.parameters.brake.hold_speed * math.atanh(load_nm / vehicle.parameters.brake.hold_torque)
     assert np.median(s["vehicle_speed_m_s"][held]) == pytest.approx(creep, rel=0.02)
 
 
@@ -117,7 +117,7 @@ def test_a_scheduled_release_holds_until_its_time(law):
 def test_a_hasty_launch_on_a_slippery_road_spins_the_wheels_within_the_grip(law, mu):
     vehicle, eng = _launch(law, {"road.friction_coefficient": mu}, HASTY, duration_s=5.0)
     s = eng.signals
-    radius = math.sqrt(vehicle["inertia.vehicle"] / vehicle["vehicle.mass"])
+    radius = math.sqrt(vehicle.parameters.inertia.vehicle / vehicle.parameters.vehicle.mass)
     wheel_m_s = s["wheel_speed_rpm"] * math.pi / 30.0 * radius
     limit = _grip_accel_m_s2(vehicle)
     assert np.abs(s["vehicle_accel_m_s2"]).max() < limit

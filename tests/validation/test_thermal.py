@@ -26,6 +26,7 @@ from clutch_judder.materials.library import load_material
 from clutch_judder.model import thermal
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import mean_friction_radius
+from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import load_vehicle
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
@@ -41,13 +42,13 @@ def vehicle():
 
 @pytest.fixture(scope="module")
 def network(vehicle):
-    return thermal.build_network(vehicle)
+    return thermal.build_network(vehicle.parameters.thermal, vehicle.parameters.lining)
 
 
 def iron_effusivity(vehicle) -> float:
     """sqrt(k rho c) of the iron [W s^0.5/(m^2 K)]."""
-    return math.sqrt(vehicle["thermal.iron_conductivity"] * vehicle["thermal.iron_density"]
-                     * vehicle["thermal.iron_specific_heat"])
+    return math.sqrt(vehicle.parameters.thermal.iron_conductivity * vehicle.parameters.thermal.iron_density
+                     * vehicle.parameters.thermal.iron_specific_heat)
 
 
 def _integrate(net, temps0, powers_w, t_end_s, t_eval):
@@ -101,7 +102,7 @@ def test_a_face_under_constant_flux_rises_as_the_semi_infinite_solid(vehicle, ne
     is stored in the part's nodes or convected from its back node."""
     net = replace(network, metal_share=1.0)        # the whole face power into the iron
     q = 2.0e5                                      # W/m^2: a launch's order of magnitude
-    power = q * thermal.lining_area_m2(vehicle)
+    power = q * vehicle.parameters.lining.area_m2
     powers = (power, 0.0) if face == "flywheel" else (0.0, power)
     first = thermal.FLYWHEEL_FACE if face == "flywheel" else thermal.PLATE_FACE
     times = [0.3, 1.0, 3.0]
@@ -133,7 +134,7 @@ def test_the_heat_of_a_slip_relaxes_into_the_part_over_a_rest(vehicle, network):
     conducted into the part: the face is within a few per cent of the part's mean rise, and
     the part still holds all but what convection took."""
     net = replace(network, metal_share=1.0)
-    power = 2.0e5 * thermal.lining_area_m2(vehicle)
+    power = 2.0e5 * vehicle.parameters.lining.area_m2
     y = _integrate(net, thermal.initial_temperatures_c(net), (0.0, power), 1.0, [1.0])
     hot = y[:N, -1]
     part = slice(thermal.PLATE_FACE, thermal.PLATE_FACE + thermal.FACE_NODES)
@@ -158,21 +159,22 @@ def test_heat_inputs_split_each_face_power_between_iron_and_lining(network):
 def test_the_grid_is_graded_from_the_face_and_holds_the_parts_mass(vehicle, network):
     for part, first in (("flywheel", thermal.FLYWHEEL_FACE),
                         ("pressure_plate", thermal.PLATE_FACE)):
-        depths = thermal.node_depths_m(vehicle[f"thermal.{part}_thickness"],
-                                       vehicle["thermal.face_node_growth"])
+        depths = thermal.node_depths_m(parameter(vehicle.parameters, f"thermal.{part}_thickness"),
+                                       vehicle.parameters.thermal.face_node_growth)
         spacing = np.diff(depths)
-        np.testing.assert_allclose(spacing[1:] / spacing[:-1], vehicle["thermal.face_node_growth"])
-        assert depths[-1] == pytest.approx(vehicle[f"thermal.{part}_thickness"], rel=1e-12)
+        np.testing.assert_allclose(spacing[1:] / spacing[:-1], vehicle.parameters.thermal.face_node_growth)
+        assert depths[-1] == pytest.approx(parameter(vehicle.parameters, f"thermal.{part}_thickness"), rel=1e-12)
         caps = network.capacity_j_k[first:first + thermal.FACE_NODES]
         assert sum(caps) == pytest.approx(
-            vehicle[f"thermal.{part}_mass"] * vehicle["thermal.iron_specific_heat"], rel=1e-12)
+            parameter(vehicle.parameters, f"thermal.{part}_mass") * vehicle.parameters.thermal.iron_specific_heat, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
 def launches(vehicle):
     curve = load_material(MATERIALS_DIR / "paper-mu043-n008.toml").curve()
     return {solver: simulate(vehicle, curve, NORMAL, SimulationSettings(solver=solver))
-            for solver in ("reference", "fast")}, thermal.build_network(vehicle)
+            for solver in ("reference", "fast")}, thermal.build_network(vehicle.parameters.thermal,
+                                                         vehicle.parameters.lining)
 
 
 @pytest.mark.parametrize("solver", ["reference", "fast"])
@@ -206,8 +208,8 @@ def duhamel_face_rise_k(time_s, face_power_w, vehicle) -> np.ndarray:
     over the samples (the power held over each output interval):
     ``T(t_n) = 2 / (e sqrt(pi)) sum_k q_k (sqrt(t_n - t_k) - sqrt(t_n - t_k+1))``."""
     e_iron = iron_effusivity(vehicle)
-    gamma = e_iron / (e_iron + vehicle["thermal.lining_effusivity"])
-    flux = gamma * np.asarray(face_power_w)[:-1] / thermal.lining_area_m2(vehicle)
+    gamma = e_iron / (e_iron + vehicle.parameters.thermal.lining_effusivity)
+    flux = gamma * np.asarray(face_power_w)[:-1] / vehicle.parameters.lining.area_m2
     t = np.asarray(time_s)
     rise = np.zeros(len(t))
     for n in range(1, len(t)):
@@ -239,10 +241,10 @@ def test_face_rise_follows_the_duhamel_superposition_of_the_runs_slip_power(vehi
     curve = load_material(MATERIALS_DIR / "paper-mu043-n008.toml").curve()
     eng = simulate(veh, curve, driver, SimulationSettings(duration_s=duration))
     ts = eng.timeseries
-    radius = mean_friction_radius(veh["lining.outer_radius"], veh["lining.inner_radius"])
+    radius = mean_friction_radius(veh.parameters.lining.outer_radius, veh.parameters.lining.inner_radius)
     power = ts["friction_torque_nm"].to_numpy() * ts["slip_speed_m_s"].to_numpy() / radius
     exact = duhamel_face_rise_k(ts["time_s"].to_numpy(), 0.5 * power, veh)   # mu(v): halves
-    start = veh["thermal.initial_temperature"]
+    start = veh.parameters.thermal.initial_temperature
     for column in ("flywheel_face_temperature_c", "plate_face_temperature_c"):
         model = ts[column].max() - start
         print(f"\n{run}: slip energy {eng.energy_j['clutch_friction_j'] / 1e3:.1f} kJ, "

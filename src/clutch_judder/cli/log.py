@@ -53,7 +53,7 @@ def _names(accel, engine, gearbox, pedal, throttle):
 
 
 def _pedal_stroke_mm(vehicle) -> float:
-    return 1000.0 * vehicle["actuation.pedal_travel"]
+    return 1000.0 * vehicle.parameters.actuation.pedal_travel
 
 
 def _measured(path: Path, names, signals, vehicle, lock_slip_rpm):

@@ -84,8 +84,8 @@ def friction_radius(options: dict, campaign) -> tuple[float, str]:
 
     vehicle = load_vehicle_text(campaign.vehicle_text, campaign.vehicle_source,
                                 dict(campaign.vehicle_overrides))
-    return (mean_friction_radius(vehicle["lining.outer_radius"],
-                                 vehicle["lining.inner_radius"]),
+    lining = vehicle.parameters.lining
+    return (mean_friction_radius(lining.outer_radius, lining.inner_radius),
             " (the vehicle's mean friction radius)")
 
 

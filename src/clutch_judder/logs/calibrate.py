@@ -104,7 +104,8 @@ def _mean_residual(measured, replays, target: str) -> float:
 def _linear_value(vehicle_text, source, values: dict, key: str, x: float, reps, quantity):
     """Mean over the replays' operating points of the linear mode's frequency [Hz] or
     decay rate -zeta omega [1/s] with ``key`` set to ``x``."""
-    dl = build_driveline(load_vehicle_text(vehicle_text, source, {**values, key: x}))
+    vehicle = load_vehicle_text(vehicle_text, source, {**values, key: x})
+    dl = build_driveline(vehicle.parameters)
     out = []
     for r in reps:
         mode = assess_judder(dl, r.linear.dmu_dv_s_m, r.linear.clamp_load_n,

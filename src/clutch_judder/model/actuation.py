@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from clutch_judder.model.parameters import Actuation
 from clutch_judder.model.tables import Table
 
 COVER_FIXED_POINT_STEPS = 8   # the cover is ~50x stiffer than the rest: converges to rounding
@@ -148,32 +149,31 @@ class AxialChain:
         return np.array([y_b, x_p, x_c])
 
 
-def build_axial_chain(v) -> AxialChain:
-    """Compile the actuation chain of vehicle ``v`` (a ``Vehicle``)."""
-    a = lambda key: v[f"actuation.{key}"]  # noqa: E731 - local shorthand
-    cushion = Table(a("cushion_compression"), a("cushion_force"))
-    nominal = a("clamp_load_nominal")
-    c_nom = brentq(lambda c: cushion.value(c) - nominal, 0.0, a("cushion_compression")[-1])
+def build_axial_chain(a: Actuation) -> AxialChain:
+    """Compile a vehicle's actuation record ``a`` (SI) into the chain the RHS evaluates."""
+    cushion = Table(a.cushion_compression, a.cushion_force)
+    nominal = a.clamp_load_nominal
+    c_nom = brentq(lambda c: cushion.value(c) - nominal, 0.0, a.cushion_compression[-1])
     x_p_inst = -c_nom
-    f_strap_inst = a("strap_stiffness") * (a("strap_free_lift") - x_p_inst)
-    preload = a("bearing_preload")
+    f_strap_inst = a.strap_stiffness * (a.strap_free_lift - x_p_inst)
+    preload = a.bearing_preload
     f_pp_inst = nominal + f_strap_inst  # plate balance: spring = clamp + strap pull-back
-    h, t, s_inst = a("diaphragm_cone_height"), a("diaphragm_thickness"), \
-        a("diaphragm_installed_deflection")
-    p_scale = (f_pp_inst + a("finger_ratio") * preload) / almen_laszlo_shape(s_inst, h, t)
-    lever = a("lever_ratio")
+    h, t, s_inst = a.diaphragm_cone_height, a.diaphragm_thickness, \
+        a.diaphragm_installed_deflection
+    p_scale = (f_pp_inst + a.finger_ratio * preload) / almen_laszlo_shape(s_inst, h, t)
+    lever = a.lever_ratio
     return AxialChain(
-        stroke_m=a("pedal_travel") / (a("pedal_ratio") * lever),
-        k_cable=a("cable_stiffness") * lever**2, c_cable=a("cable_damping") * lever**2,
-        m_b=a("bearing_mass"), c_b=a("bearing_damping"), preload_n=preload,
-        i_f=a("finger_ratio"), k_f=a("finger_stiffness"), h=h, t=t, s_inst=s_inst,
-        p_scale=p_scale, m_p=a("plate_mass"), k_s=a("strap_stiffness"),
-        x_strap_free=a("strap_free_lift"),
-        strap_gain=a("strap_torque_sign") * math.tan(a("strap_angle")) / a("strap_radius"),
-        m_c=a("cover_mass"), k_c=a("cover_stiffness"), c_c=a("cover_damping"),
-        c_cush=a("cushion_damping"), k_cush_nom=cushion.slope(c_nom),
-        k_solid=a("cushion_solid_stiffness"), cushion=cushion,
-        c_max=a("cushion_compression")[-1], f_max=a("cushion_force")[-1],
-        x_p_inst=x_p_inst, x_c_inst=(f_pp_inst - preload) / a("cover_stiffness"),
+        stroke_m=a.pedal_travel / (a.pedal_ratio * lever),
+        k_cable=a.cable_stiffness * lever**2, c_cable=a.cable_damping * lever**2,
+        m_b=a.bearing_mass, c_b=a.bearing_damping, preload_n=preload,
+        i_f=a.finger_ratio, k_f=a.finger_stiffness, h=h, t=t, s_inst=s_inst,
+        p_scale=p_scale, m_p=a.plate_mass, k_s=a.strap_stiffness,
+        x_strap_free=a.strap_free_lift,
+        strap_gain=a.strap_torque_sign * math.tan(a.strap_angle) / a.strap_radius,
+        m_c=a.cover_mass, k_c=a.cover_stiffness, c_c=a.cover_damping,
+        c_cush=a.cushion_damping, k_cush_nom=cushion.slope(c_nom),
+        k_solid=a.cushion_solid_stiffness, cushion=cushion,
+        c_max=a.cushion_compression[-1], f_max=a.cushion_force[-1],
+        x_p_inst=x_p_inst, x_c_inst=(f_pp_inst - preload) / a.cover_stiffness,
         clamp_nominal_n=nominal,
     )

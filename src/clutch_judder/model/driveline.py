@@ -51,6 +51,7 @@ from clutch_judder.model.forcing import NO_FORCING, ClampForcing, build_forcing,
 from clutch_judder.model.friction import FrictionCurve, mean_friction_radius
 from clutch_judder.model.friction_surface import FrictionSurface, SurfaceTable
 from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.parameters import VehicleParameters
 from clutch_judder.model.thermal import (CONVECTED, DISC, FLYWHEEL_FACE, LINKS, N_NODES,
                                          NODE_NAMES, PLATE_FACE, ThermalNetwork, build_network)
 from clutch_judder.model.thermal import derivatives as thermal_derivatives
@@ -143,60 +144,60 @@ class Model:
     forcing: ClampForcing = NO_FORCING  # clamp-load modulation (model/forcing.py)
 
 
-def build_driveline(v) -> Driveline:
-    """Refer the vehicle's inertias and stiffnesses to the input shaft (eqs. 21-22)."""
-    ig, i_all = v["driveline.gear_ratio"], v.overall_ratio
-    kappa = v["calibration.post_gearbox_stiffness_factor"]
+def build_driveline(p: VehicleParameters) -> Driveline:
+    """Refer a vehicle's inertias and stiffnesses (parameters ``p``, SI) to the input shaft
+    (eqs. 21-22)."""
+    ig, i_all = p.driveline.gear_ratio, p.overall_ratio
+    kappa = p.calibration.post_gearbox_stiffness_factor
+    j, stiff, d = p.inertia, p.stiffness, p.damper
     inertia = (
-        v["inertia.crankshaft"] + v["inertia.flywheel"] + v["inertia.cover"]
-        + v["inertia.pressure_plate"],
-        v["inertia.friction_disc"],
-        v["inertia.hub"] + v["inertia.input_shaft"],
-        v["inertia.gearbox"],
-        v["inertia.differential"] / ig**2,
-        v["inertia.wheels"] / i_all**2,
-        v["inertia.vehicle"] / i_all**2,
+        j.crankshaft + j.flywheel + j.cover + j.pressure_plate,
+        j.friction_disc,
+        j.hub + j.input_shaft,
+        j.gearbox,
+        j.differential / ig**2,
+        j.wheels / i_all**2,
+        j.vehicle / i_all**2,
     )
     shaft_k = (
-        v["stiffness.gearbox"],
-        kappa * v["stiffness.driveshaft"] / ig**2,
-        kappa * v["stiffness.half_shafts"] / i_all**2,
-        kappa * v["stiffness.tyres"] / i_all**2,
+        stiff.gearbox,
+        kappa * stiff.driveshaft / ig**2,
+        kappa * stiff.half_shafts / i_all**2,
+        kappa * stiff.tyres / i_all**2,
     )
-    beta = 2.0 * v["damping.modal_damping_ratio"] / (2.0 * math.pi * v["damping.reference_frequency"])
-    d = lambda key: v[f"damper.{key}"]  # noqa: E731 - local shorthand
-    mass, g = v["vehicle.mass"], v["vehicle.gravity"]
-    grade_angle = math.atan(v["vehicle.grade"])
+    beta = 2.0 * p.damping.modal_damping_ratio / (2.0 * math.pi * p.damping.reference_frequency)
+    body = p.vehicle
+    mass, g = body.mass, body.gravity
+    grade_angle = math.atan(body.grade)
     return Driveline(
         inertia=inertia, shaft_k=shaft_k, shaft_c=tuple(beta * k for k in shaft_k),
-        damper=DamperCurve(d("k1_positive"), d("k2_positive"), d("knee_positive"),
-                           d("k1_negative"), d("k2_negative"), d("knee_negative")),
-        hysteresis_nm=d("hysteresis_torque"), hysteresis_w=d("hysteresis_speed"),
-        radius_m=mean_friction_radius(v["lining.outer_radius"], v["lining.inner_radius"]),
-        faces=v["lining.friction_faces"], overall_ratio=i_all,
-        wheel_over_ratio_m=v.wheel_radius_m / i_all,
+        damper=DamperCurve(d.k1_positive, d.k2_positive, d.knee_positive,
+                           d.k1_negative, d.k2_negative, d.knee_negative),
+        hysteresis_nm=d.hysteresis_torque, hysteresis_w=d.hysteresis_speed,
+        radius_m=mean_friction_radius(p.lining.outer_radius, p.lining.inner_radius),
+        faces=p.lining.friction_faces, overall_ratio=i_all,
+        wheel_over_ratio_m=p.wheel_radius_m / i_all,
         mass_kg=mass,
-        rolling_n=mass * g * math.cos(grade_angle) * v["vehicle.rolling_resistance_coefficient"],
-        rolling_v_m_s=v["vehicle.rolling_resistance_speed"],
+        rolling_n=mass * g * math.cos(grade_angle) * body.rolling_resistance_coefficient,
+        rolling_v_m_s=body.rolling_resistance_speed,
         grade_n=mass * g * math.sin(grade_angle),
-        aero_n_s2_m2=0.5 * v["vehicle.air_density"] * v["vehicle.drag_area"],
-        lining_area_m2=math.pi * (v["lining.outer_radius"] ** 2 - v["lining.inner_radius"] ** 2),
-        grip=build_grip(v, shaft_k[3], v.wheel_radius_m / i_all, i_all),
+        aero_n_s2_m2=0.5 * body.air_density * body.drag_area,
+        lining_area_m2=p.lining.area_m2,
+        grip=build_grip(p, shaft_k[3], p.wheel_radius_m / i_all, i_all),
     )
 
 
 def build_model(vehicle, law: FrictionCurve | FrictionSurface) -> Model:
-    """Compile a vehicle and a friction law (a mu(v) curve or a mu(v, T, p) surface) into
-    the model the solver integrates."""
-    return Model(law=law, **_vehicle_parts(vehicle), **_law_parts(law))
+    """Compile a vehicle (a loaded ``Vehicle``) and a friction law (a mu(v) curve or a
+    mu(v, T, p) surface) into the model the solver integrates."""
+    return Model(law=law, **_vehicle_parts(vehicle.parameters), **_law_parts(law))
 
 
-def _vehicle_parts(vehicle) -> dict:
-    """The model's fields that the vehicle alone determines (read through ``vehicle[key]``
-    and its ``si``-derived properties)."""
-    return {"driveline": build_driveline(vehicle), "chain": build_axial_chain(vehicle),
-            "engine": build_engine(vehicle), "thermal": build_network(vehicle),
-            "forcing": build_forcing(vehicle)}
+def _vehicle_parts(p: VehicleParameters) -> dict:
+    """The model's fields that the vehicle's parameters ``p`` alone determine."""
+    return {"driveline": build_driveline(p), "chain": build_axial_chain(p.actuation),
+            "engine": build_engine(p.engine), "thermal": build_network(p.thermal, p.lining),
+            "forcing": build_forcing(p.forcing)}
 
 
 def _law_parts(law: FrictionCurve | FrictionSurface) -> dict:
@@ -215,14 +216,13 @@ LAW_PARTS = Memo(32)
 
 def model_for(vehicle, law: FrictionCurve | FrictionSurface) -> Model:
     """``build_model(vehicle, law)``, its parts memoised per process on the exact content of
-    the vehicle's SI values and of the law (``memo.exact_key``): the same model content.
+    the vehicle's parameters and of the law (``memo.exact_key``): the same model content.
 
     The parts are shared between the models of equal inputs and must not be changed (none
     of the model's users does). ``model.law`` is the ``law`` given.
     """
-    si = getattr(vehicle, "si", None)
-    vehicle_key = exact_key((type(vehicle).__qualname__, si)) if isinstance(si, dict) else None
-    parts = VEHICLE_PARTS.get(vehicle_key, lambda: _vehicle_parts(vehicle))
+    p = vehicle.parameters
+    parts = VEHICLE_PARTS.get(exact_key(p), lambda: _vehicle_parts(p))
     return Model(law=law, **parts, **LAW_PARTS.get(exact_key(law), lambda: _law_parts(law)))
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
+from clutch_judder.model.parameters import EngineCharacteristics
 from clutch_judder.model.tables import Table
 
 
@@ -61,14 +62,13 @@ class Engine:
         return w, self.fuel_command(w, 0.0)
 
 
-def build_engine(v) -> Engine:
-    """Compile the engine of vehicle ``v`` (a ``Vehicle``)."""
-    e = lambda key: v[f"engine.{key}"]  # noqa: E731 - local shorthand
+def build_engine(e: EngineCharacteristics) -> Engine:
+    """Compile a vehicle's engine record ``e`` (SI) into the engine the RHS evaluates."""
     return Engine(
-        w_idle=e("idle_speed"), w_max=e("max_governed_speed"), gain=e("governor_gain"),
-        tau_s=e("governor_time_constant"),
-        full_load=Table(e("full_load_speed"), e("full_load_torque")),
-        fric_idle_nm=e("friction_torque_idle"), fric_slope_nms=e("friction_torque_slope"),
-        fric_speed=e("friction_speed"), ripple_nm=e("ripple_amplitude"),
-        ripple_order=e("cylinders") / 2.0,
+        w_idle=e.idle_speed, w_max=e.max_governed_speed, gain=e.governor_gain,
+        tau_s=e.governor_time_constant,
+        full_load=Table(e.full_load_speed, e.full_load_torque),
+        fric_idle_nm=e.friction_torque_idle, fric_slope_nms=e.friction_torque_slope,
+        fric_speed=e.friction_speed, ripple_nm=e.ripple_amplitude,
+        ripple_order=e.cylinders / 2.0,
     )

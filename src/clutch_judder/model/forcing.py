@@ -37,6 +37,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from clutch_judder.model.parameters import Forcing
+
 
 @dataclass(frozen=True)
 class ClampForcing:
@@ -70,19 +72,15 @@ class ClampForcing:
 NO_FORCING = ClampForcing()
 
 
-def build_forcing(v) -> ClampForcing:
-    """Compile the ``forcing`` entries of vehicle ``v`` (a ``Vehicle``; TIR -> amplitude)."""
+def build_forcing(f: Forcing) -> ClampForcing:
+    """Compile a vehicle's ``[forcing]`` record ``f`` (SI; TIR -> amplitude)."""
     return ClampForcing(
-        runout_m=0.5 * v["forcing.runout_tir"],
-        runout_phase_rad=v["forcing.runout_phase"],
-        orders=tuple(v["forcing.engine_orders"]),
-        order_m=tuple(0.5 * tir for tir in v["forcing.engine_order_tir"]),
-        order_phase_rad=tuple(v["forcing.engine_order_phase"]),
+        runout_m=0.5 * f.runout_tir,
+        runout_phase_rad=f.runout_phase,
+        orders=tuple(f.engine_orders),
+        order_m=tuple(0.5 * tir for tir in f.engine_order_tir),
+        order_phase_rad=tuple(f.engine_order_phase),
     )
-
-
-# The vehicle keys that set a forcing amplitude (the phases and orders do nothing at zero).
-AMPLITUDE_KEYS = ("forcing.runout_tir", "forcing.engine_order_tir")
 
 
 def without_forcing(v):
@@ -92,10 +90,10 @@ def without_forcing(v):
     the plate state through unchanged (``cushion_arguments``), so this vehicle gives the
     same bits as one whose file never had the forcing.
     """
-    si = dict(v.si)
-    si["forcing.runout_tir"] = 0.0
-    si["forcing.engine_order_tir"] = tuple(0.0 for _ in si["forcing.engine_order_tir"])
-    return dataclasses.replace(v, si=si)
+    f = v.parameters.forcing
+    off = dataclasses.replace(f, runout_tir=0.0,
+                              engine_order_tir=tuple(0.0 for _ in f.engine_order_tir))
+    return dataclasses.replace(v, parameters=dataclasses.replace(v.parameters, forcing=off))
 
 
 def face_displacement(f: ClampForcing, slip_angle_rad: float, slip_speed_rad_s: float,

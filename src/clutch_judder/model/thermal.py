@@ -48,6 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
+from clutch_judder.model.parameters import Lining, Thermal
+
 FACE_NODES = 7   # nodes per iron part: the state layout (the vehicle file's thermal.face_nodes)
 PARTS = ("flywheel", "plate")
 NODE_NAMES = tuple(f"{part}_{k}" for part in PARTS for k in range(FACE_NODES)) + ("disc",)
@@ -81,11 +83,6 @@ class ThermalNetwork:
     initial_c: float
 
 
-def lining_area_m2(vehicle) -> float:
-    """One face's area [m^2]: the lining annulus pi (Re^2 - Ri^2)."""
-    return math.pi * (vehicle["lining.outer_radius"] ** 2 - vehicle["lining.inner_radius"] ** 2)
-
-
 def node_depths_m(thickness_m: float, growth: float, n: int = FACE_NODES) -> np.ndarray:
     """Depths of a part's n nodes below its face [m]: 0, then spacings growing by ``growth``
     from the face to ``thickness_m`` (``h_k = h_0 growth^k``; equal spacings at growth 1)."""
@@ -97,43 +94,39 @@ def node_depths_m(thickness_m: float, growth: float, n: int = FACE_NODES) -> np.
     return np.concatenate(([0.0], np.cumsum(spacing)))
 
 
-def ring_mass_kg(vehicle, part: str) -> float:
-    """Mass of a part's friction ring [kg]: iron density x lining area x thickness (the
-    iron the nodes resolve; the part's mass beyond it sits on its back node)."""
-    return vehicle["thermal.iron_density"] * lining_area_m2(vehicle) \
-        * vehicle[f"thermal.{part}_thickness"]
+def ring_mass_kg(t: Thermal, lining: Lining, thickness_m: float) -> float:
+    """Mass of a part's friction ring [kg]: iron density x lining area x ``thickness_m``
+    (the iron the nodes resolve; the part's mass beyond it sits on its back node)."""
+    return t.iron_density * lining.area_m2 * thickness_m
 
 
-def part_nodes(vehicle, part: str) -> tuple[list[float], list[float]]:
+def part_nodes(t: Thermal, lining: Lining, thickness_m: float,
+               mass_kg: float) -> tuple[list[float], list[float]]:
     """(capacity of each node [J/K], conductance of each link face -> back [W/K]) of one
-    iron part (``part`` is a ``[thermal]`` prefix: "flywheel" or "pressure_plate")."""
-    v = vehicle
-    area, c_iron = lining_area_m2(v), v["thermal.iron_specific_heat"]
-    spacing = np.diff(node_depths_m(v[f"thermal.{part}_thickness"],
-                                    v["thermal.face_node_growth"]))
+    iron part ``thickness_m`` deep [m] and ``mass_kg`` heavy [kg] (flywheel or plate)."""
+    area, c_iron = lining.area_m2, t.iron_specific_heat
+    spacing = np.diff(node_depths_m(thickness_m, t.face_node_growth))
     half = np.zeros(FACE_NODES)
     half[:-1] += 0.5 * spacing
     half[1:] += 0.5 * spacing
-    capacity = v["thermal.iron_density"] * c_iron * area * half
-    capacity[-1] += (v[f"thermal.{part}_mass"] - ring_mass_kg(v, part)) * c_iron
-    conductance = v["thermal.iron_conductivity"] * area / spacing
+    capacity = t.iron_density * c_iron * area * half
+    capacity[-1] += (mass_kg - ring_mass_kg(t, lining, thickness_m)) * c_iron
+    conductance = t.iron_conductivity * area / spacing
     return [float(c) for c in capacity], [float(g) for g in conductance]
 
 
-def build_network(vehicle) -> ThermalNetwork:
-    """The network of a vehicle's ``[thermal]`` and ``[lining]`` entries (see the module doc)."""
-    v = vehicle
-    c_fw, g_fw = part_nodes(v, "flywheel")
-    c_pp, g_pp = part_nodes(v, "pressure_plate")
-    convection = (v["thermal.flywheel_convection"], v["thermal.pressure_plate_convection"],
-                  v["thermal.disc_convection"])   # CONVECTED order
-    e_iron = math.sqrt(v["thermal.iron_conductivity"] * v["thermal.iron_density"]
-                       * v["thermal.iron_specific_heat"])
+def build_network(t: Thermal, lining: Lining) -> ThermalNetwork:
+    """The network of a vehicle's ``[thermal]`` and ``[lining]`` records (the module doc)."""
+    c_fw, g_fw = part_nodes(t, lining, t.flywheel_thickness, t.flywheel_mass)
+    c_pp, g_pp = part_nodes(t, lining, t.pressure_plate_thickness, t.pressure_plate_mass)
+    convection = (t.flywheel_convection, t.pressure_plate_convection,
+                  t.disc_convection)   # CONVECTED order
+    e_iron = math.sqrt(t.iron_conductivity * t.iron_density * t.iron_specific_heat)
     return ThermalNetwork(
-        capacity_j_k=tuple(c_fw + c_pp + [v["thermal.disc_mass"] * v["thermal.disc_specific_heat"]]),
+        capacity_j_k=tuple(c_fw + c_pp + [t.disc_mass * t.disc_specific_heat]),
         conductance_w_k=tuple(g_fw + g_pp), convection_w_k=convection,
-        metal_share=e_iron / (e_iron + v["thermal.lining_effusivity"]),
-        ambient_c=v["thermal.ambient_temperature"], initial_c=v["thermal.initial_temperature"])
+        metal_share=e_iron / (e_iron + t.lining_effusivity),
+        ambient_c=t.ambient_temperature, initial_c=t.initial_temperature)
 
 
 def initial_temperatures_c(net: ThermalNetwork) -> tuple[float, ...]:

@@ -46,6 +46,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from clutch_judder.model.parameters import VehicleParameters
+
 HOLD_OFF, HOLD_TORQUE, HOLD_SCHEDULE = 0, 1, 2
 HOLD_MODES = ("auto", "off", "torque", "schedule")   # the driver's ``hill_hold`` values
 
@@ -63,23 +65,24 @@ class Grip:
     uphill: bool              # the grade would roll the vehicle back (``"auto"`` holds)
 
 
-def build_grip(v, tyre_k_nm_rad: float, contact_m: float, overall_ratio: float) -> Grip:
-    """The grip and brake of vehicle ``v`` (``vehicle[key]`` in SI), for the referred tyre
+def build_grip(p: VehicleParameters, tyre_k_nm_rad: float, contact_m: float,
+               overall_ratio: float) -> Grip:
+    """The grip and brake of a vehicle's parameters ``p`` (SI), for the referred tyre
     stiffness [N m/rad] and ``contact_m`` = wheel radius / overall ratio [m/rad]."""
-    mass, g = v["vehicle.mass"], v["vehicle.gravity"]
-    grade_angle = math.atan(v["vehicle.grade"])
-    axle_n = mass * g * math.cos(grade_angle) * v["tyre.driven_axle_load_share"]
-    slip_stiffness_n = v["tyre.slip_stiffness"] * axle_n          # C [N per unit slip]
-    rolling_n = mass * g * math.cos(grade_angle) * v["vehicle.rolling_resistance_coefficient"]
+    mass, g = p.vehicle.mass, p.vehicle.gravity
+    grade_angle = math.atan(p.vehicle.grade)
+    axle_n = mass * g * math.cos(grade_angle) * p.tyre.driven_axle_load_share
+    slip_stiffness_n = p.tyre.slip_stiffness * axle_n          # C [N per unit slip]
+    rolling_n = mass * g * math.cos(grade_angle) * p.vehicle.rolling_resistance_coefficient
     grade_n = mass * g * math.sin(grade_angle)
     need = (grade_n + rolling_n) * contact_m
     return Grip(
-        grip_nm=v["road.friction_coefficient"] * axle_n * contact_m,
+        grip_nm=p.road.friction_coefficient * axle_n * contact_m,
         relax_per_rad=tyre_k_nm_rad / (contact_m * slip_stiffness_n),
-        hold_nm=v["brake.hold_torque"] / overall_ratio,
-        hold_w=v["brake.hold_speed"] / contact_m,
+        hold_nm=p.brake.hold_torque / overall_ratio,
+        hold_w=p.brake.hold_speed / contact_m,
         hold_need_nm=need if need > 0.0 else max(rolling_n * contact_m, 1e-9),
-        release_band=v["brake.release_band"], uphill=grade_n > 0.0)
+        release_band=p.brake.release_band, uphill=grade_n > 0.0)
 
 
 def tread_torque_nm(gr: Grip, k: float, phi: float):

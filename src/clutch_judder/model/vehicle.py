@@ -18,7 +18,9 @@ from pathlib import Path
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Document, Spec, optional, unknown_key_reason
 from clutch_judder.inputs.files import decode_text, parse_toml, read_limited
+from clutch_judder.model import parameters
 from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.parameters import UNIT_TO_SI, VehicleParameters
 from clutch_judder.model.thermal import FACE_NODES
 
 # Plausible magnitude of any non-zero value in SI. The reference spans 1e-5 (hub inertia) to
@@ -29,82 +31,26 @@ MAX_MAGNITUDE_SI = 1e10
 # Smallest step between table abscissae, relative to their size: PCHIP needs distinct points.
 MIN_TABLE_STEP = 1e-9
 
-# Factor from each accepted unit to SI.
-UNIT_TO_SI = {
-    "-": 1.0, "kg": 1.0, "kg m^2": 1.0, "m": 1.0, "mm": 1e-3, "m^2": 1.0, "kg/m^3": 1.0,
-    "m/s": 1.0, "m/s^2": 1.0, "N": 1.0, "N m": 1.0, "N/mm": 1e3, "N s/m": 1.0, "s": 1.0,
-    "Hz": 1.0, "deg": math.pi / 180.0, "rad/s": 1.0, "rpm": math.pi / 30.0,
-    "N m/deg": 180.0 / math.pi, "N m/rpm": 30.0 / math.pi,
-    # temperatures stay in degC (an offset unit, no factor makes it SI): the thermal model
-    # and every temperature column work in degC
-    "degC": 1.0, "J/(kg K)": 1.0, "W/(m K)": 1.0, "W/K": 1.0, "W s^0.5/(m^2 K)": 1.0,
-}
-
-# Expected unit of every key the model reads: a file must state exactly these.
+# Expected unit of every key the model reads: a file must state exactly these. Derived from
+# the typed records (model/parameters.py), where each unit is declared once.
 SCHEMA: dict[str, dict[str, str]] = {
-    "driveline": {"gear_ratio": "-", "final_drive_ratio": "-"},
-    "inertia": {k: "kg m^2" for k in (
-        "crankshaft", "flywheel", "cover", "pressure_plate", "friction_disc", "hub",
-        "input_shaft", "gearbox", "differential", "wheels", "vehicle")},
-    "vehicle": {"mass": "kg", "rolling_resistance_coefficient": "-",
-                "rolling_resistance_speed": "m/s", "grade": "-", "drag_area": "m^2",
-                "air_density": "kg/m^3", "gravity": "m/s^2"},
-    "stiffness": {k: "N m/deg" for k in ("gearbox", "driveshaft", "half_shafts", "tyres")},
-    "calibration": {"post_gearbox_stiffness_factor": "-"},
-    "damping": {"modal_damping_ratio": "-", "reference_frequency": "Hz"},
-    "lining": {"outer_radius": "m", "inner_radius": "m", "friction_faces": "-"},
-    "damper": {"k1_positive": "N m/deg", "k2_positive": "N m/deg", "knee_positive": "deg",
-               "k1_negative": "N m/deg", "k2_negative": "N m/deg", "knee_negative": "deg",
-               "hysteresis_torque": "N m", "hysteresis_speed": "rad/s"},
-    "actuation": {
-        "pedal_travel": "mm", "pedal_ratio": "-", "cable_stiffness": "N/mm",
-        "cable_damping": "N s/m", "lever_ratio": "-", "bearing_mass": "kg",
-        "bearing_preload": "N", "finger_ratio": "-", "finger_stiffness": "N/mm",
-        "diaphragm_thickness": "mm", "diaphragm_cone_height": "mm",
-        "diaphragm_installed_deflection": "mm", "clamp_load_nominal": "N",
-        "plate_mass": "kg", "strap_stiffness": "N/mm", "strap_free_lift": "mm",
-        "strap_angle": "deg", "strap_radius": "m", "strap_torque_sign": "-",
-        "cover_stiffness": "N/mm", "cover_mass": "kg", "cover_damping": "N s/m",
-        "cushion_damping": "N s/m", "bearing_damping": "N s/m",
-        "cushion_solid_stiffness": "N/mm", "cushion_compression": "mm", "cushion_force": "N"},
-    "engine": {
-        "idle_speed": "rpm", "max_governed_speed": "rpm", "governor_gain": "-",
-        "governor_time_constant": "s", "full_load_speed": "rpm", "full_load_torque": "N m",
-        "friction_torque_idle": "N m", "friction_torque_slope": "N m/rpm",
-        "friction_speed": "rpm", "ripple_amplitude": "N m", "cylinders": "-"},
-    "forcing": {"runout_tir": "mm", "runout_phase": "deg", "engine_orders": "-",
-                "engine_order_tir": "mm", "engine_order_phase": "deg"},
-    "thermal": {  # model/thermal.py
-        "initial_temperature": "degC", "ambient_temperature": "degC", "flywheel_mass": "kg",
-        "pressure_plate_mass": "kg", "disc_mass": "kg", "iron_specific_heat": "J/(kg K)",
-        "disc_specific_heat": "J/(kg K)", "iron_density": "kg/m^3",
-        "iron_conductivity": "W/(m K)", "lining_effusivity": "W s^0.5/(m^2 K)",
-        "face_nodes": "-", "face_node_growth": "-", "flywheel_thickness": "mm",
-        "pressure_plate_thickness": "mm", "flywheel_convection": "W/K",
-        "pressure_plate_convection": "W/K", "disc_convection": "W/K"},
-    # tyre-road grip and the hill-hold brake (model/tyre.py)
-    "road": {"friction_coefficient": "-"},
-    "tyre": {"driven_axle_load_share": "-", "slip_stiffness": "-"},
-    "brake": {"hold_torque": "N m", "hold_speed": "m/s", "release_band": "-"},
-}
+    section: {name: entry.metadata["unit"] for of, name, entry in parameters.entries()
+              if of == section}
+    for section, _field in parameters.sections()}
 # Sections a file written before they existed may leave out (old vehicle files load
 # unchanged): a missing section's entries come from the packaged reference vehicle, with its
-# sources. In [forcing] a single key may be left out too: it takes its entry below (value,
-# unit, source), which switches its feature off.
+# sources. In [forcing] a single key may be left out too: it takes its declared ``absent``
+# entry (value, unit, source), which switches its feature off.
 OPTIONAL_ENTRIES: dict[str, tuple] = {
-    "forcing.runout_tir": (0.0, "mm", "default: no face runout (forcing off)"),
-    "forcing.runout_phase": (0.0, "deg", "default"),
-    "forcing.engine_orders": ([1.0, 2.0], "-", "default: orders 1 and 2 (4-cylinder firing)"),
-    "forcing.engine_order_tir": ([0.0, 0.0], "mm", "default: no flywheel wobble (forcing off)"),
-    "forcing.engine_order_phase": ([0.0, 0.0], "deg", "default"),
-}
-OPTIONAL_SECTIONS = (frozenset(key.split(".")[0] for key in OPTIONAL_ENTRIES)
-                     | {"thermal", "road", "tyre", "brake"})
+    f"{section}.{name}": (entry.metadata["absent"][0], entry.metadata["unit"],
+                          entry.metadata["absent"][1])
+    for section, name, entry in parameters.entries() if entry.metadata["absent"] is not None}
+OPTIONAL_SECTIONS = frozenset(section for section, sec in parameters.sections()
+                              if sec.metadata["optional"])
 
 # Keys whose value is a table (list of numbers) rather than a scalar.
-TABLE_KEYS = {"actuation.cushion_compression", "actuation.cushion_force",
-              "engine.full_load_speed", "engine.full_load_torque", "forcing.engine_orders",
-              "forcing.engine_order_tir", "forcing.engine_order_phase"}
+TABLE_KEYS = frozenset(f"{section}.{name}" for section, name, entry in parameters.entries()
+                       if entry.metadata["table"])
 
 # Aliases accepted in overrides: the SI-suffixed names campaign authors tend to write.
 _OVERRIDE_ALIASES = {"actuation.clamp_load_nominal_n": "actuation.clamp_load_nominal"}
@@ -112,31 +58,20 @@ _OVERRIDE_ALIASES = {"actuation.clamp_load_nominal_n": "actuation.clamp_load_nom
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A vehicle's parameters in SI units, keyed ``"section.name"``.
+    """A loaded vehicle file: its parameters (typed records in SI) and where they came from.
 
-    ``si`` holds scalars (float) and tables (tuple of float); ``sources`` the cited source of
-    each. ``name``, ``path`` and ``sha256`` identify the file (and overrides) it came from.
+    ``parameters`` is the tree the physics reads (``model/parameters.py``); ``sources`` the
+    cited source of each entry, keyed ``"section.name"``; ``name``, ``path`` and ``sha256``
+    identify the file (and overrides) it came from; ``overrides`` the applied
+    (key, value in the file's unit) pairs.
     """
 
     name: str
-    si: dict
+    parameters: VehicleParameters
     sources: dict
     path: str
     sha256: str
     overrides: tuple = field(default_factory=tuple)
-
-    def __getitem__(self, key: str):
-        return self.si[key]
-
-    @property
-    def wheel_radius_m(self) -> float:
-        """Rolling radius implied by Table 1: J_vehicle = m r^2 [m]."""
-        return math.sqrt(self.si["inertia.vehicle"] / self.si["vehicle.mass"])
-
-    @property
-    def overall_ratio(self) -> float:
-        """Gear ratio times final drive ratio, input shaft to wheels [-]."""
-        return self.si["driveline.gear_ratio"] * self.si["driveline.final_drive_ratio"]
 
 
 def reference_vehicle_path() -> Path:
@@ -187,7 +122,7 @@ def load_vehicle_text(text: str, source: str | Path = "reference",
         applied.append((canonical, value))
     si = _checked_si(doc, entries, {key for key, _value in applied})
     digest = hashlib.sha256(text.encode("utf-8") + repr(applied).encode()).hexdigest()
-    return Vehicle(name=name, si=si,
+    return Vehicle(name=name, parameters=parameters.from_si(si),
                    sources={k: s for k, (_v, _u, s) in entries.items()},
                    path=str(path), sha256=digest, overrides=tuple(applied))
 
@@ -296,28 +231,21 @@ def _to_si(doc: Document, key: str, value, unit: str):
     return si
 
 
-# Every scalar must be positive except these: zero is a physical value for them...
-NON_NEGATIVE = frozenset({
-    "inertia.hub", "vehicle.rolling_resistance_coefficient", "vehicle.drag_area",
-    "vehicle.air_density", "damping.modal_damping_ratio", "damper.hysteresis_torque",
-    "actuation.cable_damping", "actuation.bearing_preload", "actuation.strap_free_lift",
-    "actuation.strap_angle", "actuation.cover_damping", "actuation.cushion_damping",
-    "actuation.bearing_damping", "engine.friction_torque_idle", "engine.friction_torque_slope",
-    "engine.ripple_amplitude", "forcing.runout_tir", "thermal.flywheel_convection",
-    "thermal.pressure_plate_convection", "thermal.disc_convection"})
-# ... and these take either sign (range-checked below).
-ANY_SIGN = frozenset({"vehicle.grade", "actuation.strap_torque_sign", "forcing.runout_phase",
-                      "thermal.initial_temperature", "thermal.ambient_temperature"})
+# The rules of each scalar, derived from its declaration (model/parameters.py): every one
+# must be positive except these, for which zero is a physical value...
+NON_NEGATIVE = frozenset(f"{section}.{name}" for section, name, entry in parameters.entries()
+                         if entry.metadata["sign"] == parameters.NON_NEGATIVE)
+# ... and these, which take either sign (range-checked below).
+ANY_SIGN = frozenset(f"{section}.{name}" for section, name, entry in parameters.entries()
+                     if entry.metadata["sign"] == parameters.ANY_SIGN
+                     and not entry.metadata["table"])
 # Counts: positive whole numbers.
-INTEGER_KEYS = ("lining.friction_faces", "engine.cylinders", "thermal.face_nodes")
+INTEGER_KEYS = tuple(f"{section}.{name}" for section, name, entry in parameters.entries()
+                     if entry.metadata["whole"])
 # (key, lowest, highest, inclusive upper bound) in SI; the sign rules above apply too.
-RANGES = (("damping.modal_damping_ratio", 0.0, 1.0, False),
-          ("actuation.strap_angle", 0.0, math.pi / 2.0, False),
-          ("actuation.strap_torque_sign", -1.0, 1.0, True),
-          # a lining from an arctic cold start to well past where organic facings fade
-          ("thermal.initial_temperature", -60.0, 600.0, True),
-          ("thermal.ambient_temperature", -60.0, 600.0, True),
-          ("tyre.driven_axle_load_share", 0.0, 1.0, True))
+RANGES = tuple((f"{section}.{name}", *entry.metadata["within"])
+               for section, name, entry in parameters.entries()
+               if entry.metadata["within"] is not None)
 
 
 def _check_physics(doc: Document, si: dict, given: dict) -> None:

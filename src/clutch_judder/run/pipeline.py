@@ -107,7 +107,8 @@ def execute_task(spec: RunSpec, keep: Keep | None = None) -> list[Pair]:
     with one_blas_thread():
         try:
             vehicle = _vehicle_of(spec)
-            network = thermal.build_network(vehicle)
+            network = thermal.build_network(vehicle.parameters.thermal,
+                                            vehicle.parameters.lining)
         except (ClutchJudderError, ValueError, ArithmeticError) as exc:
             return _failed_launches(spec, 1, f"{type(exc).__name__}: {exc}")
         temps, pairs = None, []

@@ -270,7 +270,7 @@ def score_take_up(eng: Engagement, vehicle, curve: FrictionCurve | FrictionSurfa
     v_lo = 0.0 if locked else float(slip.min()) if slip.size else math.nan
     v_hi = float(slip.max()) if slip.size else math.nan
     peak_clamp = float(clamp.max()) if clamp.size else math.nan
-    driveline = build_driveline(vehicle)
+    driveline = build_driveline(vehicle.parameters)
     conditions = friction_conditions(curve, driveline, peak_clamp,
                                      _window_temperatures(ts, inside, clamp, vehicle))
     gradient, gradient_min = _reached_gradients(conditions["slice"], v_lo, v_hi)
@@ -346,7 +346,8 @@ def stability_scores(ts, window, law, shared: TakeUpModes, mean_slope: tuple[flo
     (``stability.take_up_stability``), the mean-slope figures at the peak clamp load
     (``mean_slope`` = (mean dmu/dv [s/m], mean transmitted torque [N m])) and the agreement
     with the envelope's growth (``signals``: ``score_signals``' result)."""
-    local = take_up_stability(ts, window, law, shared, vehicle["thermal.initial_temperature"])
+    local = take_up_stability(ts, window, law, shared,
+                              vehicle.parameters.thermal.initial_temperature)
     mean = mean_slope_assessment(shared, mean_slope[0], shared.reference_clamp_n,
                                  mean_slope[1])
     return {**local,
@@ -355,7 +356,7 @@ def stability_scores(ts, window, law, shared: TakeUpModes, mean_slope: tuple[flo
             "mean_slope_damping_ratio": mean["damping_ratio"],
             "stability_agreement": stability_agreement(
                 local["damping_ratio"], signals["growth_rate_1_s"], local["linear_buildup_np"],
-                signals["n_cycles"], build_forcing(vehicle).active)}
+                signals["n_cycles"], build_forcing(vehicle.parameters.forcing).active)}
 
 
 def mean_slope_assessment(shared: TakeUpModes, dmu_dv_s_m: float, peak_clamp_n: float,
@@ -388,13 +389,13 @@ def _window_temperatures(ts, inside, clamp, vehicle) -> tuple[float, float, floa
     """Interface temperature [degC] at the slip window's peak clamp load, and its minimum
     and maximum over the window (the vehicle's initial temperature when it is empty)."""
     temps = ts["interface_temperature_c"][inside]
-    start = vehicle["thermal.initial_temperature"]
+    start = vehicle.parameters.thermal.initial_temperature
     if not temps.size:
         return start, start, start
     # No node can cool below both its start and the ambient (heat only flows down to it):
     # a coldest value under that is the solver's tolerance (~1e-8 K), not a temperature the
     # lining saw, and must not flag a cold start at the data's lowest temperature.
-    floor = min(start, vehicle["thermal.ambient_temperature"])
+    floor = min(start, vehicle.parameters.thermal.ambient_temperature)
     return (float(temps[int(np.argmax(clamp))]), max(float(temps.min()), floor),
             float(temps.max()))
 
