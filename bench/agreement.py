@@ -120,8 +120,8 @@ def stage_costs(spec: RunSpec, repeats: int = 5) -> dict[str, float]:
             "scoring fits": lambda: score_signals(
                 t, ts["vehicle_accel_m_s2"].to_numpy(), ts["gearbox_speed_rpm"].to_numpy(),
                 window, spec.scoring.band_hz),
-            "linear analysis": lambda: assess_judder(build_driveline(vehicle.parameters), -0.008, 4000.0,
-                                                     100.0),
+            "linear analysis": lambda: assess_judder(build_driveline(vehicle.parameters), -0.008,
+                                                     4000.0, 100.0),
         }
         add = _running_archive(Path(tmp), record, 2 * repeats)
         stages["archive add, histories kept"] = lambda: add(ts)

@@ -241,7 +241,8 @@ def test_calibration_recovers_a_vehicle_made_to_judder_at_8_2_hz(tmp_path, clamp
     for truth, throttle in zip(truths, throttles):
         driver = DriverProfile(name="log", shape="linear", pedal_release_s=1.0,
                                throttle=throttle, throttle_ramp_s=0.3)
-        _, again = launch("paper-mu043-flat", {k: parameter(fitted.parameters, k) for k in keys}, driver)
+        _, again = launch("paper-mu043-flat", {k: parameter(fitted.parameters, k) for k in keys},
+                          driver)
         assert abs(again["linear_frequency_hz"] - truth["linear_frequency_hz"]) <= 0.1
         assert abs(again["dominant_frequency_hz"] - truth["dominant_frequency_hz"]) <= 0.1
         assert abs(again["lockup_time_s"] - truth["lockup_time_s"]) <= 0.01
@@ -249,7 +250,8 @@ def test_calibration_recovers_a_vehicle_made_to_judder_at_8_2_hz(tmp_path, clamp
     import hashlib
     assert all(hashlib.sha256(log.read_bytes()).hexdigest() in source for log in logs)
     assert "residuals" in source and "prior value 1.3747" in out.read_text(encoding="utf-8")
-    changed = {k for k in keys if parameter(fitted.parameters, k) != parameter(load_vehicle().parameters, k)}
+    changed = {k for k in keys
+               if parameter(fitted.parameters, k) != parameter(load_vehicle().parameters, k)}
     assert (keys[2] in changed) == (clamp_n != 5000.0)
 
 

@@ -35,52 +35,51 @@ def _state(model, lift_m: float) -> np.ndarray:
 # --- referral -----------------------------------------------------------------------------
 
 def test_inertias_are_referred_to_the_input_shaft(vehicle, model):
-    v, dl = vehicle, model.driveline
-    i_g = v.parameters.driveline.gear_ratio
-    i_all = i_g * v.parameters.driveline.final_drive_ratio
+    p, dl = vehicle.parameters, model.driveline
+    i_g = p.driveline.gear_ratio
+    i_all = i_g * p.driveline.final_drive_ratio
     expected = [
-        v.parameters.inertia.crankshaft + v.parameters.inertia.flywheel + v.parameters.inertia.cover
-        + v.parameters.inertia.pressure_plate,
-        v.parameters.inertia.friction_disc,
-        v.parameters.inertia.hub + v.parameters.inertia.input_shaft,
-        v.parameters.inertia.gearbox,
-        v.parameters.inertia.differential / i_g**2,          # eq. 21
-        v.parameters.inertia.wheels / i_all**2,              # eq. 22
-        v.parameters.vehicle.mass * v.parameters.wheel_radius_m**2 / i_all**2,
+        p.inertia.crankshaft + p.inertia.flywheel + p.inertia.cover + p.inertia.pressure_plate,
+        p.inertia.friction_disc,
+        p.inertia.hub + p.inertia.input_shaft,
+        p.inertia.gearbox,
+        p.inertia.differential / i_g**2,          # eq. 21
+        p.inertia.wheels / i_all**2,              # eq. 22
+        p.vehicle.mass * p.wheel_radius_m**2 / i_all**2,
     ]
     np.testing.assert_allclose(dl.inertia, expected, rtol=1e-12)
     assert dl.overall_ratio == pytest.approx(i_all)
 
 
 def test_stiffnesses_are_referred_to_the_input_shaft(vehicle, model):
-    v, dl = vehicle, model.driveline
-    i_g = v.parameters.driveline.gear_ratio
-    i_all = i_g * v.parameters.driveline.final_drive_ratio
-    kappa = v.parameters.calibration.post_gearbox_stiffness_factor
+    p, dl = vehicle.parameters, model.driveline
+    i_g = p.driveline.gear_ratio
+    i_all = i_g * p.driveline.final_drive_ratio
+    kappa = p.calibration.post_gearbox_stiffness_factor
     per_deg = 180.0 / math.pi
     # the file's N m/deg, converted here independently of the loader
-    assert v.parameters.stiffness.gearbox == pytest.approx(150.0 * per_deg)
+    assert p.stiffness.gearbox == pytest.approx(150.0 * per_deg)
     expected = [
-        v.parameters.stiffness.gearbox,
-        kappa * v.parameters.stiffness.driveshaft / i_g**2,
-        kappa * v.parameters.stiffness.half_shafts / i_all**2,
-        kappa * v.parameters.stiffness.tyres / i_all**2,
+        p.stiffness.gearbox,
+        kappa * p.stiffness.driveshaft / i_g**2,
+        kappa * p.stiffness.half_shafts / i_all**2,
+        kappa * p.stiffness.tyres / i_all**2,
     ]
     np.testing.assert_allclose(dl.shaft_k, expected, rtol=1e-12)
-    beta = v.parameters.damping.modal_damping_ratio / (math.pi * v.parameters.damping.reference_frequency)
+    beta = p.damping.modal_damping_ratio / (math.pi * p.damping.reference_frequency)
     np.testing.assert_allclose(dl.shaft_c, [beta * k for k in expected], rtol=1e-12)
 
 
 def test_friction_and_road_parameters(vehicle, model):
-    v, dl = vehicle, model.driveline
+    p, dl = vehicle.parameters, model.driveline
     assert dl.radius_m == pytest.approx(
-        mean_friction_radius(v.parameters.lining.outer_radius, v.parameters.lining.inner_radius))
+        mean_friction_radius(p.lining.outer_radius, p.lining.inner_radius))
     assert dl.faces == 2
     assert dl.wheel_over_ratio_m == pytest.approx(
-        math.sqrt(v.parameters.inertia.vehicle / v.parameters.vehicle.mass) / v.parameters.overall_ratio)
+        math.sqrt(p.inertia.vehicle / p.vehicle.mass) / p.overall_ratio)
     assert dl.grade_n == 0.0
     assert dl.rolling_n == pytest.approx(
-        v.parameters.vehicle.mass * v.parameters.vehicle.gravity * v.parameters.vehicle.rolling_resistance_coefficient)
+        p.vehicle.mass * p.vehicle.gravity * p.vehicle.rolling_resistance_coefficient)
 
 
 # --- linear matrices ----------------------------------------------------------------------
@@ -200,22 +199,21 @@ def test_road_load_is_zero_at_rest_and_odd_in_speed(model):
 
 
 def test_road_load_closed_form(vehicle, model):
-    dl = model.driveline
-    r_over_i = vehicle.parameters.wheel_radius_m / vehicle.parameters.overall_ratio
+    dl, p = model.driveline, vehicle.parameters
+    r_over_i = p.wheel_radius_m / p.overall_ratio
     for w in (0.3, 10.0, 120.0):
         v = w * r_over_i
-        force = vehicle.parameters.vehicle.mass * vehicle.parameters.vehicle.gravity \
-            * vehicle.parameters.vehicle.rolling_resistance_coefficient \
-            * math.tanh(v / vehicle.parameters.vehicle.rolling_resistance_speed) \
-            + 0.5 * vehicle.parameters.vehicle.air_density * vehicle.parameters.vehicle.drag_area * v * v
+        force = p.vehicle.mass * p.vehicle.gravity * p.vehicle.rolling_resistance_coefficient \
+            * math.tanh(v / p.vehicle.rolling_resistance_speed) \
+            + 0.5 * p.vehicle.air_density * p.vehicle.drag_area * v * v
         assert dv.road_load_nm(dl, w) == pytest.approx(force * r_over_i, rel=1e-12)
 
 
 def test_grade_adds_a_constant_load():
-    v = load_vehicle(overrides={"vehicle.grade": 0.1})
-    dl = dv.build_driveline(v.parameters)
-    r_over_i = v.parameters.wheel_radius_m / v.parameters.overall_ratio
-    grade_nm = v.parameters.vehicle.mass * v.parameters.vehicle.gravity * math.sin(math.atan(0.1)) * r_over_i
+    p = load_vehicle(overrides={"vehicle.grade": 0.1}).parameters
+    dl = dv.build_driveline(p)
+    r_over_i = p.wheel_radius_m / p.overall_ratio
+    grade_nm = p.vehicle.mass * p.vehicle.gravity * math.sin(math.atan(0.1)) * r_over_i
     assert dv.road_load_nm(dl, 0.0) == pytest.approx(grade_nm, rel=1e-12)
 
 

@@ -19,7 +19,8 @@ def engine(vehicle):
 
 
 def _full_load(vehicle):
-    return PchipInterpolator(vehicle.parameters.engine.full_load_speed, vehicle.parameters.engine.full_load_torque)
+    e = vehicle.parameters.engine
+    return PchipInterpolator(e.full_load_speed, e.full_load_torque)
 
 
 def test_compiled_engine_carries_the_vehicle_values(vehicle, engine):
@@ -94,7 +95,8 @@ def test_full_load_torque_is_the_pchip_table(vehicle, engine):
         w = float(w)
         assert engine.torque(w, 1.0) + engine.friction_torque(w) == pytest.approx(
             float(full(w)), abs=1e-9)
-    for w, t in zip(vehicle.parameters.engine.full_load_speed, vehicle.parameters.engine.full_load_torque):
+    e = vehicle.parameters.engine
+    for w, t in zip(e.full_load_speed, e.full_load_torque):
         assert engine.torque(w, 1.0) + engine.friction_torque(w) == pytest.approx(t, abs=1e-9)
 
 

@@ -46,7 +46,8 @@ def _slipping_state(lift_m: float, temperature_c: float) -> np.ndarray:
 def test_contact_pressure_is_the_clamp_load_over_the_lining_area():
     vehicle = load_vehicle()
     dl = dv.build_driveline(vehicle.parameters)
-    area = math.pi * (vehicle.parameters.lining.outer_radius ** 2 - vehicle.parameters.lining.inner_radius ** 2)
+    lining = vehicle.parameters.lining
+    area = math.pi * (lining.outer_radius ** 2 - lining.inner_radius ** 2)
     assert dv.contact_pressure_mpa(3322.0, dl) == pytest.approx(3322.0 / area / 1e6, rel=1e-15)
     assert dv.contact_pressure_mpa(0.0, dl) == 0.0
 
@@ -104,7 +105,7 @@ def test_a_vehicle_file_without_thermal_loads_with_the_reference_temperature(tmp
     old = tmp_path / "old.toml"
     old.write_text(text[:text.index("[thermal]")], encoding="utf-8")
     vehicle = load_vehicle(old)
-    assert vehicle.parameters.thermal.initial_temperature == load_vehicle().parameters.thermal.initial_temperature
+    assert vehicle.parameters.thermal == load_vehicle().parameters.thermal
     assert vehicle.sources["thermal.initial_temperature"].startswith("packaged reference")
     warm = load_vehicle(old, {"thermal.initial_temperature": 90.0})
     assert warm.parameters.thermal.initial_temperature == 90.0

@@ -24,10 +24,10 @@ def driveline():
 
 
 def test_grip_is_the_road_friction_times_the_driven_axle_load(driveline):
-    v = load_vehicle()
-    axle_n = v.parameters.vehicle.mass * v.parameters.vehicle.gravity * v.parameters.tyre.driven_axle_load_share
+    p = load_vehicle().parameters
+    axle_n = p.vehicle.mass * p.vehicle.gravity * p.tyre.driven_axle_load_share
     assert driveline.grip.grip_nm == pytest.approx(
-        v.parameters.road.friction_coefficient * axle_n * driveline.wheel_over_ratio_m, rel=1e-12)
+        p.road.friction_coefficient * axle_n * driveline.wheel_over_ratio_m, rel=1e-12)
     steep = dv.build_driveline(load_vehicle(overrides={"vehicle.grade": 0.2}).parameters)
     assert steep.grip.grip_nm == pytest.approx(driveline.grip.grip_nm / math.hypot(1.0, 0.2),
                                                rel=1e-12)   # the load normal to the road

@@ -103,7 +103,8 @@ def file_value(key: str):
 ])
 def test_scalars_are_converted_to_si(key, factor):
     assert factor != 1.0 or REFERENCE_DOC["inertia"]["flywheel"]["unit"] == "kg m^2"
-    assert parameter(load_vehicle().parameters, key) == pytest.approx(file_value(key) * factor, rel=1e-12)
+    assert parameter(load_vehicle().parameters, key) == pytest.approx(file_value(key) * factor,
+                                                                      rel=1e-12)
 
 
 def test_tables_are_converted_to_si():
@@ -112,7 +113,8 @@ def test_tables_are_converted_to_si():
         tuple(c * 1e-3 for c in file_value("actuation.cushion_compression")))
     assert vehicle.parameters.engine.full_load_speed == pytest.approx(
         tuple(n * math.pi / 30.0 for n in file_value("engine.full_load_speed")))
-    assert vehicle.parameters.engine.full_load_torque == tuple(file_value("engine.full_load_torque"))
+    assert vehicle.parameters.engine.full_load_torque == \
+        tuple(file_value("engine.full_load_torque"))
     assert all(isinstance(parameter(vehicle.parameters, k), tuple) for k in TABLE_KEYS)
 
 

@@ -48,9 +48,10 @@ def _travel_m(eng) -> np.ndarray:
 
 
 def _grip_accel_m_s2(vehicle) -> float:
-    grade = math.atan(vehicle.parameters.vehicle.grade)
-    return (vehicle.parameters.road.friction_coefficient * vehicle.parameters.vehicle.gravity * math.cos(grade)
-            * vehicle.parameters.tyre.driven_axle_load_share)
+    p = vehicle.parameters
+    grade = math.atan(p.vehicle.grade)
+    return p.road.friction_coefficient * p.vehicle.gravity * math.cos(grade) \
+        * p.tyre.driven_axle_load_share
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +81,8 @@ def test_a_hill_start_does_not_roll_back_and_slips_within_the_engines_reach(law,
 def eng_radius_m(vehicle) -> float:
     """The lining's mean friction radius R [m] (eq. 2)."""
     from clutch_judder.model.friction import mean_friction_radius
-    return mean_friction_radius(vehicle.parameters.lining.outer_radius, vehicle.parameters.lining.inner_radius)
+    lining = vehicle.parameters.lining
+    return mean_friction_radius(lining.outer_radius, lining.inner_radius)
 
 
 def test_while_held_the_vehicle_creeps_as_the_regularised_brake_says(hill12):
@@ -90,10 +92,11 @@ def test_while_held_the_vehicle_creeps_as_the_regularised_brake_says(hill12):
     s = eng.signals
     held = (s["time_s"] > 0.3) & (s["clamp_load_n"] == 0.0)
     assert held.sum() > 500
-    radius = math.sqrt(vehicle.parameters.inertia.vehicle / vehicle.parameters.vehicle.mass)
-    grade = math.atan(vehicle.parameters.vehicle.grade)
-    load_nm = vehicle.parameters.vehicle.mass * vehicle.parameters.vehicle.gravity * math.sin(grade) * radius
-    creep = -vehicle.parameters.brake.hold_speed * math.atanh(load_nm / vehicle.parameters.brake.hold_torque)
+    p = vehicle.parameters
+    radius = math.sqrt(p.inertia.vehicle / p.vehicle.mass)
+    grade = math.atan(p.vehicle.grade)
+    load_nm = p.vehicle.mass * p.vehicle.gravity * math.sin(grade) * radius
+    creep = -p.brake.hold_speed * math.atanh(load_nm / p.brake.hold_torque)
     assert np.median(s["vehicle_speed_m_s"][held]) == pytest.approx(creep, rel=0.02)
 
 

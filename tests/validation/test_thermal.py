@@ -26,7 +26,6 @@ from clutch_judder.materials.library import load_material
 from clutch_judder.model import thermal
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import mean_friction_radius
-from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import load_vehicle
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
@@ -47,8 +46,8 @@ def network(vehicle):
 
 def iron_effusivity(vehicle) -> float:
     """sqrt(k rho c) of the iron [W s^0.5/(m^2 K)]."""
-    return math.sqrt(vehicle.parameters.thermal.iron_conductivity * vehicle.parameters.thermal.iron_density
-                     * vehicle.parameters.thermal.iron_specific_heat)
+    t = vehicle.parameters.thermal
+    return math.sqrt(t.iron_conductivity * t.iron_density * t.iron_specific_heat)
 
 
 def _integrate(net, temps0, powers_w, t_end_s, t_eval):
@@ -157,16 +156,16 @@ def test_heat_inputs_split_each_face_power_between_iron_and_lining(network):
 
 
 def test_the_grid_is_graded_from_the_face_and_holds_the_parts_mass(vehicle, network):
-    for part, first in (("flywheel", thermal.FLYWHEEL_FACE),
-                        ("pressure_plate", thermal.PLATE_FACE)):
-        depths = thermal.node_depths_m(parameter(vehicle.parameters, f"thermal.{part}_thickness"),
-                                       vehicle.parameters.thermal.face_node_growth)
+    t = vehicle.parameters.thermal
+    for thickness, mass, first in ((t.flywheel_thickness, t.flywheel_mass, thermal.FLYWHEEL_FACE),
+                                   (t.pressure_plate_thickness, t.pressure_plate_mass,
+                                    thermal.PLATE_FACE)):
+        depths = thermal.node_depths_m(thickness, t.face_node_growth)
         spacing = np.diff(depths)
-        np.testing.assert_allclose(spacing[1:] / spacing[:-1], vehicle.parameters.thermal.face_node_growth)
-        assert depths[-1] == pytest.approx(parameter(vehicle.parameters, f"thermal.{part}_thickness"), rel=1e-12)
+        np.testing.assert_allclose(spacing[1:] / spacing[:-1], t.face_node_growth)
+        assert depths[-1] == pytest.approx(thickness, rel=1e-12)
         caps = network.capacity_j_k[first:first + thermal.FACE_NODES]
-        assert sum(caps) == pytest.approx(
-            parameter(vehicle.parameters, f"thermal.{part}_mass") * vehicle.parameters.thermal.iron_specific_heat, rel=1e-12)
+        assert sum(caps) == pytest.approx(mass * t.iron_specific_heat, rel=1e-12)
 
 
 @pytest.fixture(scope="module")
@@ -241,7 +240,8 @@ def test_face_rise_follows_the_duhamel_superposition_of_the_runs_slip_power(vehi
     curve = load_material(MATERIALS_DIR / "paper-mu043-n008.toml").curve()
     eng = simulate(veh, curve, driver, SimulationSettings(duration_s=duration))
     ts = eng.timeseries
-    radius = mean_friction_radius(veh.parameters.lining.outer_radius, veh.parameters.lining.inner_radius)
+    lining = veh.parameters.lining
+    radius = mean_friction_radius(lining.outer_radius, lining.inner_radius)
     power = ts["friction_torque_nm"].to_numpy() * ts["slip_speed_m_s"].to_numpy() / radius
     exact = duhamel_face_rise_k(ts["time_s"].to_numpy(), 0.5 * power, veh)   # mu(v): halves
     start = veh.parameters.thermal.initial_temperature

@@ -151,7 +151,8 @@ def window_mean_torque_nm(eng: Engagement, row: dict) -> float:
 def operating_mode(eng: Engagement, row: dict, vehicle) -> JudderAssessment:
     """The linear judder mode at the replay's operating point (``scores.score_take_up``'s:
     the reached mean gradient, the peak clamp load, the window's mean transmitted torque)."""
-    return assess_judder(build_driveline(vehicle.parameters), row["dmu_dv_s_m"], row["peak_clamp_load_n"],
+    return assess_judder(build_driveline(vehicle.parameters), row["dmu_dv_s_m"],
+                         row["peak_clamp_load_n"],
                          window_mean_torque_nm(eng, row))
 
 

@@ -82,7 +82,8 @@ def slip_speed_max_m_s(signals: dict, window, vehicle) -> float:
     t = signals["time_s"]
     inside = (t >= window[0]) & (t <= window[1])
     slip = (signals["engine_speed_rpm"] - signals["gearbox_speed_rpm"])[inside]
-    return float(np.max(np.abs(slip))) * RAD_S_PER_RPM * build_driveline(vehicle.parameters).radius_m \
+    radius_m = build_driveline(vehicle.parameters).radius_m
+    return float(np.max(np.abs(slip))) * RAD_S_PER_RPM * radius_m \
         if slip.size else math.nan
 
 

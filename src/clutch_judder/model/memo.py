@@ -19,6 +19,8 @@ robustness sample keeps its file's sha256).
 from __future__ import annotations
 
 import dataclasses
+import functools
+import itertools
 import pickle
 import threading
 from collections import OrderedDict
@@ -62,6 +64,13 @@ class _Tag:
 _DICT, _DATACLASS = _Tag("dict"), _Tag("dataclass")
 
 
+@functools.lru_cache(maxsize=None)
+def _field_names(kind: type) -> tuple[str, ...]:
+    """The field names of dataclass type ``kind``, in order (looked up once per type: a
+    vehicle's parameters are 16 records of ~130 fields, keyed once per run)."""
+    return tuple(f.name for f in dataclasses.fields(kind))
+
+
 def _plain(value: Any) -> Any:
     """``value`` as nested tuples of scalars (a dataclass tagged with its type and fields)."""
     kind = type(value)
@@ -76,9 +85,10 @@ def _plain(value: Any) -> Any:
                               v if type(v) is float else _plain(v))
                              for k, v in value.items()))
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        fields = tuple((f.name, _plain(getattr(value, f.name)))
-                       for f in dataclasses.fields(value))
-        return (_DATACLASS, type(value).__module__, type(value).__qualname__, fields)
+        names = _field_names(kind)
+        values = map(getattr, itertools.repeat(value), names)
+        return (_DATACLASS, kind.__module__, kind.__qualname__, names,
+                tuple(v if type(v) is float else _plain(v) for v in values))
     raise _NotExact
 
 
