@@ -3,7 +3,9 @@
 A vehicle file is TOML whose tables hold entries ``{ value, unit, source, note? }``. The
 loader checks each entry's unit against the unit the model expects for that key, converts it
 to SI, and applies campaign overrides given as dotted keys (``"actuation.clamp_load_nominal"``),
-whose values are in the file's unit for that key.
+whose values are in the file's unit for that key. The checked values become the vehicle's
+typed records once (``Vehicle.parameters``, ``model/parameters.py``), which the physics
+reads; every key, unit and rule below is derived from those records' declarations.
 """
 
 from __future__ import annotations
