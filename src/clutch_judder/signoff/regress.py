@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 
 from clutch_judder.archive import store as archive
 from clutch_judder.scoring import record as scores
-from clutch_judder.campaign.load import load_campaign
+from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.inputs.files import require_file
 from clutch_judder.run.pipeline import run_campaign
@@ -274,7 +274,7 @@ def run_regress(campaign_path: str | Path, baseline_path: str | Path, policy: Po
     """Run the regression campaign; compare with, or (``update``) rewrite, the baseline.
 
     ``backend``, ``address`` and ``notify`` are those of ``pipeline.run_campaign``;
-    ``allow_large`` that of ``campaigns.load_campaign``.
+    ``allow_large`` that of ``campaign.expand.load_campaign``.
 
     Comparison uses the tolerances stored in the baseline; ``update`` stores those of
     ``policy`` and reports what changed against the previous baseline, if there was one.
