@@ -44,18 +44,22 @@ def quantity(unit: str, description: str, *, sign: str = POSITIVE,
     ``within``: (lowest, highest, highest allowed) in SI; ``whole``: a count; ``absent``:
     (value in ``unit``, source) a file may leave the entry out with (the feature off).
     """
-    if unit not in UNIT_TO_SI:
-        raise ValueError(f"unknown unit {unit!r} (add its factor to UNIT_TO_SI)")
-    return field(metadata={"unit": unit, "description": description, "table": False,
-                           "sign": sign, "within": within, "whole": whole, "absent": absent})
+    return _declared(unit, description=description, table=False, sign=sign, within=within,
+                     whole=whole, absent=absent)
 
 
 def table(unit: str, description: str, *, absent: tuple[Any, str] | None = None):
     """A table field (a list of at least two numbers in the file): unit and description."""
+    return _declared(unit, description=description, table=True, sign=ANY_SIGN, within=None,
+                     whole=False, absent=absent)
+
+
+def _declared(unit: str, **metadata):
+    """A dataclass field (no default: a record must be given every value) with its file
+    ``unit`` and the loader's rules in its metadata."""
     if unit not in UNIT_TO_SI:
         raise ValueError(f"unknown unit {unit!r} (add its factor to UNIT_TO_SI)")
-    return field(metadata={"unit": unit, "description": description, "table": True,
-                           "sign": ANY_SIGN, "within": None, "whole": False, "absent": absent})
+    return field(metadata={"unit": unit, **metadata})
 
 
 @dataclass(frozen=True)
