@@ -11,8 +11,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-# The integrators ``engagement.simulate`` can run (``SimulationSettings.solver``).
+# The integrators ``engagement.simulate`` can run (``SimulationSettings.solver``): the names
+# of ``simulation.engagement.SOLVERS_BY_NAME``, which ``engagement.register_solver`` extends.
 SOLVERS = ("fast", "reference")
+
+
+def set_solver_names(names: tuple[str, ...]) -> None:
+    """Make ``names`` the solver names the loaders accept (``engagement.register_solver``
+    calls it with the registry's names; nothing else should)."""
+    global SOLVERS
+    SOLVERS = tuple(names)
 
 
 @dataclass(frozen=True)

@@ -49,10 +49,18 @@ def test_simulate_runs_the_solver_its_settings_name(vehicle, monkeypatch):
         calls.append(args[0].solver)
         return reference.integrate(*args)
 
-    monkeypatch.setitem(SOLVERS_BY_NAME, "toy", Solver(toy, lambda: 0.25))
-    monkeypatch.setattr(settings, "SOLVERS", tuple(SOLVERS_BY_NAME))
-    toy_settings = dataclasses.replace(SimulationSettings(duration_s=0.3), solver="toy")
-    eng = simulate(vehicle, FrictionCurve.linear(0.43, 0.0), SHORT, toy_settings)
-    assert calls == ["toy"] and eng.solver_stats.n_steps > 0
-    assert prepare_solver("toy") == 0.25
+    engagement.register_solver("toy", Solver(toy, lambda: 0.25))
+    try:
+        assert settings.SOLVERS == ("fast", "reference", "toy")   # the loaders accept it
+        toy_settings = SimulationSettings(duration_s=0.3, solver="toy")
+        eng = simulate(vehicle, FrictionCurve.linear(0.43, 0.0), SHORT, toy_settings)
+        assert calls == ["toy"] and eng.solver_stats.n_steps > 0
+        assert prepare_solver("toy") == 0.25
+        with pytest.raises(ValueError, match="already registered"):
+            engagement.register_solver("toy", Solver(toy, lambda: 0.0))
+    finally:
+        engagement.unregister_solver("toy")
+    assert settings.SOLVERS == ("fast", "reference") and "toy" not in SOLVERS_BY_NAME
+    with pytest.raises(ValueError, match="unknown solver"):
+        SimulationSettings(solver="toy")
     assert engagement.solver_named("reference") is reference

@@ -25,7 +25,7 @@ from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.forcing import without_forcing
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.friction_surface import FrictionSurface
-from clutch_judder.settings import SimulationSettings
+from clutch_judder.settings import SimulationSettings, set_solver_names
 from clutch_judder.solve import reference
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
 
@@ -232,6 +232,25 @@ SOLVERS_BY_NAME: dict[str, Solver] = {
     "fast": Solver(_integrate_fast, _prepare_fast),
     "reference": Solver(_integrate_reference, _nothing_to_prepare),
 }
+
+
+def register_solver(name: str, solver: Solver) -> None:
+    """Make ``solver`` runnable by ``name`` (``[simulation] solver``, ``--solver``).
+
+    A registration lives in the process that made it: a campaign's process-pool or Dask
+    workers see it only when it is made by a module they import (docs/architecture.md,
+    "A solver"). An existing name is an error (``unregister_solver`` first).
+    """
+    if name in SOLVERS_BY_NAME:
+        raise ValueError(f"a solver named {name!r} is already registered")
+    SOLVERS_BY_NAME[name] = solver
+    set_solver_names(tuple(SOLVERS_BY_NAME))
+
+
+def unregister_solver(name: str) -> None:
+    """Undo ``register_solver(name, ...)`` (a test's toy solver)."""
+    del SOLVERS_BY_NAME[name]
+    set_solver_names(tuple(SOLVERS_BY_NAME))
 
 
 def solver_named(name: str) -> Solver:
