@@ -3,7 +3,6 @@ an error everywhere a name enters (settings, simulate, prepare_solver, campaign,
 
 from __future__ import annotations
 
-import dataclasses
 
 import pytest
 
@@ -40,7 +39,7 @@ def test_an_unknown_solver_is_an_error_that_names_the_known_ones(vehicle, name):
         SimulationSettings(solver=name)
 
 
-def test_simulate_runs_the_solver_its_settings_name(vehicle, monkeypatch):
+def test_simulate_runs_the_solver_its_settings_name(vehicle):
     # A toy solver registered by name is the one that runs (here: the reference, counted).
     calls = []
     reference = SOLVERS_BY_NAME["reference"]
