@@ -45,7 +45,7 @@ from threadpoolctl import threadpool_limits
 
 from clutch_judder.campaign.load import RunSpec, load_campaign
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driveline import N_STATES
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
@@ -246,7 +246,7 @@ COLD_SNIPPET = """
 import time
 start = time.perf_counter()
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
 vehicle = load_vehicle("reference")

@@ -24,7 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from big_campaign import campaign_text  # noqa: E402
 
-from clutch_judder.materials import library as materials  # noqa: E402
+from clutch_judder.materials import material  # noqa: E402
 from clutch_judder.run import pipeline
 from clutch_judder.archive.store import TimeseriesGate  # noqa: E402
 from clutch_judder.campaign.load import load_campaign  # noqa: E402
@@ -33,7 +33,7 @@ from clutch_judder.model import driveline, vehicle  # noqa: E402
 from clutch_judder.solve import fast  # noqa: E402
 
 MEMOS = ((pipeline, "VEHICLES"), (vehicle, "PARSED"), (driveline, "VEHICLE_PARTS"),
-         (driveline, "LAW_PARTS"), (materials, "CURVES"))
+         (driveline, "LAW_PARTS"), (material, "CURVES"))
 
 
 def replaying(real):

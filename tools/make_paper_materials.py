@@ -16,7 +16,10 @@ import argparse
 import math
 from pathlib import Path
 
-from clutch_judder.materials.library import KIND_SURFACE, MU_MAX, MU_MIN, Material, write_material
+from clutch_judder.materials.checks import MU_MAX, MU_MIN
+from clutch_judder.materials.kinds import KIND_SURFACE
+from clutch_judder.materials.material import Material
+from clutch_judder.materials.toml_file import write_material
 from clutch_judder.model.friction_surface import FrictionSurface
 
 PAPER = "Centea, Rahnejat, Menday 1999"

@@ -29,7 +29,7 @@ from clutch_judder.archive.store import RESULT_SCHEMA
 from clutch_judder.cli.main import app
 from clutch_judder.simulation.engagement import simulate
 from clutch_judder.logs.scoring import ABSENT
-from clutch_judder.materials.library import load_material_file
+from clutch_judder.materials.database import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.scoring.record import score_take_up

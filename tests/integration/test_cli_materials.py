@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from clutch_judder.cli.main import app
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 
 SHIPPED = Path(__file__).resolve().parents[2] / "materials"
 CSV = """\

@@ -105,7 +105,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 
 def test_the_walker_sees_function_level_imports_and_finds_a_cycle():
-    assert "clutch_judder.materials.library" in GRAPH["clutch_judder.campaign.load"]  # function-level
+    assert "clutch_judder.materials.database" in GRAPH["clutch_judder.campaign.load"]  # function-level
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 

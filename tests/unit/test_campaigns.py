@@ -611,7 +611,7 @@ def test_driver_and_settings_dicts_are_json_ready(tree):
 
 
 def test_with_material_adds_runs_for_every_driver_and_variant(tree):
-    from clutch_judder.materials.library import load_material
+    from clutch_judder.materials.toml_file import load_material
 
     campaign = load_campaign(write(tree, BASE))
     (tree / "under-test.toml").write_text(_material_toml("under-test"))

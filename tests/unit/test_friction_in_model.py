@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from clutch_judder.errors import InputError
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from clutch_judder.simulation.engagement import simulate
-from clutch_judder.materials.library import load_material_file
+from clutch_judder.materials.database import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.scoring.record import score_take_up

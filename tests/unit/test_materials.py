@@ -12,9 +12,11 @@ import tomli_w
 
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import MAX_FILE_BYTES
-from clutch_judder.materials.library import (MU_MAX, MU_MIN, Material, import_csv, index_by_id,
-                                             load_database, load_material, material_to_toml,
-                                             resolve_materials, write_material)
+from clutch_judder.materials.checks import MU_MAX, MU_MIN
+from clutch_judder.materials.material import Material
+from clutch_judder.materials.supplier_csv import import_csv
+from clutch_judder.materials.database import index_by_id, load_database, resolve_materials
+from clutch_judder.materials.toml_file import load_material, material_to_toml, write_material
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "materials"
@@ -417,12 +419,12 @@ def test_binary_junk(tmp_path, data, reason):
 
 
 def test_file_over_1_mib_is_refused_before_parsing(tmp_path, monkeypatch):
-    from clutch_judder.materials import library as materials_module
+    from clutch_judder.materials import toml_file
 
     def must_not_parse(*_args, **_kwargs):
         raise AssertionError("parsed a file over the size limit")
 
-    monkeypatch.setattr(materials_module.tomllib, "loads", must_not_parse)
+    monkeypatch.setattr(toml_file.tomllib, "loads", must_not_parse)
     path = write_bytes(tmp_path, b"# " + b"x" * MAX_FILE_BYTES)
     assert_names(load_error(path), path, None, f"the limit is {MAX_FILE_BYTES}")
 
@@ -795,7 +797,7 @@ def test_every_shipped_material_states_its_source_and_stays_in_range(database):
 
 def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
     """Every command takes a material as TOML or CSV: both paths give the same mu-v table."""
-    from clutch_judder.materials.library import is_material_file, load_material_file
+    from clutch_judder.materials.database import is_material_file, load_material_file
 
     csv_path = tmp_path / "Rig Export 7.csv"
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,0.44\n5.0,0.42\n", encoding="utf-8")
@@ -810,7 +812,7 @@ def test_a_csv_and_its_toml_load_to_the_same_curve(tmp_path):
 
 
 def test_a_bad_csv_given_as_a_material_names_its_line(tmp_path):
-    from clutch_judder.materials.library import load_material_file
+    from clutch_judder.materials.database import load_material_file
 
     csv_path = tmp_path / "curve.csv"
     csv_path.write_text("v_m_s,mu\n0.0,0.45\n1.0,4.4\n", encoding="utf-8")

@@ -11,9 +11,10 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clutch_judder.materials.library import (CURVE_REQUIRED, ID_PATTERN, MU_MAX, MU_MIN,
-                                             TOP_OPTIONAL, TOP_REQUIRED, Material, load_material,
-                                             material_to_toml)
+from clutch_judder.materials.checks import ID_PATTERN, MU_MAX, MU_MIN
+from clutch_judder.materials.curve_tables import CURVE_REQUIRED
+from clutch_judder.materials.material import Material
+from clutch_judder.materials.toml_file import load_material, material_to_toml, top_specs
 from tests.loaders import loads_or_one_line_error
 
 STEM = "good"
@@ -89,7 +90,7 @@ curves = st.fixed_dictionaries(
                   "mu_unit": st.sampled_from(["1", "-", 1.0]),
                   "slip_speed_m_s": st.one_of(speed_arrays, values),
                   "mu": st.one_of(mu_arrays, values)}) | st.dictionaries(curve_keys, values)
-top_keys = st.sampled_from(TOP_REQUIRED + TOP_OPTIONAL + ("nmae", "mu_statc", "extra"))
+top_keys = st.sampled_from(tuple(s.name for s in top_specs()) + ("nmae", "mu_statc", "extra"))
 documents = st.fixed_dictionaries(
     {"schema": st.sampled_from([1, 1, 1, 2, "1", True]),
      "id": st.sampled_from([STEM, STEM, "Good", "other", ""]),

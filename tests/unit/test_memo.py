@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.materials.library import load_material_file
+from clutch_judder.materials.database import load_material_file
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve

@@ -94,7 +94,7 @@ def test_sign_off_leaves_runs_without_a_judder_window_out_of_an_envelope_criteri
 @pytest.mark.slow
 def test_a_hasty_launch_on_dry_asphalt_has_no_judder_window_and_a_positive_lining_passes():
     from clutch_judder.simulation.engagement import SimulationSettings, simulate
-    from clutch_judder.materials.library import load_material
+    from clutch_judder.materials.toml_file import load_material
     from clutch_judder.model.driver import DriverProfile
     from clutch_judder.model.vehicle import load_vehicle
     from clutch_judder.scoring.record import score_take_up

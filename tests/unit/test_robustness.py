@@ -212,7 +212,7 @@ def test_shipped_campaign_expands_to_one_run_per_sample(tmp_path):
 
 def test_material_scale_multiplies_the_curve(tmp_path):
     campaign = load_campaign(_campaign_copy(tmp_path))
-    from clutch_judder.materials.library import load_database
+    from clutch_judder.materials.database import load_database
     original = load_database(ROOT / "materials")["maucher-n0075"]
     for run in campaign.runs[:4]:
         scale = dict(run.sample)["material.mu_scale"]

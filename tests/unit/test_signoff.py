@@ -12,7 +12,7 @@ import tomli_w
 
 from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
-from clutch_judder.materials.library import Material
+from clutch_judder.materials.material import Material
 from clutch_judder.model.friction import ValidRange
 from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMPLETED,
                                             evaluate_policy, extrapolation_rows, overall_verdict)
@@ -386,7 +386,7 @@ def test_one_noisy_pair_fails_the_raw_table_but_not_the_measured_curve():
     """Issue 11: the rising lining's raw table has a PCHIP slope of about -0.1 s/m between
     its noisy pair of points and fails gradient-local; judged on its smoothed curve with the
     scatter's band, it is not failed."""
-    from clutch_judder.materials.library import import_csv
+    from clutch_judder.materials.supplier_csv import import_csv
     from clutch_judder.signoff.evaluate import evaluate_policy
 
     policy = _gradient_policy("gradient-local")
@@ -404,7 +404,7 @@ def test_one_noisy_pair_fails_the_raw_table_but_not_the_measured_curve():
 
 
 def test_a_falling_lining_fails_beyond_noise_and_the_sentence_gives_range_limit_and_load():
-    from clutch_judder.materials.library import import_csv
+    from clutch_judder.materials.supplier_csv import import_csv
     from clutch_judder.signoff.evaluate import evaluate_policy
 
     material = import_csv(RIG / "negative-lining.csv", "neg", "Neg")

@@ -21,7 +21,7 @@ from scipy import stats
 
 from clutch_judder.archive import store as archive
 from clutch_judder.errors import InputError
-from clutch_judder.materials.library import Material
+from clutch_judder.materials.material import Material
 from clutch_judder.signoff import probability
 from clutch_judder.signoff.evaluate import FAIL, PASS, evaluate_policy, overall_verdict
 from clutch_judder.signoff.explain import probability_sentence

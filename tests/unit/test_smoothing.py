@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.inputs.rigcsv import read_rig_csv
 from clutch_judder.materials.smoothing import (DEFAULT_SPAN, METHOD_EXACT, SPAN_CV, choose_span,

@@ -18,7 +18,7 @@ import pytest
 
 from clutch_judder.campaign.load import RunSpec
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text

@@ -171,7 +171,7 @@ def test_fast_and_reference_take_ups_with_runout_score_alike():
     """A whole take-up with 0.1 mm TIR: the scores of both solvers, side by side (measured
     agreement ~5e-6 relative; the fast solver's targets are 1 % amplitude, 1 ms lock-up)."""
     from clutch_judder.simulation.engagement import simulate
-    from clutch_judder.materials.library import load_material_file
+    from clutch_judder.materials.database import load_material_file
     from clutch_judder.scoring.record import score_take_up
     from clutch_judder.settings import SimulationSettings
     from tests.paths import MATERIALS

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
 from tests.paths import MATERIALS

@@ -17,7 +17,7 @@ import pytest
 
 from clutch_judder.campaign.load import RunSpec
 from clutch_judder.simulation.engagement import SimulationSettings, initial_state, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import read_vehicle_text

@@ -22,7 +22,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from clutch_judder.simulation.engagement import SimulationSettings, simulate
-from clutch_judder.materials.library import load_material
+from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model import thermal
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import mean_friction_radius

@@ -42,7 +42,7 @@ from clutch_judder.settings import (ArchiveSettings, ExecutionSettings, ScoringS
                                     SimulationSettings, Thresholds)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from clutch_judder.materials.library import Material
+    from clutch_judder.materials.material import Material
 
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 RUN_ID_SEPARATOR = "__"
@@ -669,7 +669,7 @@ def campaign_database_dir(path: str | Path) -> Path:
 
 def _resolve_block_materials(ctx: Document, block: _Block, database: dict) -> list:
     """The block's materials sorted by id (the materials module resolves ids and globs)."""
-    from clutch_judder.materials.library import resolve_materials
+    from clutch_judder.materials.database import resolve_materials
 
     where = ("matrix", block.index, "materials")
     try:
@@ -1011,7 +1011,7 @@ def _check_run_id_lengths(ctx: Document, runs: tuple[RunSpec, ...]) -> None:
 
 
 def _load_database(ctx: Document, directory: Path) -> dict:
-    from clutch_judder.materials.library import open_database
+    from clutch_judder.materials.database import open_database
 
     try:
         return open_database(directory)  # a file is read when the matrix selects it

@@ -12,7 +12,7 @@ from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import check_path
 
 if TYPE_CHECKING:  # the material layer (numpy, scipy) is imported when a command runs
-    from clutch_judder.materials.library import Material
+    from clutch_judder.materials.material import Material
 
 app = typer.Typer(help="The friction-material database: list, show, validate, import.",
                   no_args_is_help=True)
@@ -39,7 +39,7 @@ def _summary_row(material: Material) -> list[str]:
 @handle_errors
 def list_materials(database: Path = DatabaseOption) -> None:
     """List the materials: id, name, supplier, mean and steepest dmu/dv, slip-speed range."""
-    from clutch_judder.materials.library import load_database
+    from clutch_judder.materials.database import load_database
 
     materials = load_database(database)
     if not materials:
@@ -129,8 +129,8 @@ def show(material_id: str = typer.Argument(..., metavar="ID",
          plot: Path | None = typer.Option(None, "--plot", help="Write a PNG of the curve here."),
          database: Path = DatabaseOption) -> None:
     """Show a material's metadata and its curve table; optionally plot it."""
-    from clutch_judder.materials.library import (is_material_file, load_database,
-                                                 load_material_file, resolve_materials)
+    from clutch_judder.materials.database import (is_material_file, load_database,
+                                                  load_material_file, resolve_materials)
 
     try:
         materials = ([load_material_file(material_id, imported_by="materials show")]
@@ -160,7 +160,7 @@ def validate(paths: list[Path] | None = typer.Argument(
                    "(default: the whole database)."),
         database: Path = DatabaseOption) -> None:
     """Check material files: 'ok <path>' per good file, one error line per bad one."""
-    from clutch_judder.materials.library import load_material_file
+    from clutch_judder.materials.database import load_material_file
 
     if not paths and not database.is_dir():
         raise InputError(database, None, "materials database directory not found")
@@ -267,16 +267,16 @@ def import_material(
     smoothing; --exact takes a fitted table as it is; with a temperature and/or pressure
     column the points (on a grid) are a mu(v, T, p) table. Prints the columns used (stderr).
     """
-    from clutch_judder.materials.library import material_from_rig, write_material
+    from clutch_judder.materials import supplier_csv, toml_file
     rig = _read_rig(csv_path, **rig_read_options(delimiter, decimal, speed_unit,
                                                  friction_radius_mm, speed_column, mu_column))
     conditions = {"temperature": temperature_column, "pressure": pressure_column}
-    material = material_from_rig(rig, material_id, name, kind=import_kind(exact, conditions),
-                                 span=span, supplier=supplier, grade=grade, source=source,
-                                 test_conditions=test_conditions, notes=notes,
-                                 condition_columns=conditions)
+    material = supplier_csv.material_from_rig(
+        rig, material_id, name, kind=import_kind(exact, conditions), span=span,
+        supplier=supplier, grade=grade, source=source, test_conditions=test_conditions,
+        notes=notes, condition_columns=conditions)
     target = out if out is not None else database / f"{material.id}.toml"
     if target.exists() and not force:
         raise InputError(target, None, "file exists; use --force to replace it")
     typer.echo(columns_message(material, rig), err=True)
-    typer.echo(str(write_material(material, target, overwrite=force)))
+    typer.echo(str(toml_file.write_material(material, target, overwrite=force)))

@@ -35,7 +35,7 @@ Shape = choices("Shape", CLI_SHAPES)
 
 def is_material_path(material: str) -> bool:
     """A material argument names a file (.toml or .csv) rather than a database id."""
-    from clutch_judder.materials.library import is_material_file
+    from clutch_judder.materials.database import is_material_file
 
     return is_material_file(material)
 
@@ -43,8 +43,8 @@ def is_material_path(material: str) -> bool:
 def resolve_material(material: str, database: Path):
     """The material with id ``material`` in ``database``, or the material file (TOML or a
     supplier CSV) ``material``."""
-    from clutch_judder.materials.library import (load_database, load_material_file,
-                                                 resolve_materials)
+    from clutch_judder.materials.database import (load_database, load_material_file,
+                                                  resolve_materials)
 
     if is_material_path(material):
         return load_material_file(Path(material), imported_by="simulate")

@@ -7,8 +7,8 @@
   reason: ``InputError(source, field, reason, line)``, one line ``path[:line]: field:
   reason``), declarative :class:`Spec` s of a table's keys, typed value checks.
 
-The file formats themselves live with their loaders: ``materials/library.py`` (material TOML and
-CSV), ``campaign/load.py``, ``model/vehicle.py``, the policy parser, ``regress.read_baseline``
+The file formats themselves live with their loaders: ``materials/toml_file.py`` (material TOML)
+and ``materials/supplier_csv.py`` (a rig CSV), ``campaign/load.py``, ``model/vehicle.py``, the policy parser, ``regress.read_baseline``
 and ``archive.read_archive``.
 """
 

@@ -247,7 +247,15 @@ class SurfaceTable:
 
     @classmethod
     def of(cls, law) -> "SurfaceTable":
-        """The table of a law: a ``FrictionCurve`` (one node) or a ``FrictionSurface``."""
+        """The table of a law: a ``FrictionCurve`` (one node) or a ``FrictionSurface``.
+
+        These are the law shapes both solvers integrate (the compiled one packs this table,
+        ``solve/packed.pack_surface``); any other law raises TypeError rather than being
+        read as one of them: tabulate it as a curve or a surface, or teach ``SurfaceTable``,
+        ``pack_surface`` and ``compiled_model.surface_value`` its shape."""
+        if not isinstance(law, (FrictionCurve, FrictionSurface)):
+            raise TypeError(f"the solvers integrate a FrictionCurve or a FrictionSurface, not "
+                            f"a {type(law).__name__}: give the law as such a table")
         if isinstance(law, FrictionSurface):
             nt, n_p, _ = law.shape
             return cls(law.temperature_c, law.pressure_mpa,

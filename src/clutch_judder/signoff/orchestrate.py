@@ -20,9 +20,11 @@ from clutch_judder.campaign.load import (RUN_ID_SEPARATOR, Campaign, _apply_samp
 from clutch_judder.inputs.fields import Document
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.run.executor import make_executor
-from clutch_judder.materials.library import (KIND_MEASURED, MATERIAL_SUFFIXES, Material,
-                                             import_csv, load_database, load_material_file,
-                                             sanitise_id)
+from clutch_judder.materials.database import (MATERIAL_SUFFIXES, load_database,
+                                              load_material_file, sanitise_id)
+from clutch_judder.materials.kinds import KIND_MEASURED
+from clutch_judder.materials.material import Material
+from clutch_judder.materials.supplier_csv import import_csv
 from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,

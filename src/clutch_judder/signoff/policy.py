@@ -20,7 +20,7 @@ from typing import Any
 
 from clutch_judder.campaign.load import Campaign
 from clutch_judder.errors import InputError
-from clutch_judder.materials.library import ID_PATTERN
+from clutch_judder.materials.checks import ID_PATTERN
 from clutch_judder.inputs.fields import Document, Spec, optional
 from clutch_judder.inputs.files import read_toml
 from clutch_judder.signoff.policyfields import results_column
