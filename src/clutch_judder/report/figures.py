@@ -25,7 +25,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 DPI = 100
-_WIDE_IN = (8.0, 3.2)
+# The size [in] of a full-width figure of one row (the report's time histories, the
+# robustness and sign-off plots); ``new_figure(WIDE_IN)``.
+WIDE_IN = (8.0, 3.2)
 _TALL_IN = (8.0, 7.0)
 _SHADE = {"color": "tab:orange", "alpha": 0.15, "lw": 0}
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -45,9 +47,11 @@ def agg_figure(size_in: tuple[float, float], **kwargs) -> Figure:
     return fig
 
 
-def _new_figure(size_in: tuple[float, float], nrows: int = 1,
+def new_figure(size_in: tuple[float, float], nrows: int = 1,
                 sharex: bool = False) -> tuple[Figure, np.ndarray]:
-    """A figure with ``nrows`` stacked axes, sized in inches, on an Agg canvas."""
+    """A figure with ``nrows`` stacked axes, sized ``size_in`` [in] (width, height), on an
+    Agg canvas, with the report's fixed margins and a light grid on each axes; returns the
+    figure and its axes (an array, one per row). Draw inside ``default_style``."""
     fig = agg_figure(size_in)
     width_in, height_in = size_in
     fig.subplots_adjust(left=_MARGIN_IN["left"] / width_in,
@@ -60,8 +64,9 @@ def _new_figure(size_in: tuple[float, float], nrows: int = 1,
     return fig, axes
 
 
-def _default_style(plot):
-    """Draw with matplotlib's default style, whatever the user's matplotlibrc says."""
+def default_style(plot):
+    """Decorator: ``plot`` draws with matplotlib's default style, whatever the user's
+    matplotlibrc says (so a report's figures do not depend on the machine)."""
 
     @functools.wraps(plot)
     def wrapper(*args, **kwargs):
@@ -136,7 +141,7 @@ def _mark_takeup(ax, takeup_start_s: float, lockup_time_s: float, end_s: float) 
     return added
 
 
-@_default_style
+@default_style
 def time_history(ts_one_run: pd.DataFrame, takeup_start_s: float, lockup_time_s: float,
                  title: str, note: str = "") -> str:
     """Four stacked time histories of one take-up, after the paper's Figs. 5-7.
@@ -169,7 +174,7 @@ def time_history(ts_one_run: pd.DataFrame, takeup_start_s: float, lockup_time_s:
 def _history_parts() -> dict:
     """The time-history figure without data: axes, labels, legend, and its five lines
     (flywheel; flywheel faint and disc; clamp load; vehicle acceleration)."""
-    fig, axes = _new_figure(_TALL_IN, nrows=4, sharex=True)
+    fig, axes = new_figure(_TALL_IN, nrows=4, sharex=True)
     ax_engine, ax_disc, ax_clamp, ax_accel = axes
     lines = [ax_engine.plot([], [], lw=1.0)[0],
              ax_disc.plot([], [], lw=0.8, color="0.7", label="flywheel")[0],
@@ -199,7 +204,7 @@ def _takeup_key() -> list:
             Line2D([], [], color="k", ls="--", lw=0.8, label="lock-up")]
 
 
-@_default_style
+@default_style
 def spectrum(freq_hz, amp, band_hz: tuple[float, float], dominant_hz: float, title: str) -> str:
     """Amplitude spectrum [signal units] against frequency [Hz], judder band shaded.
 
@@ -227,7 +232,7 @@ def spectrum(freq_hz, amp, band_hz: tuple[float, float], dominant_hz: float, tit
 
 def _spectrum_parts() -> dict:
     """The spectrum figure without data: one axes, its labels and the spectrum's line."""
-    fig, (ax,) = _new_figure(_WIDE_IN)
+    fig, (ax,) = new_figure(WIDE_IN)
     lines = ax.plot([], [], lw=1.0)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("spectral amplitude [m/s$^2$]")
@@ -245,7 +250,9 @@ MAX_LEGEND_MATERIALS = 12  # a legend entry per mu-v curve up to this many mater
 MAX_LEGEND_DRIVERS = 10   # a colour (and legend entry) per driver up to this many drivers
 MAX_LEGEND_ENTRIES = 12   # a driver / variant legend with more: one marker, colour per driver
 MAX_BAR_DRIVERS = 4       # grouped bars only while each group has at most this many bars
-_LEGEND_OUT = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
+# ``ax.legend(**LEGEND_OUT)``: the legend outside the axes, right of it (a summary figure,
+# ``summary_figure``, keeps that room), so labels never cover data.
+LEGEND_OUT = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
                "fontsize": "small"}
 _SUMMARY_IN = (10.0, 3.8)
 _SUMMARY_MARGIN_IN = {"left": 0.95, "right": 2.3, "bottom": 0.6, "top": 0.3}
@@ -266,8 +273,10 @@ def tick_label(text: str, max_chars: int = MAX_TICK_CHARS) -> str:
     return f"{text[:head]}\u2026{text[len(text) - (max_chars - 1 - head):]}"
 
 
-def _summary_figure(bottom_in: float = _SUMMARY_MARGIN_IN["bottom"]) -> tuple[Figure, object]:
-    """One axes with room on the right for a legend outside it (labels never overlap data)."""
+def summary_figure(bottom_in: float = _SUMMARY_MARGIN_IN["bottom"]) -> tuple[Figure, object]:
+    """A summary figure (``_SUMMARY_IN`` [in]) of one axes with room on the right for a
+    legend outside it (``LEGEND_OUT``; labels never overlap data) and ``bottom_in`` [in]
+    below it for tick labels; returns (figure, axes)."""
     fig = agg_figure(_SUMMARY_IN)
     width_in, height_in = _SUMMARY_IN
     margin = _SUMMARY_MARGIN_IN
@@ -278,14 +287,15 @@ def _summary_figure(bottom_in: float = _SUMMARY_MARGIN_IN["bottom"]) -> tuple[Fi
     return fig, ax
 
 
-def _limit_line(ax, limit: float | None, vertical: bool = False) -> None:
-    """The amplitude limit [m/s^2] as a dashed line, if known."""
+def limit_line(ax, limit: float | None, vertical: bool = False) -> None:
+    """The amplitude limit [m/s^2] as a dashed red line on ``ax`` (vertical: on the x
+    axis), labelled for the legend; nothing when the limit is None or not finite."""
     if limit is not None and np.isfinite(limit):
         line = ax.axvline if vertical else ax.axhline
         line(limit, color="tab:red", ls="--", lw=1.0, label=f"verdict limit {limit:g} m/s$^2$")
 
 
-@_default_style
+@default_style
 def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> str:
     """Judder amplitude [m/s^2] (``amplitude_m_s2``, the fitted envelope) against the
     lining's mean dmu/dv [s/m]: colour per driver, marker per variant (one marker when
@@ -295,7 +305,7 @@ def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> 
     (``MAX_POINT_LABELS``); markers get smaller and translucent as runs get many.
     """
     ok = _ok_runs(results)
-    fig, ax = _summary_figure()
+    fig, ax = summary_figure()
     drivers = sorted(ok["driver"].astype(str).unique())
     if len(drivers) > MAX_LEGEND_DRIVERS:  # one colour: 84 legend entries help no one
         ok = ok.assign(driver=f"all {len(drivers)} drivers")
@@ -312,13 +322,13 @@ def amplitude_vs_gradient(results: pd.DataFrame, limit: float | None = None) -> 
             label = driver if len(variants) <= 1 else f"{driver} / {variant}"
             ax.plot(group["dmu_dv_s_m"], group["amplitude_m_s2"], color=f"C{i % 10}",
                     marker=_MARKERS[j % len(_MARKERS)], label=label, **style)
-    _limit_line(ax, limit)
+    limit_line(ax, limit)
     if len(ok) <= MAX_POINT_LABELS:
         _label_worst_points(ax, ok)
     ax.set_xlabel("mean friction gradient dmu/dv [s/m]")
     ax.set_ylabel("judder amplitude, fitted envelope [m/s$^2$]")
     if not ok.empty:
-        ax.legend(title="driver" if len(variants) <= 1 else "driver / variant", **_LEGEND_OUT)
+        ax.legend(title="driver" if len(variants) <= 1 else "driver / variant", **LEGEND_OUT)
     return to_png_base64(fig)
 
 
@@ -363,7 +373,7 @@ def distribution_caption(results: pd.DataFrame) -> str:
             "amplitude limit.")
 
 
-@_default_style
+@default_style
 def amplitude_distribution(results: pd.DataFrame, limit: float | None = None) -> str:
     """Judder amplitude [m/s^2] per driver: grouped bars per material while there are at most
     ``MAX_BAR_MATERIALS`` materials and ``MAX_BAR_DRIVERS`` drivers, else one empirical CDF
@@ -373,18 +383,18 @@ def amplitude_distribution(results: pd.DataFrame, limit: float | None = None) ->
         return _amplitude_bars(ok, limit)
     if ok["driver"].nunique() > MAX_LEGEND_DRIVERS:
         ok = ok.assign(driver=f"all {ok['driver'].nunique()} drivers")
-    fig, ax = _summary_figure()
+    fig, ax = summary_figure()
     for i, (driver, group) in enumerate(ok.groupby("driver", sort=True)):
         amplitude = np.sort(group["amplitude_m_s2"].to_numpy(float))
         amplitude = amplitude[np.isfinite(amplitude)]
         share = np.arange(1, amplitude.size + 1) / max(amplitude.size, 1)
         ax.step(amplitude, share, where="post", color=f"C{i % 10}",
                 label=f"{driver} ({amplitude.size})")
-    _limit_line(ax, limit, vertical=True)
+    limit_line(ax, limit, vertical=True)
     ax.set_xlabel("judder amplitude, fitted envelope [m/s$^2$]")
     ax.set_ylabel("share of runs [-]")
     ax.set_ylim(0.0, 1.02)
-    ax.legend(title="driver (runs)", **_LEGEND_OUT)
+    ax.legend(title="driver (runs)", **LEGEND_OUT)
     return to_png_base64(fig)
 
 
@@ -394,7 +404,7 @@ def _amplitude_bars(ok: pd.DataFrame, limit: float | None) -> str:
                            aggfunc="max")
     labels = [tick_label(str(m)) for m in table.index]
     longest = max((len(label) for label in labels), default=0)
-    fig, ax = _summary_figure(bottom_in=0.45 + 0.055 * longest)  # room for slanted labels
+    fig, ax = summary_figure(bottom_in=0.45 + 0.055 * longest)  # room for slanted labels
     n_drivers = max(len(table.columns), 1)
     width = 0.8 / n_drivers
     positions = np.arange(len(table.index))
@@ -403,14 +413,14 @@ def _amplitude_bars(ok: pd.DataFrame, limit: float | None) -> str:
                width=width, label=str(driver), color=f"C{i % 10}")
     ax.set_xticks(positions, labels, rotation=30, ha="right",
                   rotation_mode="anchor", fontsize="small")
-    _limit_line(ax, limit)
+    limit_line(ax, limit)
     ax.set_ylabel("largest judder amplitude,\nfitted envelope [m/s$^2$]")
     if len(table.columns):
-        ax.legend(title="driver", **_LEGEND_OUT)
+        ax.legend(title="driver", **LEGEND_OUT)
     return to_png_base64(fig)
 
 
-@_default_style
+@default_style
 def mu_v_curves(materials_df: pd.DataFrame,
                 reached: tuple[float, float] | None = None) -> str:
     """Every material's friction coefficient mu [-] against slip speed [m/s].
@@ -419,7 +429,7 @@ def mu_v_curves(materials_df: pd.DataFrame,
     Each curve is in the legend while there are at most ``MAX_LEGEND_MATERIALS``; beyond,
     the curves are thin and translucent and only the count is given.
     """
-    fig, ax = _summary_figure()
+    fig, ax = summary_figure()
     groups = list(materials_df.groupby("material", sort=True))
     few = len(groups) <= MAX_LEGEND_MATERIALS
     for material, group in groups:
@@ -433,7 +443,7 @@ def mu_v_curves(materials_df: pd.DataFrame,
     ax.set_ylabel("friction coefficient mu [-]")
     if groups:
         ax.legend(fontsize="x-small", title=None if few else f"{len(groups)} materials",
-                  **{k: v for k, v in _LEGEND_OUT.items() if k != "fontsize"})
+                  **{k: v for k, v in LEGEND_OUT.items() if k != "fontsize"})
     return to_png_base64(fig)
 
 
@@ -449,13 +459,13 @@ LOG_TRACES = (("vehicle_accel_m_s2", "accel. [m/s$^2$]"), ("engine_speed_rpm", "
               ("gearbox_speed_rpm", "gearbox [rpm]"), ("pedal_travel", "pedal, throttle [-]"))
 
 
-@_default_style
+@default_style
 def log_traces(measured: dict, row: dict, simulated: dict | None = None) -> str:
     """A measured launch (``logs``): its acceleration, speeds and pedals stacked against time
     [s], the replay's (``simulated``, the engagement signals) dashed over them, the measured
     take-up window of ``row`` shaded."""
     shown = [(k, label) for k, label in LOG_TRACES if k in measured]
-    fig, axes = _new_figure((8.0, 1.9 * len(shown) + 0.9), nrows=len(shown), sharex=True)
+    fig, axes = new_figure((8.0, 1.9 * len(shown) + 0.9), nrows=len(shown), sharex=True)
     t = measured["time_s"]
     for ax, (key, label) in zip(axes, shown):
         ax.plot(t, measured[key], lw=0.8, label="measured")

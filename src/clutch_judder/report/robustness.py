@@ -17,18 +17,18 @@ import numpy as np
 import pandas as pd
 
 from clutch_judder.campaign import robustness
-from clutch_judder.report.figures import _WIDE_IN, _default_style, _new_figure, to_png_base64
+from clutch_judder.report.figures import WIDE_IN, default_style, new_figure, to_png_base64
 from clutch_judder.report.series import SERIES_ID, condition_labels
 from clutch_judder.scoring.record import result_column
 
 TOP_DRIVERS = 8
 
 
-@_default_style
+@default_style
 def driver_bars(drivers: list[dict]) -> str:
     """Horizontal bars: Spearman rho [-] of the top drivers, largest |rho| on top."""
     shown = [d for d in drivers if d["spearman_rho"] is not None][:TOP_DRIVERS]
-    fig, (ax,) = _new_figure((_WIDE_IN[0], 0.9 + 0.35 * max(len(shown), 1)))
+    fig, (ax,) = new_figure((WIDE_IN[0], 0.9 + 0.35 * max(len(shown), 1)))
     fig.subplots_adjust(left=0.35)
     rhos = np.array([d["spearman_rho"] for d in shown], dtype=float)
     positions = np.arange(len(shown))[::-1]
@@ -55,13 +55,13 @@ def metric_unit(metric: str) -> str:
         return ""
 
 
-@_default_style
+@default_style
 def metric_against_driver(x: np.ndarray, metric: np.ndarray, threshold: float,
                           parameter: str, metric_name: str, parameter_unit: str = "",
                           metric_unit_text: str = "") -> str:
     """Scatter of the metric against one sampled parameter, with the study's threshold
     line; axes labelled with their units."""
-    fig, (ax,) = _new_figure(_WIDE_IN)
+    fig, (ax,) = new_figure(WIDE_IN)
     above = metric > threshold
     ax.plot(x[~above], metric[~above], ls="none", marker="o", ms=4, label="below threshold")
     ax.plot(x[above], metric[above], ls="none", marker="o", ms=4, color="tab:red",
@@ -147,14 +147,14 @@ def condition_rows(results: pd.DataFrame, samples: pd.DataFrame, content: dict) 
     return rows
 
 
-@_default_style
+@default_style
 def condition_intervals(rows: list[dict], metric: str, threshold: float, confidence: float,
                         p_max: float | None = None) -> str:
     """One horizontal interval bar per condition on one axis: P(metric > threshold) [%]
     with its two-sided Clopper-Pearson interval at ``confidence`` (``condition_rows``),
     the point estimate marked; dotted: the requirement ``p_max`` when the study states one."""
     shown = [r for r in rows if r["p"] is not None]
-    fig, (ax,) = _new_figure((_WIDE_IN[0], 0.9 + 0.4 * max(len(shown), 1)))
+    fig, (ax,) = new_figure((WIDE_IN[0], 0.9 + 0.4 * max(len(shown), 1)))
     fig.subplots_adjust(left=0.2)
     positions = np.arange(len(shown))[::-1]
     p = np.array([100.0 * r["p"] for r in shown])

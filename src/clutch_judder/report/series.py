@@ -25,8 +25,8 @@ import pandas as pd
 
 from clutch_judder.scoring.record import result_column
 
-from clutch_judder.report.figures import (_LEGEND_OUT, _default_style, _limit_line,
-                                          _summary_figure, to_png_base64)
+from clutch_judder.report.figures import (LEGEND_OUT, default_style, limit_line,
+                                          summary_figure, to_png_base64)
 
 LAUNCH, SERIES_ID = "launch", "series_id"
 TEMPERATURE, KIND, AMPLITUDE = "interface_temperature_max_c", "judder_kind", "amplitude_m_s2"
@@ -93,11 +93,11 @@ def launch_statistics(results: pd.DataFrame, column: str) -> pd.DataFrame:
     return stats.reset_index()[["condition", "launch", "median", "low", "high", "n"]]
 
 
-@_default_style
+@default_style
 def launch_figure(stats: pd.DataFrame, ylabel: str, limit: float | None = None) -> str:
     """A quantity against the launch number: one line (median) per condition, its band
     shaded where a launch has several runs, the ``limit`` dashed if given."""
-    fig, ax = _summary_figure()
+    fig, ax = summary_figure()
     conditions = list(dict.fromkeys(stats["condition"]))
     few = len(conditions) <= MAX_LEGEND_CONDITIONS
     for i, condition in enumerate(conditions):
@@ -109,12 +109,12 @@ def launch_figure(stats: pd.DataFrame, ylabel: str, limit: float | None = None) 
         if (rows["n"] > 1).any():
             ax.fill_between(rows["launch"], rows["low"], rows["high"], color=colour,
                             alpha=0.15 if few else 0.05, lw=0)
-    _limit_line(ax, limit)
+    limit_line(ax, limit)
     ax.set_xlabel("launch in the series [-]")
     ax.set_ylabel(ylabel)
     ax.xaxis.get_major_locator().set_params(integer=True)
     if conditions:
-        ax.legend(title="condition" if few else f"{len(conditions)} conditions", **_LEGEND_OUT)
+        ax.legend(title="condition" if few else f"{len(conditions)} conditions", **LEGEND_OUT)
     return to_png_base64(fig)
 
 

@@ -82,7 +82,7 @@ def gradient_zoom(curve: SmoothedCurve, record: dict, title: str) -> str:
         return figures.to_png_base64(fig)
 
 
-@figures._default_style
+@figures.default_style
 def exceedance_chart(values: np.ndarray, limit: float, bound: str, p_max: float,
                      upper_bound: float, title: str, unit: str) -> str:
     """A probability criterion: the share of runs beyond each value of the measure
@@ -92,7 +92,7 @@ def exceedance_chart(values: np.ndarray, limit: float, bound: str, p_max: float,
     Runs that failed or are not measurable have no value and are not drawn (the criterion
     counts them outside the limit)."""
     finite = np.sort(np.asarray(values, dtype=float)[np.isfinite(values)])
-    fig, (ax,) = figures._new_figure(figures._WIDE_IN)
+    fig, (ax,) = figures.new_figure(figures.WIDE_IN)
     if finite.size:
         n = finite.size
         share = (n - np.arange(n)) / n if bound == "max" else (np.arange(n) + 1.0) / n
