@@ -38,8 +38,7 @@ from clutch_judder.report.details import figure_entry, text_of
 from clutch_judder.report.formatting import (counts_text, format_number, neutral_text,  # noqa: F401 (API)
                                              outcome_counts)
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
-from clutch_judder.report.robustness import robustness_context, robustness_metric
-from clutch_judder.report.series import series_context
+from clutch_judder.report.sections import SectionInputs, page_sections, section_data
 from clutch_judder.scoring.record import result_column
 from clutch_judder.scoring.signals import limit_broken
 
@@ -159,16 +158,12 @@ def _reached_slip_m_s(results: pd.DataFrame) -> tuple[float, float] | None:
     return (0.0, float(reached.max())) if not reached.empty else None
 
 
-def _limit_value(found: list[verdicts.Limit], column: str) -> float | None:
-    return next((limit.value for limit in found if limit.column == column), None)
-
-
 def _overview_calls(results: pd.DataFrame, materials: pd.DataFrame,
                     found: list[verdicts.Limit]) -> dict:
     """The overview plots by name, each as ``(figure function, args)``: drawn in the figure
     pool beside the per-run figures (``details.draw_figures``), their PNGs handed back to
     ``_overview_figures`` under the same names."""
-    limit = _limit_value(found, "amplitude_m_s2")
+    limit = verdicts.limit_value(found, "amplitude_m_s2")
     return {"gradient": (figures.amplitude_vs_gradient, (results, limit)),
             "by_driver": (figures.amplitude_distribution, (results, limit)),
             "mu_v": (figures.mu_v_curves, (materials, _reached_slip_m_s(results)))}
@@ -246,11 +241,27 @@ def _keep_text(provenance: dict) -> str:
 
 def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
                   worst_n: int | None = None) -> dict:
-    """Everything the template shows, as plain strings, lists and base64 PNGs.
+    """Everything the template shows, as plain strings, lists and base64 PNGs: the core
+    page (``_core_context``), the data of each registered section by its name
+    (``sections.section_data``) and which sections are drawn (``sections.page_sections``).
 
     Detail sections for ``details.detail_run_ids`` (the ``worst_n`` worst, plus ``named``),
     drawn with ``jobs`` worker processes.
     """
+    context = _core_context(archive, named, jobs, worst_n)
+    inputs = SectionInputs(archive, archive.results.reset_index(drop=True),
+                           verdicts.limits(archive.provenance or {}))
+    for name, data in section_data(inputs).items():
+        if name in context:
+            raise ValueError(f"report section {name!r} would replace the page's {name!r}")
+        context[name] = data
+    return context | page_sections(context)
+
+
+def _core_context(archive, named: tuple[str, ...], jobs: int | None,
+                  worst_n: int | None) -> dict:
+    """The page's core: counts, limits, tables, the overview plots and the per-run detail
+    (drawn in one figure pool), as ``build_context`` describes."""
     worst_n = DETAIL_WORST_N if worst_n is None else worst_n
     results = archive.results.reset_index(drop=True)
     rows = results.to_dict("records")
@@ -283,9 +294,6 @@ def build_context(archive, named: tuple[str, ...] = (), jobs: int | None = None,
         "materials_summary": _material_rows(rows, found),
         "failing": _failing_rows(rows, found, set(detail_ids)),
         "overview": _overview_figures(results, materials, overview),
-        "series": series_context(results, _limit_value(found, "amplitude_m_s2"),
-                                 robustness_metric(archive.path)),
-        "robustness": robustness_context(archive.path, results),
         "runs": [_run_section(by_id[i], figs, archive.unreadable.get(i), found)
                  for i, figs in zip(detail_ids, drawn)],
         "errors": [{"run_id": text_of(r["run_id"]), "material_name": text_of(r["material_name"]),

@@ -51,6 +51,11 @@ def limits(provenance: Mapping[str, Any]) -> list[Limit]:
     return found
 
 
+def limit_value(found: list[Limit], column: str) -> float | None:
+    """The value of the first limit on ``column`` among ``found`` (None: no such limit)."""
+    return next((limit.value for limit in found if limit.column == column), None)
+
+
 def reason_of(row: Mapping[str, Any], found: list[Limit]) -> str:
     """A run's fail reason: its stored ``fail_reason``, or (an archive written before the
     column) the same text recomputed from its stored scores and ``found``."""
