@@ -254,8 +254,8 @@ class SurfaceTable:
         read as one of them: tabulate it as a curve or a surface, or teach ``SurfaceTable``,
         ``pack_surface`` and ``compiled_model.surface_value`` its shape."""
         if not isinstance(law, (FrictionCurve, FrictionSurface)):
-            raise TypeError(f"the solvers integrate a FrictionCurve or a FrictionSurface, not "
-                            f"a {type(law).__name__}: give the law as such a table")
+            raise TypeError(f"the solvers integrate a FrictionCurve or a FrictionSurface, got "
+                            f"{type(law).__name__!r}: give the law as such a table")
         if isinstance(law, FrictionSurface):
             nt, n_p, _ = law.shape
             return cls(law.temperature_c, law.pressure_mpa,

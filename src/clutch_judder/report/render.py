@@ -38,7 +38,8 @@ from clutch_judder.report.details import figure_entry, text_of
 from clutch_judder.report.formatting import (counts_text, format_number, neutral_text,  # noqa: F401 (API)
                                              outcome_counts)
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
-from clutch_judder.report.sections import SectionInputs, page_sections, section_data
+from clutch_judder.report.sections import (TEMPLATE_SOURCES, SectionInputs, page_sections,
+                                           section_data)
 from clutch_judder.scoring.record import result_column
 from clutch_judder.scoring.signals import limit_broken
 
@@ -318,8 +319,11 @@ def _run_section(row: dict, drawn: list[dict], unreadable: str | None = None,
 # --- rendering ----------------------------------------------------------------------------
 
 def environment() -> jinja2.Environment:
+    """The report's jinja2 environment: templates from ``report/templates/``, then those
+    registered as text (``sections.TEMPLATE_SOURCES``); autoescape, undefined names fail."""
     return jinja2.Environment(
-        loader=jinja2.PackageLoader("clutch_judder.report", "templates"),
+        loader=jinja2.ChoiceLoader([jinja2.PackageLoader("clutch_judder.report", "templates"),
+                                    jinja2.DictLoader(TEMPLATE_SOURCES)]),
         autoescape=True, undefined=jinja2.StrictUndefined, finalize=neutral_text,
         trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
 

@@ -13,6 +13,10 @@ holds. A :class:`Section` is:
 - ``shows``: ``page context -> bool``, whether it is drawn (default: always);
 - ``slot``: ``"body"`` (the page's sections) or ``"lead"`` (the header, below the counts).
 
+A template is a file under ``report/templates/``, or text given to ``register_section`` as
+``source`` (kept in ``TEMPLATE_SOURCES``, which the report's jinja2 environment also loads
+from: a plug-in or a test needs no file in the package).
+
 A new section is one :func:`register_section` call and its template; render.py's assembly
 and the page template do not change. :func:`unregister_section` undoes it (a test's
 clean-up). The archive already holds everything a section can show; numbers go through
@@ -66,13 +70,16 @@ class Section:
 
 # The registered sections, in page order within each slot.
 SECTIONS: list[Section] = []
+# Templates registered as text, by name (``render.environment`` loads them after the files).
+TEMPLATE_SOURCES: dict[str, str] = {}
 
 
 def register_section(name: str, template: str,
                      context: Callable[[SectionInputs], object] | None = None,
                      shows: Callable[[dict], bool] | None = None, *, slot: str = "body",
-                     after: str | None = None) -> Section:
+                     after: str | None = None, source: str | None = None) -> Section:
     """Register a section after the section ``after`` (default: last); returns it.
+    ``source``: the template's text, registered under the name ``template``.
 
     A name already registered, an unknown slot or ``after`` raise ValueError.
     """
@@ -85,11 +92,15 @@ def register_section(name: str, template: str,
     if after is not None and after not in names:
         raise ValueError(f"no report section {after!r} to place {name!r} after")
     SECTIONS.insert(names.index(after) + 1 if after is not None else len(SECTIONS), section)
+    if source is not None:
+        TEMPLATE_SOURCES[template] = source
     return section
 
 
 def unregister_section(name: str) -> None:
-    """Remove a registered section (the undo of ``register_section``)."""
+    """Remove a registered section and its template text (the undo of ``register_section``)."""
+    for section in [s for s in SECTIONS if s.name == name]:
+        TEMPLATE_SOURCES.pop(section.template, None)
     SECTIONS[:] = [s for s in SECTIONS if s.name != name]
 
 
