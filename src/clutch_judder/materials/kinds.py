@@ -15,6 +15,12 @@ one the solvers can integrate: a ``FrictionCurve`` (mu(v), ``model/friction.py``
 law through ``friction_surface.SurfaceTable`` (PCHIP nodes on a (T, p) grid), which the
 compiled solver packs into its parameter vector (``solve/packed.pack_surface``); a law of
 another shape is refused there with a ``TypeError``, never run as something else.
+
+A registration lives in the process that made it (and processes forked from it after).
+The process backend's workers fork from a fork server that imports the package afresh
+(``run/executor.py``), and a run calls ``Material.law()`` in its worker: a kind registered
+at run time (a test, a notebook) runs with ``--backend serial`` / ``SerialExecutor``, or is
+registered by a module that every worker imports.
 """
 
 from __future__ import annotations

@@ -36,8 +36,9 @@ class Material:
         mu: kinetic friction coefficient at each speed [-].
         path: the file it was loaded from, or None when built in memory.
         sha256: hex digest of the file bytes, or of the canonical TOML text in memory.
-        kind: ``"exact"`` (the table is the curve, used as it is) or ``"measured"`` (the
-            raw points below are the data; speed_m_s / mu are their stated smoothing).
+        kind: a registered kind (``materials/kinds.py``): ``"exact"`` (the table is the
+            curve, used as it is), ``"measured"`` (the raw points below are the data;
+            speed_m_s / mu are their stated smoothing) or ``"surface"`` (``surface``).
         raw_speed_m_s, raw_mu: measured points as measured, file order, repeats kept
             [m/s], [-]; empty for an exact table.
         smoothing_span: span [-] of the local-quadratic smoothing (measured only).

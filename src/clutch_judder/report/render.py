@@ -1,7 +1,8 @@
 """The campaign report: one self-contained HTML file written into the archive directory.
 
 ``render_campaign_report`` reads an archive (docs/architecture.md "Archive") and fills
-``templates/campaign.html.j2``. The report leads with what a reader needs at any campaign
+``templates/campaign.html.j2``, which draws the sections registered in ``report/sections.py``
+in order (each from ``templates/sections/``, when its predicate holds). The report leads with what a reader needs at any campaign
 size: counts, verdict totals, the limits that decided the verdicts (and where they came
 from), the criterion each failing run failed; then summary plots drawn for many runs, the
 table of every run, and per-run time histories and spectra for a bounded set only (the
