@@ -1,0 +1,1 @@
+"""The HTML reports: campaign, one run, sign-off, measured launch; their figures and sections."""
