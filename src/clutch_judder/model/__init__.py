@@ -1,1 +1,2 @@
-"""Pure physics: friction laws, driveline, damper, actuation chain, engine, linear analysis."""
+"""Pure physics: the typed vehicle parameters, friction laws, driveline, damper, actuation
+chain, engine, tyre and brake, thermal network, linear analysis."""
