@@ -20,7 +20,7 @@ import tomli_w
 from scipy import stats
 
 from clutch_judder.errors import InputError
-from clutch_judder.materials.library import Material
+from clutch_judder.materials.material import Material
 from clutch_judder.signoff import probability
 from clutch_judder.signoff.evaluate import FAIL, PASS, evaluate_policy, overall_verdict
 from clutch_judder.signoff.explain import probability_sentence

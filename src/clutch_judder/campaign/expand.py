@@ -35,7 +35,7 @@ from clutch_judder.inputs.files import read_toml
 from clutch_judder.settings import MAX_CAMPAIGN_ROWS, MAX_RUN_ID_CHARS, ScoringSettings, Thresholds
 
 if TYPE_CHECKING:  # pragma: no cover
-    from clutch_judder.materials.library import Material
+    from clutch_judder.materials.material import Material
 
 
 def load_campaign(path: str | Path, database_dir: str | Path | None = None,

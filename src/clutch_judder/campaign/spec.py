@@ -22,7 +22,7 @@ from clutch_judder.settings import (ArchiveSettings, ExecutionSettings, ScoringS
                                     SimulationSettings, Thresholds)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from clutch_judder.materials.library import Material
+    from clutch_judder.materials.material import Material
 
 NAME_PATTERN = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 RUN_ID_SEPARATOR = "__"

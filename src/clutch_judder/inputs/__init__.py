@@ -7,9 +7,10 @@
   reason: ``InputError(source, field, reason, line)``, one line ``path[:line]: field:
   reason``), declarative :class:`Spec` s of a table's keys, typed value checks.
 
-The file formats themselves live with their loaders: ``materials/library.py`` (material TOML and
-CSV), ``campaign/`` (``campaign/schema.py`` declares its keys), ``model/vehicle.py``, the policy
-parser, ``regress.read_baseline`` and ``archive.read_archive``.
+The file formats themselves live with their loaders: ``materials/toml_file.py`` (material TOML)
+and ``materials/supplier_csv.py`` (a rig CSV), ``campaign/`` (``campaign/schema.py`` declares its
+keys), ``model/vehicle.py``, the policy parser, ``regress.read_baseline`` and
+``archive.read_archive``.
 """
 
 from clutch_judder.inputs.fields import Document, Spec, optional, type_name  # noqa: F401
