@@ -26,7 +26,8 @@ from clutch_judder.model.driveline import build_driveline
 from clutch_judder.model.linear import assess_judder
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.run.pipeline import base_fields, execute_run, score_engagement
-from clutch_judder.scoring.signals import score_signals, takeup_window
+from clutch_judder.scoring.fit import score_signals
+from clutch_judder.scoring.window import takeup_window
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.solve import fast
 

@@ -50,7 +50,7 @@ from clutch_judder.model.driveline import N_STATES
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.run.pipeline import execute_run, run_campaign, score_engagement
-from clutch_judder.scoring.signals import ScoringSettings, Thresholds
+from clutch_judder.settings import ScoringSettings, Thresholds
 
 REPO = Path(__file__).resolve().parents[1]
 MATERIALS_DIR = REPO / "materials"

@@ -1,7 +1,7 @@
 """Cost of the scoring fits, as a ratio against the implementation they replaced (same process).
 
 Every take-up of issue 8's agreement set (``agreement.agreement_specs``: 27 runs) is simulated
-once with the fast solver; its slip window is then scored by ``scoring.score_signals`` (the
+once with the fast solver; its slip window is then scored by ``scoring.fit.score_signals`` (the
 vehicle-acceleration and gearbox-speed fits and the contact transient) with
 
 * ``current``: the package as it is, and
@@ -41,14 +41,16 @@ from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
 import agreement
-from clutch_judder.scoring import signals as scoring
+from clutch_judder.scoring import fit, scan
 from clutch_judder.simulation.engagement import simulate
 from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text
-from clutch_judder.scoring.signals import (ENVELOPE_BASIS_MIN_CYCLES, band_peak_amplitude,
-                                           FREQ_STEPS_PER_RESOLUTION, MIN_HINGE_SAMPLES,
-                                           SIGMA_GRID_POINTS, OscillationFit, _check_window,
-                                           _failed, _fit_result, auto_trend_degree, refine_start,
-                                           score_signals, takeup_window)
+from clutch_judder.scoring.fit import (ENVELOPE_BASIS_MIN_CYCLES, OscillationFit, _failed,
+                                       _fit_result, refine_start, score_signals)
+from clutch_judder.scoring.scan import (FREQ_STEPS_PER_RESOLUTION, MIN_HINGE_SAMPLES,
+                                        SIGMA_GRID_POINTS, auto_trend_degree)
+from clutch_judder.scoring.scan import check_window as _check_window  # the reference's name
+from clutch_judder.scoring.spectrum import band_peak_amplitude
+from clutch_judder.scoring.window import takeup_window
 
 REL_TOL = 1e-9
 ABS_TOL = 1e-12
@@ -291,9 +293,8 @@ def window_signals(which: str = "agreement") -> list[tuple]:
 
 def reference_patches():
     """Context managers that make ``score_signals`` use the reference fitting functions."""
-    return (mock.patch.object(scoring, "fit_oscillation", fit_oscillation),
-            mock.patch.object(scoring, "contact_transient_amplitude",
-                              contact_transient_amplitude))
+    return (mock.patch.object(fit, "fit_oscillation", fit_oscillation),
+            mock.patch.object(fit, "contact_transient_amplitude", contact_transient_amplitude))
 
 
 def all_values(run) -> dict[str, float]:
@@ -303,8 +304,8 @@ def all_values(run) -> dict[str, float]:
     inside = (t >= window[0]) & (t <= window[1])
     lockup_s = window[1] if window[2] else None
     for name, signal in (("accel", accel), ("gearbox", gearbox)):
-        fit = scoring.fit_oscillation(t[inside], signal[inside], band, lockup_s)
-        values.update({f"{name}_fit.{k}": v for k, v in asdict(fit).items()
+        result = fit.fit_oscillation(t[inside], signal[inside], band, lockup_s)
+        values.update({f"{name}_fit.{k}": v for k, v in asdict(result).items()
                        if not isinstance(v, str)})
     return {k: float(v) for k, v in values.items()}
 
@@ -342,7 +343,7 @@ def per_run_ms(runs, repeats: int, stage: bool = False) -> float:
     for _ in range(repeats):
         start = time.process_time()
         for _, t, accel, gearbox, window, band in runs:
-            getattr(scoring, "_SCAN_CACHE", {}).clear()   # every run a new window, as in a campaign
+            scan._SCAN_CACHE.clear()   # every run a new window, as in a campaign
             score_signals(t, accel, gearbox, window, band)
             if stage:
                 band_peak_amplitude(t, accel, window, band)

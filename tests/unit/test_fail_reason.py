@@ -7,18 +7,18 @@ import math
 
 import pytest
 
-from clutch_judder.scoring import signals as scoring
+from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
 from clutch_judder.report import verdicts
 from clutch_judder.settings import Thresholds
 
 
 def test_the_reason_names_each_broken_limit_with_its_value():
-    limits = scoring.verdict_limits(Thresholds())
+    limits = verdict_limits(Thresholds())
     scores = {"amplitude_m_s2": 0.521, "damping_ratio": -0.1833}
-    assert scoring.fail_reason(scores, limits) == ("amplitude_m_s2 0.521 > 0.3; "
+    assert fail_reason(scores, limits) == ("amplitude_m_s2 0.521 > 0.3; "
                                                    "damping_ratio -0.1833 < 0")
-    assert scoring.fail_reason({"amplitude_m_s2": 0.3, "damping_ratio": 0.0}, limits) == ""
-    assert scoring.fail_reason({"amplitude_m_s2": math.nan, "damping_ratio": 0.1}, limits) \
+    assert fail_reason({"amplitude_m_s2": 0.3, "damping_ratio": 0.0}, limits) == ""
+    assert fail_reason({"amplitude_m_s2": math.nan, "damping_ratio": 0.1}, limits) \
         == "amplitude_m_s2 not scored (NaN)"
 
 
@@ -26,26 +26,26 @@ def test_the_reason_names_each_broken_limit_with_its_value():
                                                 (math.nan, 0.1), (0.1, math.nan),
                                                 (0.5, -0.5), (0.3, 0.0)])
 def test_a_reason_is_given_exactly_when_the_verdict_fails(amplitude, damping):
-    """The verdict (scoring.verdict, its own comparisons) and the reason (the generic limits
+    """The verdict (``verdict.verdict``, its own comparisons) and the reason (the generic limits
     list) agree on every side of both limits, at the limits and for NaN."""
     thresholds = Thresholds()
     scores = {"amplitude_m_s2": amplitude, "damping_ratio": damping}
-    reason = scoring.fail_reason(scores, scoring.verdict_limits(thresholds))
-    assert (scoring.verdict(scores, thresholds) == "fail") == bool(reason)
+    reason = fail_reason(scores, verdict_limits(thresholds))
+    assert (verdict(scores, thresholds) == "fail") == bool(reason)
 
 
 def test_a_limit_added_to_the_thresholds_is_in_the_reason_without_other_change():
     """``max_peak_amplitude_m_s2`` (verdict-forced): not judged while None, and once set in
     the reason (and the report's limits table) from the field's name alone."""
-    assert [lim.column for lim in scoring.verdict_limits(Thresholds())] == [
+    assert [lim.column for lim in verdict_limits(Thresholds())] == [
         "amplitude_m_s2", "damping_ratio"]
-    limits = scoring.verdict_limits(dataclasses.replace(Thresholds(),
+    limits = verdict_limits(dataclasses.replace(Thresholds(),
                                                         max_peak_amplitude_m_s2=0.15))
     assert [lim.column for lim in limits] == ["amplitude_m_s2", "damping_ratio",
                                               "peak_amplitude_m_s2"]
     scores = {"amplitude_m_s2": 0.1, "damping_ratio": 0.2, "peak_amplitude_m_s2": 0.182}
-    assert scoring.fail_reason(scores, limits) == "peak_amplitude_m_s2 0.182 > 0.15"
-    assert scoring.verdict(scores, dataclasses.replace(Thresholds(),
+    assert fail_reason(scores, limits) == "peak_amplitude_m_s2 0.182 > 0.15"
+    assert verdict(scores, dataclasses.replace(Thresholds(),
                                                        max_peak_amplitude_m_s2=0.15)) == "fail"
     assert "judder_floor" not in " ".join(lim.name for lim in limits)  # not a verdict limit
 
@@ -64,7 +64,7 @@ def test_the_report_uses_the_same_limits_with_the_campaigns_values():
 
 
 def test_the_material_summary_puts_the_worst_first_with_its_binding_limit():
-    found = scoring.verdict_limits(Thresholds())
+    found = verdict_limits(Thresholds())
     rows = [{"material": "good", "driver": "d", "status": "ok", "verdict": "pass",
              "amplitude_m_s2": 0.2, "damping_ratio": 0.1},
             {"material": "bad", "driver": "d", "status": "ok", "verdict": "fail",

@@ -1,4 +1,4 @@
-"""The forced part and the judder-kind rule (scoring.forced_split, scoring.judder_kind): on
+"""The forced part and the judder-kind rule (scoring.kind.forced_split, scoring.kind.judder_kind): on
 synthetic signals whose truth is known, against the linear forced response, and on simulated
 take-ups (the cases of issue 18)."""
 
@@ -14,7 +14,7 @@ from clutch_judder.materials.library import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.scoring.record import score_take_up
-from clutch_judder.scoring.signals import KINDS, forced_split, judder_kind
+from clutch_judder.scoring.kind import KINDS, forced_split, judder_kind
 from clutch_judder.settings import SimulationSettings, Thresholds
 from tests.paths import MATERIALS
 

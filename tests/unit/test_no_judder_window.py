@@ -14,8 +14,8 @@ import math
 import pandas as pd
 import pytest
 
-from clutch_judder.scoring.signals import (MIN_JUDDER_WINDOW_S, fail_reason, no_judder_window,
-                                           verdict, verdict_limits)
+from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
+from clutch_judder.scoring.window import MIN_JUDDER_WINDOW_S, no_judder_window
 from clutch_judder.settings import Thresholds
 from clutch_judder.signoff.evaluate import evaluate_policy
 from clutch_judder.signoff.policy import Criterion, Policy, load_policy

@@ -1,6 +1,6 @@
 """The compiled objective of the fit's refine, and the refine's guarded comparisons.
 
-Oracles: the numpy objective ``scoring._projected_rss`` (BLAS projection, shares no code with
+Oracles: the numpy objective ``scan.projected_rss`` (BLAS projection, shares no code with
 the kernel) for the kernel's values, and scipy's own bounded Nelder-Mead
 (``scipy.optimize.minimize``) on the numpy objective for the refine's end point, which must be
 the same bit for bit: the compiled objective may only decide comparisons, never move the path.
@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from clutch_judder.scoring import oscillation_kernel, signals as scoring
-from clutch_judder.scoring.signals import (GUARD_MARGIN, _GuardedObjective, _projected_rss,
-                                           _refine, _trend_basis, refine_start)
+from clutch_judder.scoring import fit, oscillation_kernel
+from clutch_judder.scoring.fit import GUARD_MARGIN, _refine, refine_start
+from clutch_judder.scoring.optimize import GuardedObjective
+from clutch_judder.scoring.scan import projected_rss, trend_basis
 
 
 def _window(n_samples: int, uniform: bool, hinge: bool, seed: int, dt_s: float = 1e-3):
@@ -26,7 +27,7 @@ def _window(n_samples: int, uniform: bool, hinge: bool, seed: int, dt_s: float =
     else:
         t = 2.0 + np.sort(rng.uniform(0.0, n_samples * dt_s, n_samples))
     lockup_s = t[int(0.9 * n_samples)] if hinge else None
-    keep, trend = _trend_basis(t, lockup_s, None, 5.0)
+    keep, trend = trend_basis(t, lockup_s, None, 5.0)
     t = t[keep]
     u = t - 0.5 * (t[0] + t[-1])
     corner = np.where(t > lockup_s, t - lockup_s, 0.0) if hinge else 0.0
@@ -52,7 +53,7 @@ def test_kernel_equals_the_numpy_objective_far_inside_the_guard_margin(n_samples
     worst = {step_s: 0.0, 0.0: 0.0}
     for f_hz in np.linspace(5.0, 20.0, 31):
         for sigma_1_s in np.linspace(-8.0, 8.0, 9):
-            exact = _projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy)
+            exact = projected_rss(u, q, y_perp, f_hz, sigma_1_s, yy)
             for step in worst:
                 fast = oscillation_kernel.projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy,
                                                         step)
@@ -83,7 +84,7 @@ def _scipy_refine(u, q, y_perp, f0_hz, sigma0_1_s, band_hz, sigma_max_1_s, durat
     scale = float(y_perp @ y_perp)
 
     def objective(x):
-        return _projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
+        return projected_rss(u, q, y_perp, x[0] / duration_s, x[1] / duration_s) / scale
 
     simplex, lower, upper = refine_start(f0_hz, sigma0_1_s, band_hz, sigma_max_1_s,
                                          duration_s)
@@ -118,7 +119,7 @@ def test_guard_decides_close_comparisons_by_the_exact_objective():
     def fast(x):
         return exact_values[tuple(x)] - (0.45 * GUARD_MARGIN if x[0] == 1.0 else 0.0)
 
-    g = _GuardedObjective(fast, exact, GUARD_MARGIN)
+    g = GuardedObjective(fast, exact, GUARD_MARGIN)
     a, b, c = [0.0], [1.0], [2.0]
     assert fast(b) < fast(a) and g.less(a, g(a), b, g(b))       # exact: 1.0 < 1.0 + 0.4 m
     assert g.less(a, g(a), c, g(c)) and calls.count((2.0,)) == 0  # far apart: fast decides
@@ -131,6 +132,6 @@ def test_fit_results_do_not_depend_on_the_guard(monkeypatch):
     # With the margin at infinity every comparison goes to the numpy objective.
     t = np.arange(0.0, 1.2, 1e-3)
     y = 0.5 * t**2 + 0.05 * np.exp(0.8 * t) * np.sin(2 * np.pi * 8.1 * t + 0.3)
-    guarded = scoring.fit_oscillation(t, y)
-    monkeypatch.setattr(scoring, "GUARD_MARGIN", np.inf)
-    assert scoring.fit_oscillation(t, y) == guarded
+    guarded = fit.fit_oscillation(t, y)
+    monkeypatch.setattr(fit, "GUARD_MARGIN", np.inf)
+    assert fit.fit_oscillation(t, y) == guarded

@@ -8,7 +8,7 @@ import pytest
 
 from clutch_judder.errors import InputError
 from clutch_judder.report import render, verdicts
-from clutch_judder.scoring.signals import broken_limits
+from clutch_judder.scoring.verdict import broken_limits
 from clutch_judder.report.render import (counts_text, outcome_counts, render_campaign_report,
                                          render_run_report)
 from clutch_judder.archive.store import read_archive
@@ -55,7 +55,7 @@ def test_each_failing_run_names_the_criterion_it_broke(tmp_path):
     parsed = _parse(_html(render_campaign_report(directory, jobs=1)))
     text = parsed.table_text["failing-table"]
     assert parsed.body_rows["failing-table"] == 2
-    assert "amplitude_m_s2 0.4 > 0.3" in text   # the fail_reason text (scoring.fail_reason)
+    assert "amplitude_m_s2 0.4 > 0.3" in text   # the fail_reason text (scoring.verdict.fail_reason)
     assert "amplitude_m_s2 0.4 > 0.3; damping_ratio -0.01 < 0" in text  # run 4 breaks both
     assert parsed.table_text["limits"].count("default (settings.Thresholds)") == 2
 

@@ -8,11 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.scoring import signals as scoring
+from clutch_judder.scoring import spectrum
 
-from clutch_judder.scoring.signals import (Thresholds, auto_trend_degree, band_spectrum,
-                                           contact_transient_amplitude, fit_oscillation,
-                                           score_signals, takeup_window, verdict)
+from clutch_judder.scoring.fit import contact_transient_amplitude, fit_oscillation, score_signals
+from clutch_judder.scoring.scan import auto_trend_degree
+from clutch_judder.scoring.spectrum import band_spectrum
+from clutch_judder.scoring.verdict import verdict
+from clutch_judder.scoring.window import takeup_window
+from clutch_judder.settings import Thresholds
 
 RATE_HZ = 1000.0
 BAND_HZ = (5.0, 20.0)
@@ -277,7 +280,7 @@ def test_band_peak_amplitude_recovers_a_sine_on_a_ramp_beside_an_out_of_band_shu
     """Synthetic truth: a 7 Hz sine of 0.05 m/s^2 on a ramp, with a 1.4 Hz shuffle of
     3 m/s^2 (60x larger, below the band): the band-passed half peak-to-peak over the window
     is the sine's amplitude within 3 %."""
-    from clutch_judder.scoring.signals import band_peak_amplitude
+    from clutch_judder.scoring.spectrum import band_peak_amplitude
 
     t = np.arange(0.0, 6.0, 1e-3)
     accel = 0.3 * t + 0.05 * np.sin(2 * np.pi * 7.0 * t) + 3.0 * np.sin(2 * np.pi * 1.4 * t)
@@ -286,7 +289,7 @@ def test_band_peak_amplitude_recovers_a_sine_on_a_ramp_beside_an_out_of_band_shu
 
 
 def test_band_peak_amplitude_of_a_growing_oscillation_is_its_largest_half_swing():
-    from clutch_judder.scoring.signals import band_peak_amplitude
+    from clutch_judder.scoring.spectrum import band_peak_amplitude
 
     t = np.arange(0.0, 6.0, 1e-3)
     envelope = 0.02 * np.exp(0.8 * (t - 2.0))
@@ -296,7 +299,7 @@ def test_band_peak_amplitude_of_a_growing_oscillation_is_its_largest_half_swing(
 
 
 def test_band_peak_amplitude_is_nan_without_a_window_or_a_resolvable_band():
-    from clutch_judder.scoring.signals import band_peak_amplitude
+    from clutch_judder.scoring.spectrum import band_peak_amplitude
 
     t = np.arange(0.0, 2.0, 1e-3)
     assert math.isnan(band_peak_amplitude(t, np.sin(t), (math.nan, math.nan, False)))
@@ -312,8 +315,8 @@ def test_zero_phase_band_pass_is_scipys_sosfiltfilt_bit_for_bit(rate_hz, n_sampl
     t = np.arange(n_samples) / rate_hz
     x = np.sin(2 * np.pi * 8.0 * t) + 0.3 * t + 0.1 * rng.standard_normal(n_samples)
     rate_hz = 1.0 / float(np.median(np.diff(t)))          # the rate band_passed designs for
-    sos, zi = scoring._band_pass_design(4, 5.0, 20.0, rate_hz)
+    sos, zi = spectrum._band_pass_design(4, 5.0, 20.0, rate_hz)
     expected = sosfiltfilt(butter(4, [5.0, 20.0], btype="bandpass", fs=rate_hz, output="sos"), x)
-    assert np.array_equal(scoring._sosfiltfilt(sos, zi, x), expected)
-    passed, inside = scoring.band_passed(t, x, (t[10], t[-10], True))
+    assert np.array_equal(spectrum._sosfiltfilt(sos, zi, x), expected)
+    passed, inside = spectrum.band_passed(t, x, (t[10], t[-10], True))
     assert np.array_equal(passed, expected) and inside.sum() == n_samples - 19

@@ -1,9 +1,9 @@
 """The grid scan of the oscillation fit against its definition, node by node.
 
-``scoring._scan`` folds each sum over the samples onto half the window when the sampling is
+``scan._scan`` folds each sum over the samples onto half the window when the sampling is
 symmetric about the middle (cos even, sin odd). Oracle: the residual reduction of each node
 computed directly, by projecting the two sinusoid columns off the trend and solving the 2x2
-normal equations (``_projected_rss``), which shares no code with the scan.
+normal equations (``projected_rss``), which shares no code with the scan.
 """
 
 from __future__ import annotations
@@ -11,9 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder.scoring import oscillation_kernel, signals as scoring
-from clutch_judder.scoring.signals import (_best_node, _projected_rss, _scan, _symmetric,
-                                           _trend_basis)
+from clutch_judder.scoring import oscillation_kernel, scan
+from clutch_judder.scoring.scan import _scan, _symmetric, best_node, projected_rss, trend_basis
 
 
 def _window(n_samples: int, uniform: bool):
@@ -23,7 +22,7 @@ def _window(n_samples: int, uniform: bool):
     else:
         t = 2.0 + np.sort(rng.uniform(0.0, n_samples * 1e-3, n_samples))
     lockup_s = t[int(0.9 * n_samples)]
-    keep, trend = _trend_basis(t, lockup_s, None, 5.0)
+    keep, trend = trend_basis(t, lockup_s, None, 5.0)
     t = t[keep]
     u = t - 0.5 * (t[0] + t[-1])
     y = (0.3 * u**2 + np.where(t > lockup_s, t - lockup_s, 0.0)
@@ -41,7 +40,7 @@ def test_scan_equals_the_direct_residual_reduction_at_every_node(n_samples, unif
     sigmas_1_s = np.linspace(-6.0, 6.0, 5)
     reduction = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
     yy = float(y_perp @ y_perp)
-    direct = np.array([[yy - _projected_rss(u, q, y_perp, f, s) for f in freqs_hz]
+    direct = np.array([[yy - projected_rss(u, q, y_perp, f, s) for f in freqs_hz]
                        for s in sigmas_1_s])
     np.testing.assert_allclose(reduction, direct, rtol=1e-9, atol=1e-12 * yy)
     i_sigma, i_f = np.unravel_index(np.argmax(reduction), reduction.shape)
@@ -53,12 +52,12 @@ def test_scan_of_a_second_signal_on_the_same_window_equals_a_fresh_scan():
     other = np.cos(40.0 * u) * np.exp(-u)
     other = other - q @ (q.T @ other)
     freqs_hz, sigmas_1_s = np.linspace(5.0, 20.0, 17), np.linspace(-4.0, 4.0, 5)
-    scoring._SCAN_CACHE.clear()
+    scan._SCAN_CACHE.clear()
     fresh = _scan(u, q, other, freqs_hz, sigmas_1_s)
     _scan(u, q, y_perp, freqs_hz, sigmas_1_s)                  # the window is now cached
     assert np.array_equal(_scan(u, q, other, freqs_hz, sigmas_1_s), fresh)
     u2, q2, y2 = _window(901, True)                             # another window is recomputed
-    scoring._SCAN_CACHE.clear()
+    scan._SCAN_CACHE.clear()
     fresh2 = _scan(u2, q2, y2, freqs_hz, sigmas_1_s)
     _scan(u, q, other, freqs_hz, sigmas_1_s)
     assert np.array_equal(_scan(u2, q2, y2, freqs_hz, sigmas_1_s), fresh2)
@@ -69,15 +68,15 @@ def test_scan_with_the_recurrence_trig_is_the_exact_scan_to_rounding(n_samples, 
     u, q, y_perp = _window(n_samples, uniform)
     freqs_hz = np.arange(5.0, 20.0 + 1e-12, 1.0 / (6 * (u[-1] - u[0])))
     sigmas_1_s = np.linspace(-6.0, 6.0, 13)
-    scoring._SCAN_CACHE.clear()
+    scan._SCAN_CACHE.clear()
     exact = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=True)
     fast = _scan(u, q, y_perp, freqs_hz, sigmas_1_s, exact_trig=False)
     assert np.array_equal(np.isfinite(fast), np.isfinite(exact))
     finite = np.isfinite(exact)
     deviation = np.max(np.abs(fast[finite] - exact[finite])) / np.max(exact)
-    assert deviation < 1e-3 * scoring.SCAN_LEAD         # the lead's margin holds 1000x over
+    assert deviation < 1e-3 * scan.SCAN_LEAD         # the lead's margin holds 1000x over
     assert (deviation > 0.0) == uniform      # non-uniform windows keep libm's trig
-    best = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
+    best = best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
     assert best == np.unravel_index(np.argmax(exact), exact.shape)
 
 
@@ -97,15 +96,14 @@ def test_best_node_falls_back_to_the_exact_scan_on_a_close_lead(monkeypatch):
     u, q, y_perp = _window(800, True)
     freqs_hz, sigmas_1_s = np.linspace(5.0, 20.0, 41), np.linspace(-6.0, 6.0, 7)
     calls = []
-    scan = scoring._scan
 
     def spy(*args, exact_trig=True):
         calls.append(exact_trig)
-        return scan(*args, exact_trig=exact_trig)
+        return _scan(*args, exact_trig=exact_trig)
 
-    monkeypatch.setattr(scoring, "_scan", spy)
-    monkeypatch.setattr(scoring, "SCAN_LEAD", np.inf)       # every lead is too close
-    best = _best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
+    monkeypatch.setattr(scan, "_scan", spy)
+    monkeypatch.setattr(scan, "SCAN_LEAD", np.inf)       # every lead is too close
+    best = best_node(u, q, y_perp, freqs_hz, sigmas_1_s)
     assert calls == [False, True]
-    exact = scan(u, q, y_perp, freqs_hz, sigmas_1_s)
+    exact = _scan(u, q, y_perp, freqs_hz, sigmas_1_s)
     assert best == np.unravel_index(np.argmax(exact), exact.shape)

@@ -123,7 +123,8 @@ def test_calibration_reference_vehicle_judder_mode_is_7_hz(vehicle):
 @pytest.mark.calibration
 def test_calibration_judder_mode_in_the_simulation_is_7_hz(normal_flat):
     """Calibration check: the simulated take-up oscillates at the calibrated 7 Hz mode."""
-    from clutch_judder.scoring.signals import score_signals, takeup_window
+    from clutch_judder.scoring.fit import score_signals
+    from clutch_judder.scoring.window import takeup_window
     ts = normal_flat.timeseries
     t = ts["time_s"].to_numpy()
     window = takeup_window(t, ts["friction_torque_nm"].to_numpy(), ts["stuck"].to_numpy())

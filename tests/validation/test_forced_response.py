@@ -189,7 +189,7 @@ def test_fast_and_reference_take_ups_with_runout_score_alike():
 
 
 def test_the_scored_forced_part_of_a_steady_slip_is_the_linear_forced_response():
-    """``scoring.forced_split`` (the take-up against its counterfactual without runout) on
+    """``scoring.kind.forced_split`` (the take-up against its counterfactual without runout) on
     the steady slip on the judder mode: the forced part equals ``forced_response x n mu R x
     the simulated clamp-load phasor``, times the zero-phase band-pass's gain |H(f)|^2 at the
     slip frequency (the score band-passes to 5-20 Hz), within 1 % (measured 0.05 %); and it
@@ -197,7 +197,8 @@ def test_the_scored_forced_part_of_a_steady_slip_is_the_linear_forced_response()
     10 x the TIR, -4 %: on the mode the response is no longer linear)."""
     from scipy.signal import butter, sosfreqz
 
-    from clutch_judder.scoring.signals import BAND_PASS_ORDER, forced_split
+    from clutch_judder.scoring.kind import forced_split
+    from clutch_judder.scoring.spectrum import BAND_PASS_ORDER
 
     probe, *_, torque = _steady_forced_slip(0.0, 7.0, RUNOUT_TIR_MM)
     k_damper = probe.driveline.damper.stiffness(probe.driveline.damper.angle_at(torque))

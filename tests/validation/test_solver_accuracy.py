@@ -22,7 +22,7 @@ from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import read_vehicle_text
 from clutch_judder.run.pipeline import score_engagement
-from clutch_judder.scoring.signals import ScoringSettings, Thresholds
+from clutch_judder.settings import ScoringSettings, Thresholds
 from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJacobian,
                                            column_groups, integrate)
 

@@ -1,15 +1,15 @@
 """The results row of a measured launch, by the scoring a simulated run gets.
 
-The measured acceleration and gearbox speed go through ``scoring.score_signals`` and
-``scoring.band_peak_amplitude`` over the window of ``logs.window`` (itself
-``scoring.takeup_window``), exactly as ``scores.score_take_up`` feeds a simulated run's.
+The measured acceleration and gearbox speed go through ``scoring.fit.score_signals`` and
+``scoring.spectrum.band_peak_amplitude`` over the window of ``logs.window`` (itself
+``scoring.window.takeup_window``), exactly as ``scores.score_take_up`` feeds a simulated run's.
 What needs the model or a signal a logger does not record is NaN (or '' / 0), and
 ``ABSENT`` says why, per column.
 
-``judder_kind``'s measurable part: ``scoring.judder_kind`` with the damping ratio the
+``judder_kind``'s measurable part: ``scoring.kind.judder_kind`` with the damping ratio the
 measured envelope implies, ``-growth_rate / (2 pi f)`` (sigma = -zeta omega for a lightly
 damped mode), in place of the linear model's, and no forced part. A simulated run's forced
-part is the take-up against the same take-up without the forcing (``scoring.forced_split``);
+part is the take-up against the same take-up without the forcing (``scoring.kind.forced_split``);
 one measured record has no such counterfactual, and a fit of the record to the slip-angle
 track attributes unrelated signal to it (docs/forcing.md), so ``forced_amplitude_m_s2`` is
 NaN for a log and its kind is one of none, transient or self-excited.
@@ -26,8 +26,9 @@ from clutch_judder.logs.reading import MeasuredLog
 from clutch_judder.logs.window import LOCK_SLIP_RPM, measured_window
 from clutch_judder.model.driveline import build_driveline
 from clutch_judder.scoring.record import RESULT_COLUMNS
-from clutch_judder.scoring.signals import (band_peak_amplitude, band_spectrum, judder_kind,
-                                           score_signals)
+from clutch_judder.scoring.fit import score_signals
+from clutch_judder.scoring.kind import judder_kind
+from clutch_judder.scoring.spectrum import band_peak_amplitude, band_spectrum
 from clutch_judder.settings import ScoringSettings, Thresholds
 
 RAD_S_PER_RPM = math.pi / 30.0
@@ -112,7 +113,7 @@ def score_log(log: MeasuredLog, scoring: ScoringSettings = ScoringSettings(),
 
 
 def log_spectrum(log: MeasuredLog, row: dict, scoring: ScoringSettings = ScoringSettings()):
-    """``scoring.band_spectrum`` of the measured acceleration over the scored window."""
+    """``scoring.spectrum.band_spectrum`` of the measured acceleration over the scored window."""
     t = log.signals["time_s"]
     end = row["lockup_time_s"] if math.isfinite(row["lockup_time_s"]) else float(t[-1])
     inside = (t >= row["takeup_start_s"]) & (t <= end)

@@ -1,6 +1,6 @@
 """The take-up window of a measured launch, from the engine and gearbox speeds.
 
-A log has no clutch torque and no stick flag, the two signals ``scoring.takeup_window``
+A log has no clutch torque and no stick flag, the two signals ``scoring.window.takeup_window``
 reads on a simulated run. Their measured counterparts:
 
 * **contact** (first transmitted torque): the vehicle, at rest in gear, starts to move, so
@@ -16,7 +16,7 @@ reads on a simulated run. Their measured counterparts:
   up and down at the judder mode, so the gearbox speed swings about the engine speed by
   as much as the judder (well over 100 rpm in a juddering launch).
 
-Both become the indicator arrays that ``scoring.takeup_window`` reads (transmitted from
+Both become the indicator arrays that ``scoring.window.takeup_window`` reads (transmitted from
 contact on; stuck from lock-up on), so the window rule - the start, the 50 ms lock-up hold,
 an unlocked record scored to its end - is the simulated run's.
 """
@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from clutch_judder.errors import InputError
-from clutch_judder.scoring.signals import takeup_window
+from clutch_judder.scoring.window import takeup_window
 
 REST_S = 0.2              # the record's first 0.2 s give the resting gearbox speed and noise
 RISE_FLOOR_RPM = 5.0      # the gearbox must rise this far above rest to count as moving
@@ -88,7 +88,7 @@ def _at_zero_slip(time_s: np.ndarray, slip_rpm: np.ndarray, i: int, start: int) 
 
 def measured_window(time_s, engine_rpm, gearbox_rpm, source,
                     lock_slip_rpm: float = LOCK_SLIP_RPM) -> tuple[float, float, bool]:
-    """(start_s, end_s, locked) of a measured take-up, by ``scoring.takeup_window``."""
+    """(start_s, end_s, locked) of a measured take-up, by ``scoring.window.takeup_window``."""
     t = np.asarray(time_s, float)
     gearbox = np.asarray(gearbox_rpm, float)
     start = contact_index(t, gearbox, source)

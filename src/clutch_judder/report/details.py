@@ -24,7 +24,7 @@ from clutch_judder.errors import ArchiveError
 from clutch_judder.run.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.report import figures
 from clutch_judder.report.formatting import format_number
-from clutch_judder.scoring.signals import band_spectrum
+from clutch_judder.scoring.spectrum import band_spectrum
 
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"
 # Up to this many runs the figures are drawn in this process: a pool costs more than it saves.
@@ -37,7 +37,7 @@ WORKER_MODULES = ("clutch_judder.report.details",)
 
 def takeup_spectrum(window: pd.DataFrame, band_hz: tuple[float, float], lockup_time_s: float):
     """Spectrum of the primary signal over a take-up window: ``(freq_hz, amp, dominant_hz)``,
-    by ``scoring.band_spectrum`` (the same detrending as the score)."""
+    by ``scoring.spectrum.band_spectrum`` (the same detrending as the score)."""
     time_s = window["time_s"].to_numpy(float)
     signal = window[SPECTRUM_SIGNAL].to_numpy(float)
     lockup = lockup_time_s if np.isfinite(lockup_time_s) else None

@@ -41,7 +41,7 @@ from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F
 from clutch_judder.report.robustness import robustness_context, robustness_metric
 from clutch_judder.report.series import series_context
 from clutch_judder.scoring.record import result_column
-from clutch_judder.scoring.signals import limit_broken
+from clutch_judder.scoring.verdict import limit_broken
 
 REPORT_NAME = "report.html"
 # Every run's row of the run table as CSV, beside the report (README "Archive").

@@ -3,7 +3,7 @@
 Pure on the results frame. The columns come from the thermal and forcing parts of issue 12
 (``launch``: 1-based index of an engagement in its series; ``series_id``;
 ``interface_temperature_max_c`` [degC]: the peak friction-interface temperature of that
-engagement; ``judder_kind``: ``scoring.KINDS``). Each part of the section
+engagement; ``judder_kind``: ``scoring.kind.KINDS``). Each part of the section
 is drawn only when its columns are in the results, so an archive without them renders as
 before:
 
@@ -30,7 +30,7 @@ from clutch_judder.report.figures import (_LEGEND_OUT, _default_style, _limit_li
 
 LAUNCH, SERIES_ID = "launch", "series_id"
 TEMPERATURE, KIND, AMPLITUDE = "interface_temperature_max_c", "judder_kind", "amplitude_m_s2"
-# ``scoring.KINDS`` in its order (not imported: the report does not load the scorer)
+# ``scoring.kind.KINDS`` in its order (not imported: the report does not load the scorer)
 KINDS = ("self-excited", "forced", "both", "transient", "none")
 CONDITION_KEYS = ("material", "driver", "variant")
 ALL_RUNS = "all runs"

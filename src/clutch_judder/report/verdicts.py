@@ -4,7 +4,7 @@ run, the criteria it failed.
 The limits are read back from the archive (the ``[thresholds]`` of the campaign text stored
 in its provenance; a limit the campaign file does not set is ``settings.Thresholds``'s
 default). A limit named ``max_<column>`` / ``min_<column>`` bounds the results column
-``<column>`` (``scoring.verdict``: a NaN score fails too, compliance is not shown).
+``<column>`` (``scoring.verdict.verdict``: a NaN score fails too, compliance is not shown).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import dataclasses
 import tomllib
 from typing import Any, Mapping
 
-from clutch_judder.scoring.signals import Limit, broken_limits, fail_reason
+from clutch_judder.scoring.verdict import Limit, broken_limits, fail_reason
 from clutch_judder.settings import LIMIT_KINDS, Thresholds
 
 SOURCE_CAMPAIGN = "campaign file [thresholds]"
@@ -30,10 +30,10 @@ def _campaign_thresholds(campaign_toml: Any) -> dict:
 
 def limits(provenance: Mapping[str, Any]) -> list[Limit]:
     """The limits an archive's verdicts were decided by, each with its source (the list
-    ``scoring.fail_reason`` reads, as ``scoring.verdict_limits`` gives it for a run).
+    ``scoring.verdict.fail_reason`` reads, as ``scoring.verdict.verdict_limits`` gives it for a run).
 
     Every ``max_`` / ``min_`` field of ``settings.Thresholds`` (``Thresholds.limits``, the
-    ones ``scoring.verdict`` judges): the campaign's value, else the default; an optional
+    ones ``scoring.verdict.verdict`` judges): the campaign's value, else the default; an optional
     limit (``max_peak_amplitude_m_s2``) that neither sets is not judged and not listed.
     """
     stated = _campaign_thresholds(provenance.get("campaign_toml"))

@@ -1,6 +1,6 @@
 """Compiled twins of the oscillation fit's inner loops (numba, compiled to disk).
 
-``projected_rss`` is the residual sum of squares of ``scoring._projected_rss`` (the trend and
+``projected_rss`` is the residual sum of squares of ``scan.projected_rss`` (the trend and
 the sinusoid ``exp(sigma u) (a cos(2 pi f u) + b sin(2 pi f u))`` fitted by least squares,
 the trend through its orthonormal basis ``q``) in one pass over the samples: each sample's
 exp, cos and sin (by a rotation recurrence on uniform windows, libm's otherwise), the sums
@@ -12,11 +12,11 @@ then the projected 2x2 normal equations
 (the same matrices as projecting the columns first, ``C - q q^T C``, for orthonormal q).
 The sums run in sample order, not in BLAS's order, and the trig is not libm's bit for bit,
 so the value differs from the numpy objective's in the last bits (measured: at most 1.4e-14
-of ``y.y`` over 5,634 evaluations of 40 big-campaign runs). ``scoring._nelder_mead``
+of ``y.y`` over 5,634 evaluations of 40 big-campaign runs). ``optimize.nelder_mead``
 therefore uses it only to decide comparisons whose margin is far larger than that, and the
 numpy objective for the rest, so that the search takes scipy's path on the numpy objective
 bit for bit. ``trig_table`` is the grid scan's cos/sin table by the same recurrence; the
-scan's best node is taken from it only with a clear lead (``scoring._best_node``).
+scan's best node is taken from it only with a clear lead (``scan.best_node``).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def projected_rss(u, q, y_perp, q_y, f_hz, sigma_1_s, yy, step_s):
     middle; ``q`` (n, k) the trend's orthonormal basis, ``y_perp`` the signal with the trend
     projected out, ``q_y = q^T y_perp`` (about 0), ``yy = y_perp . y_perp``, ``step_s`` from
     ``recurrence_step_s`` (0: exp, cos, sin at every sample). Returns ``yy`` when the
-    projected Gram matrix is not positive definite (as ``scoring._projected_rss``).
+    projected Gram matrix is not positive definite (as ``scan.projected_rss``).
     """
     n, k = q.shape
     omega = 2.0 * np.pi * f_hz          # the numpy objective's phase: (2 pi f) u
@@ -112,9 +112,9 @@ def _reduced_rss(sums, q_c, q_s, q_y, yy):
 @njit(cache=True, error_model="numpy")
 def trig_table(freqs_hz, u, step_s):
     """(cos, sin) of ``2 pi f u``, one row per frequency [Hz], one column per sample time u
-    [s] (``scoring._trig``'s table), each row by the block recurrence of ``projected_rss``
+    [s] (``scan._trig``'s table), each row by the block recurrence of ``projected_rss``
     (``step_s`` > 0 from ``recurrence_step_s``): within ~1e-15 of libm's values, not the same
-    bits, which is why ``scoring._best_node`` checks the lead of the grid's best node."""
+    bits, which is why ``scan.best_node`` checks the lead of the grid's best node."""
     n_f, n = freqs_hz.size, u.size
     cos_t, sin_t = np.empty((n_f, n)), np.empty((n_f, n))
     for m in range(n_f):

@@ -29,9 +29,11 @@ from clutch_judder.model.forcing import build_forcing
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.friction_surface import FrictionSurface
 from clutch_judder.model.linear import TakeUpModes
-from clutch_judder.scoring.signals import (band_peak_amplitude, fail_reason, forced_split,
-                                           judder_kind, score_signals, takeup_window, verdict,
-                                           verdict_limits)
+from clutch_judder.scoring.fit import score_signals
+from clutch_judder.scoring.kind import forced_split, judder_kind
+from clutch_judder.scoring.spectrum import band_peak_amplitude
+from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
+from clutch_judder.scoring.window import takeup_window
 from clutch_judder.settings import ScoringSettings, Thresholds
 from clutch_judder.scoring.stability import (AGREEMENTS, stability_agreement,
                                              stability_explanation, take_up_stability)

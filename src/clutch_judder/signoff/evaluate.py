@@ -18,7 +18,7 @@ import pandas as pd
 
 from clutch_judder.model.friction import ValidRange
 from clutch_judder.materials.smoothing import SmoothedCurve
-from clutch_judder.scoring.signals import MIN_JUDDER_WINDOW_S, not_applicable
+from clutch_judder.scoring.window import MIN_JUDDER_WINDOW_S, not_applicable
 from clutch_judder.signoff import gradients, probability
 from clutch_judder.signoff.explain import (column_sentence, gradient_sentence,
                                            probability_sentence, runs_text)
@@ -96,7 +96,7 @@ def _measures(crit: Criterion, runs: pd.DataFrame, results: pd.DataFrame) -> pd.
 
 def _applicable(measures: pd.DataFrame) -> pd.DataFrame:
     """The runs a criterion judges: not those whose envelope score is NaN because the
-    take-up locked before a judder window (``scoring.not_applicable``)."""
+    take-up locked before a judder window (``scoring.window.not_applicable``)."""
     return measures[~measures["na"]] if "na" in measures else measures
 
 

@@ -61,7 +61,7 @@ class Engagement:
         unforced_accel_m_s2: the vehicle acceleration [m/s^2] of the same take-up with the
             clamp-load forcing off (``forcing.without_forcing``: same driver, same initial
             state, same output grid), or None when the vehicle has no forcing. The forced
-            part of the judder is the difference (``scoring.forced_split``).
+            part of the judder is the difference (``scoring.kind.forced_split``).
 
     ``timeseries`` is the same signals as a pandas DataFrame, built on first use: most runs
     of a campaign never keep their histories, and the frame costs ~1 ms to build.
