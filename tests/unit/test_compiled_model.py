@@ -351,23 +351,34 @@ def test_each_face_reads_its_own_temperature(surface_model):
 
 def test_the_compile_cache_digest_covers_every_module_the_compiled_code_reads():
     """numba bakes module-level constants into cached machine code and keys the cache by
-    the function's own file only: every clutch_judder module the compiled modules import
-    from (and model/thermal.py, where driveline's state layout comes from) must be in the
-    digest that flushes the cache (``radau.DIGEST_MODULES``)."""
+    the function's own file only: every solver module with cached compiled functions, every
+    clutch_judder module one of them imports from (and model/thermal.py, where driveline's
+    state layout comes from) must be in the one list of the digest that flushes the caches
+    (``compile_cache.BAKED_MODULES``), and each such module must check its cache on import."""
     import ast
-    import inspect
+    import importlib.util
     import sys
+    from pathlib import Path
 
-    from clutch_judder.solve import radau
+    from clutch_judder.solve import compile_cache
 
-    imported = {"clutch_judder.model.thermal"}
-    for module in (cm, radau):
-        for node in ast.walk(ast.parse(inspect.getsource(module))):
+    solve_dir = Path(cm.__file__).parent
+    compiled = sorted(f"clutch_judder.solve.{path.stem}" for path in solve_dir.glob("*.py")
+                      if "njit(cache=True" in path.read_text(encoding="utf-8"))
+    assert {"clutch_judder.solve.compiled_model", "clutch_judder.solve.radau"} <= set(compiled)
+    imported = {"clutch_judder.model.thermal"} | set(compiled)
+    for name in compiled:
+        source = Path(importlib.import_module(name).__file__).read_text(encoding="utf-8")
+        assert "drop_stale_cache(sys.modules[__name__]" in source, name
+        for node in ast.walk(ast.parse(source)):
             if isinstance(node, ast.ImportFrom) and node.module.startswith("clutch_judder"):
                 names = [f"{node.module}.{a.name}" for a in node.names]
                 imported |= {n for n in names if n in sys.modules} or {node.module}
-    imported.discard(radau.__name__)
-    assert imported <= set(radau.DIGEST_MODULES), imported - set(radau.DIGEST_MODULES)
+    imported.discard("clutch_judder.solve.compile_cache")   # holds no compiled code
+    assert imported <= set(compile_cache.BAKED_MODULES), \
+        imported - set(compile_cache.BAKED_MODULES)
+    for name in compile_cache.BAKED_MODULES:     # each name is a module (found without import)
+        assert importlib.util.find_spec(name) is not None, name
 
 
 def _random_throttle_table(rng) -> DriverProfile:

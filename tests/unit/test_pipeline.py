@@ -77,14 +77,15 @@ def test_prepare_solver_readies_the_fast_solver_and_is_free_for_the_reference(ve
     from clutch_judder.model.friction import FrictionCurve
     from clutch_judder.model.driver import DriverProfile
     from clutch_judder.simulation.engagement import SimulationSettings, simulate
-    from clutch_judder.solve import compiled_model, radau
+    from clutch_judder.solve import compiled_model, radau, radau_blocks, radau_step
 
     assert prepare_solver("reference") == 0.0
     assert "clutch_judder.solve.fast" not in _imported_by("prepare_solver('reference')")
     start = time.perf_counter()
     reported_s = prepare_solver("fast")
     assert 0.0 < reported_s <= time.perf_counter() - start
-    jitted = [f for module in (radau, compiled_model) for f in vars(module).values()
+    jitted = [f for module in (radau, radau_step, radau_blocks, compiled_model)
+              for f in vars(module).values()
               if hasattr(f, "signatures") and hasattr(f, "py_func")]
     ready = {f.__name__: list(f.signatures) for f in jitted}
     assert ready["integrate_segment"] and ready["sample"]

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from clutch_judder.model import driveline as dv
-from clutch_judder.solve import radau
+from clutch_judder.solve import radau_blocks
+from clutch_judder.solve.radau_step import MU_COMPLEX, MU_REAL
 
 H = 1e-3
 N = dv.N_STATES
@@ -39,10 +40,11 @@ def _jacobian(rng, coupled: bool, density: float = 1.0) -> np.ndarray:
 
 def _factors(jac):
     lu_r, lu_c = np.zeros_like(jac), np.zeros(jac.shape, dtype=np.complex128)
-    piv_r, piv_c = (np.zeros((N, radau.FACTOR_WIDTH), radau.FACTOR_INDEX) for _ in range(2))
-    coupling = np.zeros((N + 1, N + 1), radau.FACTOR_INDEX)
-    radau._record_couplings(jac, coupling)
-    radau._factorise(jac, coupling, H, lu_r, piv_r, lu_c, piv_c)
+    piv_r, piv_c = (np.zeros((N, radau_blocks.FACTOR_WIDTH), radau_blocks.FACTOR_INDEX)
+                    for _ in range(2))
+    coupling = np.zeros((N + 1, N + 1), radau_blocks.FACTOR_INDEX)
+    radau_blocks.record_couplings(jac, coupling)
+    radau_blocks.factorise(jac, coupling, MU_REAL / H, MU_COMPLEX / H, lu_r, piv_r, lu_c, piv_c)
     return (lu_r, piv_r, lu_c, piv_c, coupling)
 
 
@@ -57,9 +59,9 @@ def _solve(jac, mu):
     b = _rhs(mu)
     x = b.copy()
     if isinstance(mu, complex):
-        radau._block_solve(lu_c, piv_c, jac, coupling, mu / H, x)
+        radau_blocks.block_solve(lu_c, piv_c, jac, coupling, mu / H, x)
     else:
-        radau._block_solve(lu_r, piv_r, jac, coupling, mu / H, x)
+        radau_blocks.block_solve(lu_r, piv_r, jac, coupling, mu / H, x)
     return b, x
 
 
@@ -95,14 +97,14 @@ def _dense_lu_solve(a, idx, b):
 
 
 def _dense_block_solve(jac, mu, b):
-    """The dense block solve (``radau._block_solve`` before it skipped zeros), on Python
+    """The dense block solve (``radau_blocks.block_solve`` before it skipped zeros), on Python
     numbers: driveline block, thermal rows' coupling, thermal block (or the joint block),
     energies by substitution."""
     mu_h = mu / H
     a = [[(mu_h if i == j else 0.0) - jac[i][j] for j in range(N)] for i in range(N)]
-    driveline, nodes = list(range(radau.N_IMPLICIT)), list(dv.THERMAL_NODES)
+    driveline, nodes = list(range(radau_blocks.N_IMPLICIT)), list(dv.THERMAL_NODES)
     x = list(b)
-    if radau._coupled(np.array(jac)):
+    if radau_blocks.coupled(np.array(jac)):
         _dense_lu_solve(a, driveline + nodes, x)
     else:
         _dense_lu_solve(a, driveline, x)
@@ -118,10 +120,10 @@ def _dense_block_solve(jac, mu, b):
 
 
 @pytest.mark.parametrize("coupled", [False, True], ids=["mu(v)", "mu(v, T)"])
-@pytest.mark.parametrize("mu", [radau.MU_REAL, radau.MU_COMPLEX], ids=["real", "complex"])
+@pytest.mark.parametrize("mu", [MU_REAL, MU_COMPLEX], ids=["real", "complex"])
 def test_block_solve_equals_the_dense_solve(coupled, mu):
     jac = _jacobian(np.random.default_rng(3), coupled)
-    assert radau._coupled(jac) == coupled
+    assert radau_blocks.coupled(jac) == coupled
     b, x = _solve(jac, mu)
     matrix = (mu / H) * np.eye(N) - jac
     np.testing.assert_allclose(x, np.linalg.solve(matrix, b), rtol=1e-10, atol=1e-14)
@@ -129,7 +131,7 @@ def test_block_solve_equals_the_dense_solve(coupled, mu):
 
 @pytest.mark.parametrize("density", [0.1, 0.3, 1.0])
 @pytest.mark.parametrize("coupled", [False, True], ids=["mu(v)", "mu(v, T)"])
-@pytest.mark.parametrize("mu", [radau.MU_REAL, radau.MU_COMPLEX], ids=["real", "complex"])
+@pytest.mark.parametrize("mu", [MU_REAL, MU_COMPLEX], ids=["real", "complex"])
 def test_sparse_block_solve_gives_the_dense_algorithms_values(coupled, mu, density):
     for seed in range(5):
         jac = _jacobian(np.random.default_rng(seed), coupled, density)

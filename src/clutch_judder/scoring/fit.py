@@ -294,8 +294,9 @@ def score_signals(time_s, vehicle_accel_m_s2, gearbox_speed_rpm, window,
     window: what a leak-free spectrum of the window shows at the dominant frequency; the true
     amplitude of a steady sine), ``amplitude_end_m_s2`` (the envelope at the window's end, where
     a self-excited oscillation is largest), ``growth_rate_1_s``, ``transient_amplitude_m_s2``
-    (first period after contact) of the vehicle acceleration; ``gearbox_frequency_hz``, ``gearbox_amplitude_rpm`` of the gearbox
-    input speed; ``n_cycles``; ``fit_ok`` (of the vehicle-acceleration fit, the headline).
+    (first period after contact) of the vehicle acceleration; ``gearbox_frequency_hz``,
+    ``gearbox_amplitude_rpm`` of the gearbox input speed; ``n_cycles``; ``fit_ok`` (of the
+    vehicle-acceleration fit, the headline).
     Values are NaN (and fit_ok False) when the window cannot be scored.
     """
     start_s, end_s, locked = window

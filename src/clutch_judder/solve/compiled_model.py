@@ -14,19 +14,15 @@ Compiled once per machine (``cache=True`` keeps the machine code on disk).
 
 from __future__ import annotations
 
-import hashlib
 import math
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 from clutch_judder.model import driveline as dv
-from clutch_judder.model import driver as driver_module
-from clutch_judder.model import thermal, tyre
-from clutch_judder.solve import packed
+from clutch_judder.model import tyre
+from clutch_judder.solve.compile_cache import drop_stale_cache
 from clutch_judder.solve.packed import D, P
 
 # slots of the signal rows written by ``evaluate``: driveline.SIGNAL_NAMES, then the inputs
@@ -510,35 +506,4 @@ def switching_value(t, y, p, mode, offset, direction, sig):
     return capacity - abs(sig[1])
 
 
-# The files whose code or constants this module's machine code holds: itself, the slot
-# layout, the state layout and the constants it reads (numba freezes a global at compile).
-BAKED_MODULES = (sys.modules[__name__], packed, dv, tyre, thermal, driver_module)
-
-
-def drop_stale_cache(module, dispatcher, dependencies) -> None:
-    """Flush every cached compiled function of ``module`` when the files ``dependencies``
-    (modules) differ from those it was compiled with.
-
-    numba keys a cached function by its own source file only; a digest of the dependencies
-    is kept beside the cache (``<module>.dependencies`` next to ``dispatcher``'s cache) and
-    on a mismatch the module's cache is flushed, so it recompiles.
-    """
-    digest = hashlib.sha256(b"".join(Path(mod.__file__).read_bytes()
-                                     for mod in dependencies)).hexdigest()
-    dispatchers = [v for v in vars(module).values()
-                   if getattr(v, "_cache", None) is not None and hasattr(v, "py_func")]
-    name = module.__name__.rsplit(".", 1)[-1]
-    try:
-        marker = Path(dispatcher._cache._cache_path) / f"{name}.dependencies"
-        if marker.exists() and marker.read_text() == digest:
-            return
-        for each in dispatchers:
-            each._cache.flush()
-        tmp = marker.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(digest)
-        os.replace(tmp, marker)
-    except (AttributeError, OSError):
-        return  # no cache (or numba moved its internals): compiling afresh is always right
-
-
-drop_stale_cache(sys.modules[__name__], evaluate, BAKED_MODULES)
+drop_stale_cache(sys.modules[__name__], evaluate)   # the files of BAKED_MODULES

@@ -22,7 +22,7 @@ import numpy as np
 from clutch_judder.errors import SimulationError
 from clutch_judder.model import driveline as dv
 from clutch_judder.solve import compiled_model as cm
-from clutch_judder.solve import hybrid, radau
+from clutch_judder.solve import hybrid, radau, radau_step
 from clutch_judder.solve.packed import pack_model
 from clutch_judder.solve.reference import MAX_STEPS, STATE_SCALE
 from clutch_judder.solve.trajectory import SolverStats, Trajectory
@@ -64,7 +64,7 @@ class _Output:
 @functools.lru_cache(maxsize=None)
 def _jacobian_plan(forced: bool, heated: bool):
     """The grouped Jacobian differencing for the model's sparsity (``jacobian_sparsity``)."""
-    return radau.jacobian_plan(dv.jacobian_sparsity(forced, heated))
+    return radau_step.jacobian_plan(dv.jacobian_sparsity(forced, heated))
 
 
 def _disc(phase: hybrid.Phase) -> tuple[int, float, float]:
