@@ -11,8 +11,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-# The integrators ``engagement.simulate`` can run (``SimulationSettings.solver``).
+# The integrators ``engagement.simulate`` can run (``SimulationSettings.solver``): the names
+# of ``simulation.engagement.SOLVERS_BY_NAME``, which ``engagement.register_solver`` extends.
 SOLVERS = ("fast", "reference")
+
+
+def set_solver_names(names: tuple[str, ...]) -> None:
+    """Make ``names`` the solver names the loaders accept (``engagement.register_solver``
+    calls it with the registry's names; nothing else should)."""
+    global SOLVERS
+    SOLVERS = tuple(names)
 
 
 @dataclass(frozen=True)
@@ -145,7 +153,7 @@ class ArchiveSettings:
 
 
 # ------------------------------------------------------------------------ bounds before work
-# Limits checked where a campaign file (``campaigns.load_campaign``) or a command's options
+# Limits checked where a campaign file (``campaign.expand.load_campaign``) or a command's options
 # (``simulate``) are read, so that work that can only end in a MemoryError, or a campaign far
 # beyond any measured one, is refused in one error line before anything is created. Each
 # limit states its reason; README "Limits" lists them.
