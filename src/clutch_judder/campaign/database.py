@@ -1,6 +1,6 @@
 """The campaign's materials: the ``[materials] database`` directory and each ``[[matrix]]``
-block's material patterns resolved in it (ids, globs or ``"all"``; the materials library
-reads a file only when a block selects it).
+block's material patterns resolved in it (ids, globs or ``"all"``;
+``materials/database.py`` reads a file only when a block selects it).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def campaign_database_dir(path: str | Path) -> Path:
 
 def load_database(ctx: Document, directory: Path) -> dict:
     """The material database of ``directory`` (ids to files, read on selection)."""
-    from clutch_judder.materials.library import open_database
+    from clutch_judder.materials.database import open_database
 
     try:
         return open_database(directory)  # a file is read when the matrix selects it
@@ -61,7 +61,7 @@ def load_database(ctx: Document, directory: Path) -> dict:
 
 def resolve_block_materials(ctx: Document, block: MatrixBlock, database: dict) -> list:
     """The block's materials sorted by id (the materials module resolves ids and globs)."""
-    from clutch_judder.materials.library import resolve_materials
+    from clutch_judder.materials.database import resolve_materials
 
     where = ("matrix", block.index, "materials")
     try:
