@@ -45,7 +45,7 @@ from clutch_judder.report.formatting import (counts_text, format_number, neutral
 from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.sections import (TEMPLATE_SOURCES, SectionInputs, page_sections,
                                            section_data)
-from clutch_judder.scoring.signals import limit_broken
+from clutch_judder.scoring.verdict import limit_broken
 
 REPORT_NAME = "report.html"
 # Every run's row of the run table as CSV, beside the report (README "Archive").

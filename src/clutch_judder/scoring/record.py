@@ -5,7 +5,7 @@ the registered producers in order (``SCORE_PRODUCERS``). Each producer declares 
 it fills and returns exactly those; it reads the take-up (``TakeUp``: the engagement, the
 model the run integrated, the judder window and what several producers share) and the
 record of the producers before it. The built-in producers: the reached friction gradients
-of the material's curve, the signal fits of ``scoring.signals`` (the judder band's
+of the material's curve, the signal fits of ``scoring.fit`` (the judder band's
 oscillation), the band-passed peak amplitude, the take-up window, the linear analysis along
 the take-up (``stability``: the least stable instant, how long the mode was self-excited,
 the consistency contract) with the mean-slope figure of ``model.linear`` at the peak clamp
@@ -31,11 +31,13 @@ from clutch_judder.model.driveline import Driveline, Model, contact_pressure_mpa
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.linear import TakeUpModes
 from clutch_judder.scoring.columns import SCORE, SOLVER, result_column
-from clutch_judder.scoring.signals import (band_peak_amplitude, fail_reason, forced_split,
-                                           judder_kind, score_signals, takeup_window, verdict,
-                                           verdict_limits)
+from clutch_judder.scoring.fit import score_signals
+from clutch_judder.scoring.kind import forced_split, judder_kind
+from clutch_judder.scoring.spectrum import band_peak_amplitude
 from clutch_judder.scoring.stability import (NAN_COLUMNS, stability_agreement,
                                              stability_explanation, take_up_stability)
+from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
+from clutch_judder.scoring.window import takeup_window
 from clutch_judder.settings import ScoringSettings, Thresholds
 from clutch_judder.simulation.engagement import Engagement
 
@@ -251,7 +253,7 @@ def _kind(tu: TakeUp, record: dict) -> dict:
 
 
 def _verdict(tu: TakeUp, record: dict) -> dict:
-    """'pass' or 'fail' against the run's limits (``signals.verdict``)."""
+    """'pass' or 'fail' against the run's limits (``scoring.verdict.verdict``)."""
     return {"verdict": verdict(record, tu.thresholds)}
 
 
@@ -261,7 +263,7 @@ def _explanation(tu: TakeUp, record: dict) -> dict:
 
 
 def _fail_reason(tu: TakeUp, record: dict) -> dict:
-    """The limits the run broke, with values (``signals.fail_reason``)."""
+    """The limits the run broke, with values (``scoring.verdict.fail_reason``)."""
     return {"fail_reason": fail_reason(record, verdict_limits(tu.thresholds))}
 
 

@@ -61,7 +61,7 @@ class Engagement:
         unforced_accel_m_s2: the vehicle acceleration [m/s^2] of the same take-up with the
             clamp-load forcing off (``forcing.without_forcing``: same driver, same initial
             state, same output grid), or None when the vehicle has no forcing. The forced
-            part of the judder is the difference (``scoring.forced_split``).
+            part of the judder is the difference (``scoring.kind.forced_split``).
         model: the model the run integrated (``driveline.model_for``: the driveline,
             actuation chain, engine, thermal network, forcing and friction law), which the
             scores read (``scoring.record.score_take_up``) instead of building it again.
