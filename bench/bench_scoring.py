@@ -57,7 +57,7 @@ ABS_TOL = 1e-12
 STAGE_RUN = "paper-mu043-n008__normal__base"
 
 
-# ---- reference implementation: copied verbatim from src/clutch_judder/scoring/signals.py at 907af7d ----
+# ---- reference implementation: copied verbatim from src/clutch_judder/scoring.py at 907af7d ----
 REFERENCE_FUNCTIONS = r'''
 def _trend_basis(t: np.ndarray, lockup_time_s, trend_degree: int | None, band_low_hz: float):
     """(kept-sample mask, trend design matrix on kept samples).

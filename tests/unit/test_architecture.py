@@ -165,3 +165,82 @@ def _doc_stages() -> list[set[str]]:
 
 def test_the_architecture_document_shows_these_stages():
     assert _doc_stages() == [set(prefixes) for prefixes in STAGES]
+
+
+# --- the layout of issue 17: folders by capability ------------------------------------------
+
+MAX_TOP_LEVEL_MODULES = 6     # modules directly in the package (its __init__ included)
+MAX_FILE_LINES = 800
+# Modules nobody imports that are still alive: the console script's entry point.
+ENTRY_POINTS = {"clutch_judder.cli.main"}
+
+
+def test_the_top_level_holds_at_most_six_modules():
+    top = sorted(p.name for p in SRC.glob("*.py"))
+    assert len(top) <= MAX_TOP_LEVEL_MODULES, top
+
+
+def test_every_folder_is_a_stage_and_has_a_docstring():
+    """A folder of the package is a stage of STAGES (so the tree shows the architecture),
+    and its __init__ says what it holds."""
+    folders = sorted(p.parent for p in SRC.glob("*/__init__.py"))
+    stage_names = {prefix for prefixes in STAGES for prefix in prefixes}
+    for folder in folders:
+        assert f"{PACKAGE}.{folder.name}" in stage_names, f"{folder.name}/ is in no stage"
+        tree = ast.parse((folder / "__init__.py").read_text(encoding="utf-8"))
+        assert ast.get_docstring(tree), f"{folder.name}/__init__.py has no docstring"
+
+
+def test_no_file_is_longer_than_800_lines():
+    long = {module: n for module, path in MODULES.items()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_FILE_LINES}
+    assert not long, long
+
+
+def _private_crossings(module: str, source: str | None = None) -> list[str]:
+    """Private names (``_x``) that ``module`` (its ``source``, by default its file) takes from
+    another package module: imported by name, or read as an attribute of an imported module."""
+    tree = ast.parse(source if source is not None else MODULES[module].read_text(encoding="utf-8"))
+    found, aliases = [], {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            target = _resolve(module, node)
+            for alias in node.names:
+                full = f"{target}.{alias.name}"
+                if full in MODULES:
+                    aliases[alias.asname or alias.name] = full
+                elif alias.name.startswith("_") and target in MODULES and target != module:
+                    found.append(f"{alias.name} from {target}")
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name in MODULES and alias.asname:
+                    aliases[alias.asname] = alias.name
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in aliases and node.attr.startswith("_")
+                and not node.attr.startswith("__")):
+            found.append(f"{node.value.id}.{node.attr} ({aliases[node.value.id]})")
+    return found
+
+
+def test_the_private_name_check_finds_both_kinds_of_crossing():
+    source = ("from clutch_judder.report.figures import _hidden, public\n"
+              "from clutch_judder.report import figures\n"
+              "figures._drawn(public)\nfigures.__name__\n")
+    assert _private_crossings("clutch_judder.cli.main", source) == [
+        "_hidden from clutch_judder.report.figures",
+        "figures._drawn (clutch_judder.report.figures)"]
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_private_name_crosses_a_module(module):
+    assert not _private_crossings(module), _private_crossings(module)
+
+
+def test_no_dead_module():
+    """Every module is imported by another one (or is the console script's entry point, or a
+    package's __init__): a module nothing imports is dead code."""
+    imported = set().union(*GRAPH.values())
+    packages = {m for m, p in MODULES.items() if p.name == "__init__.py"}
+    dead = sorted(set(MODULES) - imported - packages - ENTRY_POINTS)
+    assert not dead, dead
