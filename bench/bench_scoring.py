@@ -17,7 +17,7 @@ reference value is below 1e-12 in magnitude. Exit code 1 if any change exceeds 1
 
 ``--set big`` takes 40 runs spread over ``big_campaign.py``'s 1,000 (every material and
 driver, clamp loads staggered) instead of the agreement set, and also prints the whole
-scoring stage of ``scores.score_take_up`` as the package has it: ``score_signals`` plus
+scoring stage of ``record.score_take_up`` as the package has it: ``score_signals`` plus
 ``band_peak_amplitude`` (the forced split, and the integration without the forcing it needs,
 run only for a vehicle with forcing on,
 which the campaign's is not).

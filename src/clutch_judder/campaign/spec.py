@@ -36,7 +36,7 @@ class LaunchSeries:
     ``DriverProfile`` fields): how many engagements, and the rest before each next one [s].
 
     One series is one task: the launches run in order, the thermal nodes carried from one
-    to the next and cooled over each rest (``physics.thermal.after_rest``); the mechanical
+    to the next and cooled over each rest (``model.thermal.after_rest``); the mechanical
     state restarts from the driver's initial state every launch (vehicle at rest, pedal
     pressed: a hill start or a queue), a modelling choice recorded in the README.
     """

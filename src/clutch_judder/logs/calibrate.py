@@ -15,7 +15,7 @@ and the clutch's torque capacity, fitted by a small declared set of vehicle para
 Each iteration replays every log (``logs.replay``: the model driven by the log's pedal and
 throttle) with the current values and takes the mean residual, measured - simulated, of
 each target over the logs. The frequency and damping steps come from the linear analysis
-(``physics.linear.assess_judder`` at each replay's operating point): the value whose linear
+(``model.linear.assess_judder`` at each replay's operating point): the value whose linear
 mode moves by the residual (``brentq`` on the linear model, cheap and monotonic), so that
 the offset between the linear mode and the simulated fit cancels; the capacity step is a
 secant on the simulated lock-up times, taken once the mode is within its tolerances and

@@ -1,6 +1,6 @@
 """Replaying a measured launch: the model driven by the log's own pedal and throttle.
 
-The pedal enters as a ``table`` driver profile (``physics.driver``) whose knots are
+The pedal enters as a ``table`` driver profile (``model.driver``) whose knots are
 the corners of the measured trace: the trace averaged over ``PEDAL_SMOOTH_S``, simplified by
 Ramer-Douglas-Peucker to within ``PEDAL_TOLERANCE`` of travel, then the knot values fitted to
 the raw trace by least squares (piecewise linear), clipped to [0, 1]. Few knots, for two
@@ -140,7 +140,7 @@ def replay(log: MeasuredLog, vehicle, law, solver: str = "fast",
 
 def window_mean_torque_nm(eng: Engagement, row: dict) -> float:
     """Mean |friction torque| [N m] over a run's take-up window (``row``'s start to lock-up,
-    or to the end): the torque the damper is linearised at (``scores.score_take_up``)."""
+    or to the end): the torque the damper is linearised at (``record.score_take_up``)."""
     t = eng.signals["time_s"]
     end = row["lockup_time_s"] if math.isfinite(row["lockup_time_s"]) else t[-1]
     inside = (t >= row["takeup_start_s"]) & (t <= end)
@@ -149,7 +149,7 @@ def window_mean_torque_nm(eng: Engagement, row: dict) -> float:
 
 
 def operating_mode(eng: Engagement, row: dict, vehicle) -> JudderAssessment:
-    """The linear judder mode at the replay's operating point (``scores.score_take_up``'s:
+    """The linear judder mode at the replay's operating point (``record.score_take_up``'s:
     the reached mean gradient, the peak clamp load, the window's mean transmitted torque)."""
     return assess_judder(build_driveline(vehicle.parameters), row["dmu_dv_s_m"],
                          row["peak_clamp_load_n"],

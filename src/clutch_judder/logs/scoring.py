@@ -2,7 +2,7 @@
 
 The measured acceleration and gearbox speed go through ``scoring.fit.score_signals`` and
 ``scoring.spectrum.band_peak_amplitude`` over the window of ``logs.window`` (itself
-``scoring.window.takeup_window``), exactly as ``scores.score_take_up`` feeds a simulated run's.
+``scoring.window.takeup_window``), exactly as ``record.score_take_up`` feeds a simulated run's.
 What needs the model or a signal a logger does not record is NaN (or '' / 0), and
 ``ABSENT`` says why, per column.
 
@@ -91,7 +91,7 @@ def slip_speed_max_m_s(signals: dict, window, vehicle) -> float:
 def score_log(log: MeasuredLog, scoring: ScoringSettings = ScoringSettings(),
               thresholds: Thresholds = Thresholds(), vehicle=None,
               lock_slip_rpm: float = LOCK_SLIP_RPM) -> dict:
-    """The results row (every ``scores.RESULT_COLUMNS`` column) of a measured launch."""
+    """The results row (every ``columns.RESULT_COLUMNS`` column) of a measured launch."""
     started = time.perf_counter()
     ts = log.signals
     window = measured_window(ts["time_s"], ts["engine_speed_rpm"], ts["gearbox_speed_rpm"],

@@ -136,7 +136,7 @@ class Model:
     driveline: Driveline
     chain: AxialChain
     engine: Engine
-    law: FrictionCurve | FrictionSurface   # the material's friction law (physics.friction)
+    law: FrictionCurve | FrictionSurface   # the material's friction law (model.friction)
     mu: SurfaceTable                # that law as the RHS evaluates it: mu(v [m/s], T, p)
     mu_static: float                # the law's static mu [-] when it is one number ...
     static_from_surface: bool       # ... else mu(0, T, p) of the surface (driveline.static_mu)

@@ -3,7 +3,7 @@
 A :class:`FrictionSurface` is a grid ``mu[i][j][k]`` at temperatures ``T_i`` [degC],
 pressures ``p_j`` [MPa] and slip speeds ``v_k`` [m/s] (either the temperature or the pressure
 axis may be absent: mu does not depend on it). It is a friction law with the interface of
-``physics.friction`` (``mu_at``, ``dmu_dv_at``, ``dmu_dT_at``, ``dmu_dp_at``,
+``model.friction`` (``mu_at``, ``dmu_dv_at``, ``dmu_dT_at``, ``dmu_dp_at``,
 ``static_mu_at``, ``valid_range``, ``at``).
 
 Interpolation (stated in every schema-2 material file as ``INTERPOLATION``):

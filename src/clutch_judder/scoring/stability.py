@@ -3,7 +3,7 @@
 A lining whose mu(v) rises on average over the slip range but falls where the slip spends
 its time is self-excited there, whatever its mean slope says. ``take_up_stability`` samples
 the slip window at ``STABILITY_POINTS`` instants and linearises the slipping driveline at
-each (``physics.linear.local_stability``) with that instant's local dmu/dv, read from the
+each (``model.linear.local_stability``) with that instant's local dmu/dv, read from the
 friction law at its slip speed, face temperatures and contact pressure, its clamp load
 and the torque its damper carries. The run's ``damping_ratio`` is the value at the least
 stable instant, ``critical_margin_s_m`` the smallest local margin to the critical

@@ -2,7 +2,7 @@
 
 The vehicle starts at rest in first gear with the pedal held at the driver's initial travel,
 the engine at its governed idle and the actuation chain in static equilibrium; the run
-integrates the model of ``physics.driveline`` with the solver that ``SimulationSettings.solver``
+integrates the model of ``model.driveline`` with the solver that ``SimulationSettings.solver``
 names in ``SOLVERS_BY_NAME``: ``"reference"`` (scipy's Radau on the Python right-hand side,
 the oracle) or ``"fast"`` (compiled, solve/fast.py). Both return the same ``Trajectory``;
 an unknown name is an error.

@@ -1,6 +1,6 @@
 """The driveline right-hand side compiled by numba, on the arrays of ``solve.packed``.
 
-A line-by-line transcription of ``physics.driveline.evaluate`` and the functions it calls
+A line-by-line transcription of ``model.driveline.evaluate`` and the functions it calls
 (``Table.value``, ``DamperCurve.torque``, ``AxialChain.clamp_load``/``accelerations``,
 ``forcing.cushion_arguments``,
 ``Engine.torque``/``fuel_command``, ``DriverProfile.pedal_travel``/``pedal_rate``/

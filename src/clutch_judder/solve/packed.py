@@ -3,7 +3,7 @@
 ``pack_model`` copies every parameter that ``driveline.evaluate`` reads into the slots named
 by ``PARAMETER_NAMES`` (the index of a name is ``P.name``), the driver's settings into the
 slots ``DRIVER_NAMES`` after them (``D.name`` relative to ``P.driver_at``), and appends every
-PCHIP table (``physics.tables.Table``) as ``[n, x_1..x_n, c (n-1 rows of 4, highest power
+PCHIP table (``model.tables.Table``) as ``[n, x_1..x_n, c (n-1 rows of 4, highest power
 first), y_1, y_n]``, the friction surface (``friction_surface.SurfaceTable``) as ``[n_T, n_p,
 T_1..T_nT, p_1..p_np, offset of node (i, j) at i n_p + j relative to the block, the node
 tables]``, the driver's pedal table as ``[n, t_1..t_n, travel_1..travel_n]`` and its
