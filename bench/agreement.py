@@ -18,9 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from clutch_judder.archive.provenance import provenance
+from clutch_judder.archive.writer import ArchiveWriter
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.campaign.spec import RunSpec
-from clutch_judder.simulation.engagement import initial_state, signal_columns, simulate
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driveline import build_driveline
 from clutch_judder.model.linear import assess_judder
@@ -29,9 +30,8 @@ from clutch_judder.run.pipeline import base_fields, execute_run, score_engagemen
 from clutch_judder.scoring.fit import score_signals
 from clutch_judder.scoring.window import takeup_window
 from clutch_judder.settings import ArchiveSettings
+from clutch_judder.simulation.engagement import initial_state, signal_columns, simulate
 from clutch_judder.solve import fast
-from clutch_judder.archive.provenance import provenance
-from clutch_judder.archive.writer import ArchiveWriter
 
 REPO = Path(__file__).resolve().parents[1]
 SIGNOFF_DRIVERS = ("hasty", "slow", "dwell")

@@ -45,13 +45,13 @@ from threadpoolctl import threadpool_limits
 
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.campaign.spec import RunSpec
-from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driveline import N_STATES
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.run.pipeline import execute_run, run_campaign, score_engagement
 from clutch_judder.settings import ScoringSettings, Thresholds
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
 
 REPO = Path(__file__).resolve().parents[1]
 MATERIALS_DIR = REPO / "materials"

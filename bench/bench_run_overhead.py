@@ -24,12 +24,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from big_campaign import campaign_text  # noqa: E402
 
-from clutch_judder.materials import material  # noqa: E402
-from clutch_judder.run import pipeline
 from clutch_judder.archive.writer import TimeseriesGate
 from clutch_judder.campaign.expand import load_campaign  # noqa: E402
-from clutch_judder.simulation.engagement import prepare_solver  # noqa: E402
+from clutch_judder.materials import material  # noqa: E402
 from clutch_judder.model import driveline, vehicle  # noqa: E402
+from clutch_judder.run import pipeline
+from clutch_judder.simulation.engagement import prepare_solver  # noqa: E402
 from clutch_judder.solve import fast  # noqa: E402
 
 MEMOS = ((pipeline, "VEHICLES"), (vehicle, "PARSED"), (driveline, "VEHICLE_PARTS"),

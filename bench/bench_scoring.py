@@ -41,9 +41,8 @@ from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
 import agreement
-from clutch_judder.scoring import fit, scan
-from clutch_judder.simulation.engagement import simulate
 from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text
+from clutch_judder.scoring import fit, scan
 from clutch_judder.scoring.fit import (ENVELOPE_BASIS_MIN_CYCLES, OscillationFit, _failed,
                                        _fit_result, refine_start, score_signals)
 from clutch_judder.scoring.scan import (FREQ_STEPS_PER_RESOLUTION, MIN_HINGE_SAMPLES,
@@ -51,6 +50,7 @@ from clutch_judder.scoring.scan import (FREQ_STEPS_PER_RESOLUTION, MIN_HINGE_SAM
 from clutch_judder.scoring.scan import check_window as _check_window  # the reference's name
 from clutch_judder.scoring.spectrum import band_peak_amplitude
 from clutch_judder.scoring.window import takeup_window
+from clutch_judder.simulation.engagement import simulate
 
 REL_TOL = 1e-9
 ABS_TOL = 1e-12

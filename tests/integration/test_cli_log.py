@@ -26,15 +26,15 @@ from scipy.optimize import brentq
 from typer.testing import CliRunner
 
 from clutch_judder.archive.schema import result_schema
-from clutch_judder.scoring.record import score_take_up
 from clutch_judder.cli.main import app
-from clutch_judder.simulation.engagement import simulate
 from clutch_judder.logs.scoring import ABSENT
 from clutch_judder.materials.database import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import SimulationSettings
+from clutch_judder.simulation.engagement import simulate
 from tests.paths import MATERIALS
 from tests.synthetic_logs import CHANNEL_OPTIONS, write_csv, write_mdf
 

@@ -24,8 +24,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from clutch_judder.run import executor
 from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.run import executor
 from clutch_judder.run.executor import ExecutionSettings
 from clutch_judder.run.pipeline import run_campaign
 from tests.integration.cli_support import (QUICK, archive_dir_of, assert_same_archive,

@@ -13,6 +13,7 @@ import math
 
 import pytest
 
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.fields import Spec
@@ -26,7 +27,6 @@ from clutch_judder.scoring.columns import (RESULT_COLUMNS, SCORE, Column, regist
 from clutch_judder.scoring.record import register_score_producer, unregister_score_producer
 from clutch_judder.simulation.engagement import (SOLVERS_BY_NAME, Solver, register_solver,
                                                  unregister_solver)
-from clutch_judder.archive.reader import read_archive
 
 # --- the toy friction law: mu falling linearly from mu_0 to mu_end over [0, v_end] ---------
 LINE_SPECS = (Spec("mu_0", "number"), Spec("mu_end", "number"), Spec("v_end_m_s", "number"))

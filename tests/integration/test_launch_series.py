@@ -13,12 +13,12 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from clutch_judder.run import pipeline
 from clutch_judder.archive.files import run_file, timeseries_file
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.campaign.spec import LaunchSeries, launch_row_ids
 from clutch_judder.errors import SimulationError
+from clutch_judder.run import pipeline
 from clutch_judder.run.pipeline import execute_task, run_campaign, series_worst
 from tests.paths import DATA
 

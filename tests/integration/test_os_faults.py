@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from clutch_judder.cli.common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_SYSTEM
 from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
+from clutch_judder.cli.common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_SYSTEM
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, invoke)
 from tests.integration.os_faults import (fill, full_disk_after, read_only, real_tmpfs,

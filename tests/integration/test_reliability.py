@@ -16,12 +16,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError
-from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
-from clutch_judder.run.pipeline import run_campaign
 from clutch_judder.report.render import render_campaign_report
+from clutch_judder.run.pipeline import run_campaign
 from tests.integration.cli_support import (QUICK, QUICK_RUN_IDS, archive_dir_of,
                                            assert_same_archive, comparable_results, invoke)
 from tests.integration.killer import VICTIM_RUN_ID, execute_or_die

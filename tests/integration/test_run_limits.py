@@ -16,11 +16,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME, archive_lock
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError
 from clutch_judder.run.executor import ExecutionSettings
-from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME, archive_lock
 from clutch_judder.run.pipeline import run_campaign
 from tests.integration.cli_support import QUICK, comparable_results, invoke
 from tests.integration.killer import VICTIM_RUN_ID, execute_or_hang

@@ -17,9 +17,9 @@ from pathlib import Path
 import psutil
 import pytest
 
+from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.errors import ArchiveError
-from clutch_judder.archive.locking import ARCHIVE_LOCK_NAME
 from tests.integration.cli_support import QUICK, archive_dir_of, comparable_results, invoke
 from tests.paths import MATERIALS, REPO
 

@@ -11,13 +11,13 @@ import pytest
 import tomli_w
 
 from clutch_judder.campaign import drivers, parse, vehicles
-from clutch_judder.inputs import files as textfile
-from clutch_judder.model.vehicle import load_vehicle as real_load_vehicle
-from clutch_judder.inputs.files import MAX_FILE_BYTES
 from clutch_judder.campaign.expand import load_campaign, with_material
 from clutch_judder.campaign.spec import Campaign, campaign_dry_run_table, settings_to_dict
 from clutch_judder.errors import InputError
+from clutch_judder.inputs import files as textfile
+from clutch_judder.inputs.files import MAX_FILE_BYTES
 from clutch_judder.model.driver import DriverProfile
+from clutch_judder.model.vehicle import load_vehicle as real_load_vehicle
 from clutch_judder.settings import ArchiveSettings, SimulationSettings
 
 REPO = Path(__file__).resolve().parents[2]

@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
 from clutch_judder.report import verdicts
+from clutch_judder.scoring.verdict import fail_reason, verdict, verdict_limits
 from clutch_judder.settings import Thresholds
 
 

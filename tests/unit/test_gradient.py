@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.inputs.rigcsv import read_rig_csv
 from clutch_judder.materials.gradient import (HOLDS, NEGATIVE_BEYOND_NOISE, WITHIN_NOISE,
                                               gradient_assessment, mean_gradient_assessment,
                                               range_indices)
 from clutch_judder.materials.smoothing import METHOD_EXACT, mean_slope, smooth_curve
-from clutch_judder.inputs.rigcsv import read_rig_csv
+from clutch_judder.model.friction import FrictionCurve
 
 REPO = Path(__file__).resolve().parents[2]
 RIG = REPO / "tests" / "data" / "rig"

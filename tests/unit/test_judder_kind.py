@@ -9,13 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.simulation.engagement import simulate
 from clutch_judder.materials.database import load_material_file
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
-from clutch_judder.scoring.record import score_take_up
 from clutch_judder.scoring.kind import KINDS, forced_split, judder_kind
+from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import SimulationSettings, Thresholds
+from clutch_judder.simulation.engagement import simulate
 from tests.paths import MATERIALS
 
 RATE_HZ = 1000.0

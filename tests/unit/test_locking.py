@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from clutch_judder.errors import ArchiveError
 from clutch_judder.archive.locking import (ARCHIVE_LOCK_NAME, TAKEOVER_SUFFIX, LockOwner, acquire,
                                            archive_lock, pid_alive, read_owner, release)
+from clutch_judder.errors import ArchiveError
 
 
 def _dead_pid() -> int:

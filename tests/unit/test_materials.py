@@ -13,9 +13,9 @@ import tomli_w
 from clutch_judder.errors import InputError
 from clutch_judder.inputs.files import MAX_FILE_BYTES
 from clutch_judder.materials.checks import MU_MAX, MU_MIN
+from clutch_judder.materials.database import index_by_id, load_database, resolve_materials
 from clutch_judder.materials.material import Material
 from clutch_judder.materials.supplier_csv import import_csv
-from clutch_judder.materials.database import index_by_id, load_database, resolve_materials
 from clutch_judder.materials.toml_file import load_material, material_to_toml, write_material
 
 REPO = Path(__file__).resolve().parents[2]

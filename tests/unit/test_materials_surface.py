@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from clutch_judder.errors import InputError
+from clutch_judder.materials.database import load_database
 from clutch_judder.materials.kinds import KIND_SURFACE
 from clutch_judder.materials.supplier_csv import import_csv
-from clutch_judder.materials.database import load_database
 from clutch_judder.materials.toml_file import (load_material, material_from_mapping,
                                                material_to_toml, write_material)
 from clutch_judder.model.friction import FrictionCurve

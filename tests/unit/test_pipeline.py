@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pandas as pd
-from clutch_judder.campaign.expand import load_campaign
-from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from clutch_judder.archive.provenance import scoring_band_hz
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import BAND_KEY, failed_record
 from clutch_judder.archive.writer import TimeseriesGate
+from clutch_judder.campaign.expand import load_campaign
+from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from tests.paths import MATERIALS, QUICK
 
 

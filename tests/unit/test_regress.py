@@ -10,13 +10,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_judder.errors import InputError
-from clutch_judder.cli.regress import changes_table
-from clutch_judder.signoff.regress import (TOLERANCES_KEY, compare_results, read_baseline,
-                                           summary_by_material, write_baseline)
-from clutch_judder.signoff.policy import load_policy
 from clutch_judder.archive.files import atomic_write_parquet
 from clutch_judder.archive.schema import failed_record, result_fields
+from clutch_judder.cli.regress import changes_table
+from clutch_judder.errors import InputError
+from clutch_judder.signoff.policy import load_policy
+from clutch_judder.signoff.regress import (TOLERANCES_KEY, compare_results, read_baseline,
+                                           summary_by_material, write_baseline)
 from tests.paths import BASELINE, REPO
 
 TOL = load_policy().regression

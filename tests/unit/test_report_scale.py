@@ -6,12 +6,12 @@ import re
 
 import pytest
 
+from clutch_judder.archive.reader import read_archive
 from clutch_judder.errors import InputError
 from clutch_judder.report import render, verdicts
-from clutch_judder.scoring.verdict import broken_limits
 from clutch_judder.report.render import (counts_text, outcome_counts, render_campaign_report,
                                          render_run_report)
-from clutch_judder.archive.reader import read_archive
+from clutch_judder.scoring.verdict import broken_limits
 from tests.fixtures_archive import write_synthetic_archive
 from tests.unit.test_report import EVIL, FIGURES_PER_RUN, OVERVIEW_FIGURES, _parse
 

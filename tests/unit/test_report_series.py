@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from clutch_judder.campaign import robustness
 from clutch_judder.archive.reader import read_archive
+from clutch_judder.campaign import robustness
 from clutch_judder.report import render
 from clutch_judder.report.robustness import condition_rows, robustness_context, sample_key
 from clutch_judder.report.series import (ALL_RUNS, BAND, condition_labels, kind_counts,

@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from clutch_judder.campaign import robustness
 from clutch_judder.archive.reader import read_archive
+from clutch_judder.campaign import robustness
 from clutch_judder.report import render
 from clutch_judder.report.render import (RUNS_CSV_NAME, SUMMARY_COLUMNS, render_campaign_report,
                                          runs_csv_text)

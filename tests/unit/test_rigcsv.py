@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from clutch_judder.errors import InputError
-from clutch_judder.inputs.rigcsv import RigCurve, read_rig_csv, split_unit
 from clutch_judder.inputs.files import MAX_FILE_BYTES
+from clutch_judder.inputs.rigcsv import RigCurve, read_rig_csv, split_unit
 
 REPO = Path(__file__).resolve().parents[2]
 RIG = REPO / "tests" / "data" / "rig"

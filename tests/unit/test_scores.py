@@ -9,14 +9,14 @@ from __future__ import annotations
 import math
 import pytest
 
+from clutch_judder.archive.schema import result_schema, timeseries_schema
 from clutch_judder.campaign.expand import load_campaign
-from clutch_judder.simulation.engagement import COLUMNS, simulate
 from clutch_judder.model.vehicle import load_vehicle
 from clutch_judder.run.pipeline import base_fields, execute_run
-from clutch_judder.archive.schema import result_schema, timeseries_schema
 from clutch_judder.scoring.columns import (DTYPES, KINDS, RESULT_COLUMNS, RUN, SCORE, SOLVER,
                                            TIMESERIES_UNITS, columns_of, result_column)
 from clutch_judder.scoring.record import score_take_up
+from clutch_judder.simulation.engagement import COLUMNS, simulate
 from tests.paths import QUICK
 
 

@@ -15,8 +15,8 @@ import pytest
 
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import InputError
-from clutch_judder.run.executor import DEFAULT_RUN_TIMEOUT_S
 from clutch_judder.model.vehicle import load_vehicle, load_vehicle_text, reference_vehicle_path
+from clutch_judder.run.executor import DEFAULT_RUN_TIMEOUT_S
 from clutch_judder.run.pipeline import execute_run
 
 REPO = Path(__file__).resolve().parents[2]

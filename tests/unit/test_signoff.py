@@ -10,6 +10,8 @@ import pandas as pd
 import pytest
 import tomli_w
 
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import failed_record, result_fields
 from clutch_judder.errors import InputError
 from clutch_judder.materials.material import Material
 from clutch_judder.model.friction import ValidRange
@@ -18,8 +20,6 @@ from clutch_judder.signoff.evaluate import (EXTRAPOLATION, FAIL, PASS, RUNS_COMP
 from clutch_judder.signoff.orchestrate import SignoffOutcome, resolve_material, sanitise_id
 from clutch_judder.signoff.policy import (check_policy_against_campaign, default_policy_path,
                                           load_policy)
-from clutch_judder.archive.reader import read_archive
-from clutch_judder.archive.schema import failed_record, result_fields
 from tests.fixtures_archive import write_synthetic_archive
 from tests.paths import REPO
 

@@ -19,6 +19,8 @@ import pytest
 import tomli_w
 from scipy import stats
 
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import failed_record, result_fields
 from clutch_judder.errors import InputError
 from clutch_judder.materials.material import Material
 from clutch_judder.signoff import probability
@@ -26,8 +28,6 @@ from clutch_judder.signoff.evaluate import FAIL, PASS, evaluate_policy, overall_
 from clutch_judder.signoff.explain import probability_sentence
 from clutch_judder.signoff.orchestrate import SignoffOutcome, outcome_json
 from clutch_judder.signoff.policy import default_policy_path, load_policy
-from clutch_judder.archive.reader import read_archive
-from clutch_judder.archive.schema import failed_record, result_fields
 from tests.fixtures_archive import write_synthetic_archive
 from tests.paths import REPO
 

@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clutch_judder.materials.toml_file import load_material
-from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.inputs.rigcsv import read_rig_csv
 from clutch_judder.materials.smoothing import (DEFAULT_SPAN, METHOD_EXACT, SPAN_CV, choose_span,
                                                curve_slope_weights, equivalent_kernels,
                                                kernel_halfwidths, loo_cv_score, repeat_scatter,
                                                simultaneous_critical_value, smooth_curve,
                                                t_quantile)
+from clutch_judder.materials.toml_file import load_material
+from clutch_judder.model.friction import FrictionCurve
 
 REPO = Path(__file__).resolve().parents[2]
 RIG_SPEEDS = np.array([0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0,

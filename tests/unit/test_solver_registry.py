@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import pytest
 
-from clutch_judder.simulation import engagement
 from clutch_judder import settings
-from clutch_judder.simulation.engagement import SOLVERS_BY_NAME, Solver, prepare_solver, simulate
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.settings import SimulationSettings
+from clutch_judder.simulation import engagement
+from clutch_judder.simulation.engagement import SOLVERS_BY_NAME, Solver, prepare_solver, simulate
 
 SHORT = DriverProfile(pedal_release_s=0.2, throttle=0.3, throttle_ramp_s=0.1)
 

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.scoring import stability as st
 from clutch_judder.model import driveline as dv
 from clutch_judder.model import linear as lin
 from clutch_judder.model.friction import FrictionCurve
+from clutch_judder.scoring import stability as st
 
 DRIVE_TORQUE_NM = 100.0
 

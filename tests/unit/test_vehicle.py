@@ -10,12 +10,12 @@ import pytest
 import tomli_w
 
 from clutch_judder.errors import InputError
+from clutch_judder.inputs.files import MAX_FILE_BYTES
 from clutch_judder.model.driveline import build_model
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.parameters import parameter
 from clutch_judder.model.vehicle import (SCHEMA, TABLE_KEYS, Vehicle, load_vehicle,
                                          reference_vehicle_path)
-from clutch_judder.inputs.files import MAX_FILE_BYTES
 
 REFERENCE_TEXT = reference_vehicle_path().read_text(encoding="utf-8")
 REFERENCE_DOC = tomllib.loads(REFERENCE_TEXT)

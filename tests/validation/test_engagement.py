@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driveline import build_driveline, mass_stiffness_damping
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.linear import assess_judder, undamped_frequencies_hz
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
 
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)
 SETTINGS = SimulationSettings(duration_s=6.0)

@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from clutch_judder.campaign.spec import RunSpec
-from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.vehicle import load_vehicle, read_vehicle_text
 from clutch_judder.run.pipeline import score_engagement
 from clutch_judder.settings import ScoringSettings, Thresholds
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)

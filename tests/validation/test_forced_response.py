@@ -26,12 +26,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from clutch_judder.simulation.engagement import initial_state
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.linear import clutch_torque_per_clamp_load_m, forced_response, judder_mode
 from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import initial_state
 from clutch_judder.solve import fast, reference
 from tests.steady import held_pedal_for_clamp
 

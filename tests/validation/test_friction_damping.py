@@ -24,8 +24,8 @@ from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.linear import (judder_mode, one_dof_critical_gradient, one_dof_is_stable,
                                         one_dof_roots)
 from clutch_judder.model.vehicle import load_vehicle
-from clutch_judder.simulation.engagement import initial_state
 from clutch_judder.scoring.fit import fit_oscillation
+from clutch_judder.simulation.engagement import initial_state
 from clutch_judder.solve.reference import integrate
 from tests.steady import held_pedal_for_clamp
 

@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pytest
 
-from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from tests.paths import MATERIALS
 
 HILL = DriverProfile(name="hill", pedal_release_s=5.0, throttle=0.25, throttle_ramp_s=1.0)

@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_judder.simulation.engagement import SimulationSettings, output_times, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import SimulationSettings, output_times, simulate
 from tests.paths import MATERIALS
 
 

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 from clutch_judder.campaign.spec import RunSpec
-from clutch_judder.simulation.engagement import SimulationSettings, initial_state, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model import driveline as dv
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.vehicle import read_vehicle_text
 from clutch_judder.run.pipeline import score_engagement
 from clutch_judder.settings import ScoringSettings, Thresholds
+from clutch_judder.simulation.engagement import SimulationSettings, initial_state, simulate
 from clutch_judder.solve.reference import (JAC_REL_STEP, STATE_SCALE, GroupedJacobian,
                                            column_groups, integrate)
 

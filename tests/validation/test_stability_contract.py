@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from clutch_judder.scoring import stability as st
 from clutch_judder.campaign.expand import load_campaign
-from clutch_judder.simulation.engagement import simulate
 from clutch_judder.model.friction import FrictionCurve
 from clutch_judder.model.vehicle import load_vehicle_text
 from clutch_judder.run.pipeline import execute_task
+from clutch_judder.scoring import stability as st
 from clutch_judder.scoring.record import score_take_up
+from clutch_judder.simulation.engagement import simulate
 
 CAMPAIGNS = sorted((Path(__file__).resolve().parents[2] / "campaigns").glob("*.toml"))
 # every forcing source off: the contract is about the mode, not the forcing

@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from clutch_judder.simulation.engagement import SimulationSettings, simulate
 from clutch_judder.materials.toml_file import load_material
 from clutch_judder.model import thermal
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.friction import mean_friction_radius
 from clutch_judder.model.vehicle import load_vehicle
+from clutch_judder.simulation.engagement import SimulationSettings, simulate
 
 MATERIALS_DIR = Path(__file__).resolve().parents[2] / "materials"
 NORMAL = DriverProfile(pedal_release_s=5.0, throttle=0.18, throttle_ramp_s=1.0)

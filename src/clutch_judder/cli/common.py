@@ -22,9 +22,9 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup
 
-from clutch_judder.inputs.files import check_path
 from clutch_judder.errors import (ArchiveError, ClutchJudderError, InputError, SystemFault,
                                   Terminated, describe_os_error)
+from clutch_judder.inputs.files import check_path
 
 # Click's exceptions as Typer raises them (Typer may vendor its own copy of Click).
 _CLICK = sys.modules[typer.BadParameter.__module__]

@@ -10,9 +10,9 @@ import typer
 
 from clutch_judder.cli.common import (EXIT_FAIL, EXIT_OK, carrying_on, handle_errors, output_dir,
                                       run_line, table_text)
-from clutch_judder.errors import InputError
 from clutch_judder.cli.options import (AllowLarge, Backend, DaskAddress, check_backend_options,
                                        print_note)
+from clutch_judder.errors import InputError
 from clutch_judder.report.formatting import format_number
 
 DEFAULT_CAMPAIGN = Path("campaigns/signoff.toml")

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from clutch_judder.errors import InputError
-from clutch_judder.inputs.rigcsv import detect_decimal, header_and_rows, parse_number, split_unit
 from clutch_judder.inputs.files import decode_text, read_limited
+from clutch_judder.inputs.rigcsv import detect_decimal, header_and_rows, parse_number, split_unit
 
 STANDARD_GRAVITY_M_S2 = 9.80665      # ISO 80000-3: 1 g
 RAD_S_TO_RPM = 30.0 / math.pi

@@ -25,13 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clutch_judder.simulation.engagement import Engagement, simulate
 from clutch_judder.logs.reading import MeasuredLog
 from clutch_judder.model.driveline import build_driveline
 from clutch_judder.model.driver import DriverProfile
 from clutch_judder.model.linear import JudderAssessment, assess_judder
 from clutch_judder.scoring.record import score_take_up
 from clutch_judder.settings import ScoringSettings, SimulationSettings, Thresholds
+from clutch_judder.simulation.engagement import Engagement, simulate
 
 PEDAL_SMOOTH_S = 0.05        # moving average of the pedal trace before simplifying [s]
 PEDAL_TOLERANCE = 0.005      # the knots' polyline stays within this of the trace [-]

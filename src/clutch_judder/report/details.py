@@ -22,9 +22,9 @@ import pandas as pd
 from clutch_judder.archive.reader import Archive
 from clutch_judder.archive.writer import severity_key
 from clutch_judder.errors import ArchiveError
-from clutch_judder.run.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.report import figures
 from clutch_judder.report.formatting import format_number
+from clutch_judder.run.executor import ProcessExecutor, SerialExecutor
 from clutch_judder.scoring.spectrum import band_spectrum
 
 SPECTRUM_SIGNAL = "vehicle_accel_m_s2"

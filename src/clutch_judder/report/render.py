@@ -30,21 +30,21 @@ import jinja2
 import numpy as np
 import pandas as pd
 
-from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.archive.files import safe_child
 from clutch_judder.archive.provenance import keep_settings, scoring_band_hz
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import validate_run_id
 from clutch_judder.archive.writer import severity_key
-from clutch_judder.scoring.columns import result_column
+from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
 from clutch_judder.report import details, figures, verdicts
 from clutch_judder.report.details import figure_entry, text_of
+from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.formatting import (counts_text, format_number, neutral_text,  # noqa: F401 (API)
                                              outcome_counts)
-from clutch_judder.report.details import takeup_rows, takeup_spectrum  # noqa: F401 (API)
 from clutch_judder.report.sections import (TEMPLATE_SOURCES, SectionInputs, page_sections,
                                            section_data)
+from clutch_judder.scoring.columns import result_column
 from clutch_judder.scoring.verdict import limit_broken
 
 REPORT_NAME = "report.html"

@@ -19,13 +19,13 @@ import matplotlib.style
 
 from clutch_judder.archive.provenance import scoring_band_hz
 from clutch_judder.archive.reader import read_archive
+from clutch_judder.atomicfile import atomic_write_text
+from clutch_judder.materials.smoothing import slice_curve
 from clutch_judder.report import figures
 from clutch_judder.report.details import run_figures, text_of
-from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.report.render import (environment, format_number, provenance_rows, takeup_rows,
                                          takeup_spectrum)
 from clutch_judder.report.signoff_figures import exceedance_chart, gradient_zoom, zoom_range_m_s
-from clutch_judder.materials.smoothing import slice_curve
 from clutch_judder.signoff.evaluate import criterion_values
 from clutch_judder.signoff.explain import classification_label, disagreement_note
 

@@ -22,23 +22,23 @@ from typing import Callable, Sequence
 import pandas as pd
 from threadpoolctl import ThreadpoolController
 
-from clutch_judder.campaign import robustness
-from clutch_judder.campaign.sampling import samples_frame
-from clutch_judder.campaign.spec import Campaign, RunSpec, launch_row_ids, planned_row_ids
-from clutch_judder.simulation.engagement import Engagement, prepare_solver, simulate
-from clutch_judder.errors import ClutchJudderError, InputError
-from clutch_judder.run.executor import make_executor
-from clutch_judder.inputs.fields import Document
 from clutch_judder.archive.locking import archive_lock
-from clutch_judder.model import thermal
-from clutch_judder.model.memo import Memo, exact_key
-from clutch_judder.model.vehicle import load_vehicle_text
 from clutch_judder.archive.provenance import plan_provenance, provenance
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import failed_record
 from clutch_judder.archive.writer import ArchiveWriter, TimeseriesGate
+from clutch_judder.campaign import robustness
+from clutch_judder.campaign.sampling import samples_frame
+from clutch_judder.campaign.spec import Campaign, RunSpec, launch_row_ids, planned_row_ids
+from clutch_judder.errors import ClutchJudderError, InputError
+from clutch_judder.inputs.fields import Document
+from clutch_judder.model import thermal
+from clutch_judder.model.memo import Memo, exact_key
+from clutch_judder.model.vehicle import load_vehicle_text
+from clutch_judder.run.executor import make_executor
 from clutch_judder.scoring.columns import result_column
 from clutch_judder.scoring.record import score_take_up
+from clutch_judder.simulation.engagement import Engagement, prepare_solver, simulate
 
 
 @dataclass(frozen=True)

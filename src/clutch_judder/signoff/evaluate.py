@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from clutch_judder.model.friction import ValidRange
 from clutch_judder.materials.smoothing import SmoothedCurve
+from clutch_judder.model.friction import ValidRange
 from clutch_judder.scoring.window import MIN_JUDDER_WINDOW_S, not_applicable
 from clutch_judder.signoff import gradients, probability
 from clutch_judder.signoff.explain import (column_sentence, gradient_sentence,

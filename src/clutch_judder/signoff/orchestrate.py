@@ -14,26 +14,26 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import PLAN_NAME
+from clutch_judder.archive.writer import ArchiveWriter
+from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.campaign.expand import with_material
 from clutch_judder.campaign.sampling import apply_sample
 from clutch_judder.campaign.spec import RUN_ID_SEPARATOR, Campaign, planned_row_ids
-from clutch_judder.inputs.fields import Document
 from clutch_judder.errors import ArchiveError, InputError
-from clutch_judder.run.executor import make_executor
+from clutch_judder.inputs.fields import Document
 from clutch_judder.materials.database import (MATERIAL_SUFFIXES, load_database,
                                               load_material_file, sanitise_id)
 from clutch_judder.materials.kinds import KIND_MEASURED
 from clutch_judder.materials.material import Material
 from clutch_judder.materials.supplier_csv import import_csv
+from clutch_judder.run.executor import make_executor
 from clutch_judder.run.pipeline import campaign_provenance, run_campaign
 from clutch_judder.settings import ArchiveSettings
 from clutch_judder.signoff.evaluate import (CriterionResult, evaluate_policy, extrapolation_rows,
                                             overall_verdict)
 from clutch_judder.signoff.policy import Policy, check_policy_against_campaign
-from clutch_judder.archive.reader import read_archive
-from clutch_judder.archive.schema import PLAN_NAME
-from clutch_judder.archive.writer import ArchiveWriter
-from clutch_judder.atomicfile import atomic_write_text
 
 # --------------------------------------------------------------------------- the material
 

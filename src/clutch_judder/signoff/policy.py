@@ -20,9 +20,9 @@ from typing import Any
 
 from clutch_judder.campaign.spec import Campaign
 from clutch_judder.errors import InputError
-from clutch_judder.materials.checks import ID_PATTERN
 from clutch_judder.inputs.fields import Document, Spec, optional
 from clutch_judder.inputs.files import read_toml
+from clutch_judder.materials.checks import ID_PATTERN
 from clutch_judder.signoff.policyfields import results_column
 from clutch_judder.signoff.tolerances import RegressionTolerances, parse_regression
 

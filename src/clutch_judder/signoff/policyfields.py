@@ -11,8 +11,8 @@ from typing import Any
 
 import pyarrow as pa
 
-from clutch_judder.inputs.fields import Document, child
 from clutch_judder.archive.schema import result_fields
+from clutch_judder.inputs.fields import Document, child
 
 FLOAT_COLUMNS = tuple(c for c, (t, _, _) in result_fields().items()
                       if t == pa.float64())

@@ -24,16 +24,16 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from clutch_judder.archive.files import atomic_write_parquet, read_provenance
+from clutch_judder.archive.reader import read_archive
+from clutch_judder.archive.schema import result_schema
 from clutch_judder.campaign.expand import load_campaign
 from clutch_judder.errors import ArchiveError, InputError
 from clutch_judder.inputs.files import require_file
 from clutch_judder.run.pipeline import run_campaign
+from clutch_judder.scoring.columns import RESULT_COLUMNS
 from clutch_judder.signoff.policy import Policy
 from clutch_judder.signoff.tolerances import RegressionTolerances
-from clutch_judder.archive.files import atomic_write_parquet, read_provenance
-from clutch_judder.archive.reader import read_archive
-from clutch_judder.archive.schema import result_schema
-from clutch_judder.scoring.columns import RESULT_COLUMNS
 
 TOLERANCES_KEY = "regression_tolerances"
 RESULT_NAMES = tuple(c.name for c in RESULT_COLUMNS)  # the registry, in order
