@@ -307,6 +307,13 @@ def severity_key(row: Mapping[str, Any], order: Mapping[str, int]) -> tuple:
             order[row["run_id"]])
 
 
+def worst_first(rows: list[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """``rows`` (results records) worst first: runs that ended in an error, then
+    ``severity_key`` (verdict 'fail', the judder amplitude, planned order)."""
+    order = {row["run_id"]: i for i, row in enumerate(rows)}
+    return sorted(rows, key=lambda row: (row["status"] == "ok", severity_key(row, order)))
+
+
 def kept_run_ids(rows, keep: ArchiveSettings, order: Mapping[str, int]) -> set[str]:
     """The completed runs (status ok) among ``rows`` that keep their time histories."""
     ok = [row for row in rows if row["status"] == "ok"]

@@ -64,13 +64,10 @@ AMPLITUDE_NOTE = ("amplitude: amplitude_m_s2, the mean of the fitted oscillation
 
 
 def worst_first(results):
-    """The rows worst first: runs that ended in an error, then ``archive.writer.severity_key``
-    (verdict 'fail', then the judder amplitude, then planned order)."""
-    from clutch_judder.archive.writer import severity_key
+    """The rows of the results frame worst first (``archive.writer.worst_first``)."""
+    from clutch_judder.archive.writer import worst_first as worst_rows_first
 
-    rows = results.to_dict("records")
-    order = {row["run_id"]: i for i, row in enumerate(rows)}
-    return sorted(rows, key=lambda row: (row["status"] == "ok", severity_key(row, order)))
+    return worst_rows_first(results.to_dict("records"))
 
 
 def summary_text(results, worst_n: int | None = None) -> str:

@@ -28,6 +28,7 @@ from clutch_judder.model.driveline import build_driveline
 from clutch_judder.scoring.columns import RESULT_COLUMNS
 from clutch_judder.scoring.fit import score_signals
 from clutch_judder.scoring.kind import judder_kind
+from clutch_judder.scoring.record import SIGNAL_SCORES
 from clutch_judder.scoring.spectrum import band_peak_amplitude, band_spectrum
 from clutch_judder.settings import ScoringSettings, Thresholds
 
@@ -52,11 +53,6 @@ ABSENT = {
     "verdict": "the verdict needs the mode's damping ratio (linear analysis)",
     "n_steps": "no solver (0)", "n_rhs": "no solver (0)", "n_events": "no solver (0)",
 }
-SIGNAL_SCORES = ("dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
-                 "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
-                 "transient_amplitude_m_s2")
-
-
 def measured_kind(window_fit: dict, peak: float, thresholds: Thresholds) -> str:
     """``judder_kind`` of a measured launch (module doc): the damping ratio its envelope
     implies stands in for the linear model's; no forced part."""

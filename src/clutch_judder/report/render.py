@@ -20,7 +20,6 @@ on the archive (and the runs asked for), so the same archive renders to the same
 from __future__ import annotations
 
 import csv
-import heapq
 import io
 import math
 from pathlib import Path
@@ -34,7 +33,7 @@ from clutch_judder.archive.files import safe_child
 from clutch_judder.archive.provenance import keep_settings, scoring_band_hz
 from clutch_judder.archive.reader import read_archive
 from clutch_judder.archive.schema import validate_run_id
-from clutch_judder.archive.writer import severity_key
+from clutch_judder.archive.writer import worst_first
 from clutch_judder.atomicfile import atomic_write_text
 from clutch_judder.errors import InputError
 from clutch_judder.report import details, figures, verdicts
@@ -124,13 +123,6 @@ def runs_csv_text(rows: list[dict], found: list[verdicts.Limit]) -> str:
         writer.writerow([_csv_value(texts[col]) for col in RUNS_CSV_TEXT_COLUMNS]
                         + [_csv_value(row.get(col)) if ok else "" for col in score_columns])
     return out.getvalue()
-
-
-def _worst_rows(rows: list[dict], n: int) -> list[dict]:
-    """The ``n`` worst rows: errors first, then ``archive.writer.severity_key``."""
-    order = {row["run_id"]: i for i, row in enumerate(rows)}
-    return heapq.nsmallest(n, rows, key=lambda row: (row["status"] == "ok",
-                                                     severity_key(row, order)))
 
 
 def _material_rows(rows: list[dict], found: list[verdicts.Limit]) -> list[dict]:
@@ -294,7 +286,7 @@ def _core_context(archive, named: tuple[str, ...], jobs: int | None,
         "summary_headers": [(h, unit_html(col)) for h, col, _ in SUMMARY_COLUMNS],
         "summary": [_summary_row(row, set(detail_ids), found) for row in rows],
         "summary_worst": [_summary_row(row, set(detail_ids), found)
-                          for row in _worst_rows(rows, OPEN_TABLE_ROWS)]
+                          for row in worst_first(rows)[:OPEN_TABLE_ROWS]]
         if len(rows) > OPEN_TABLE_ROWS else [],
         "materials_summary": _material_rows(rows, found),
         "failing": _failing_rows(rows, found, set(detail_ids)),

@@ -193,15 +193,16 @@ def _gradients(tu: TakeUp, record: dict) -> dict:
             "slip_speed_max_m_s": tu.v_hi}
 
 
-# The columns that are ``scoring.score_signals`` values under the same name.
-_SIGNAL_SCORES = ("dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
-                  "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
-                  "transient_amplitude_m_s2")
+# The columns that are ``fit.score_signals`` values under the same name (a measured launch's
+# row takes the same ones: logs/scoring.py).
+SIGNAL_SCORES = ("dominant_frequency_hz", "amplitude_m_s2", "amplitude_end_m_s2",
+                 "gearbox_frequency_hz", "gearbox_amplitude_rpm", "growth_rate_1_s",
+                 "transient_amplitude_m_s2")
 
 
 def _signal_fit(tu: TakeUp, record: dict) -> dict:
     """The judder band's oscillation fits (``score_signals``)."""
-    return {name: tu.signals[name] for name in _SIGNAL_SCORES}
+    return {name: tu.signals[name] for name in SIGNAL_SCORES}
 
 
 def _peak_amplitude(tu: TakeUp, record: dict) -> dict:
@@ -396,7 +397,7 @@ def _reached_gradients(curve: FrictionCurve, v_lo: float, v_hi: float) -> tuple[
 for _name, _columns, _fill in (
         ("friction gradients", ("dmu_dv_s_m", "dmu_dv_min_s_m", "slip_speed_max_m_s"),
          _gradients),
-        ("signal fit", _SIGNAL_SCORES, _signal_fit),
+        ("signal fit", SIGNAL_SCORES, _signal_fit),
         ("peak amplitude", ("peak_amplitude_m_s2",), _peak_amplitude),
         ("window", ("takeup_start_s", "lockup_time_s", "slip_window_s", "peak_clamp_load_n",
                     "min_clamp_load_n", "slip_energy_j"), _window),
