@@ -251,6 +251,7 @@ def warm_worker(solvers: Sequence[str]) -> None:
     for solver in solvers:
         prepare_solver(solver)
 
+
 ProgressFn = Callable[[int, int, int, dict], None]
 StartFn = Callable[[Path, int, int], None]
 NoteFn = Callable[[str], None]
